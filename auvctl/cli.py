@@ -268,6 +268,9 @@ def run(spec, out_dir, force):
                    f"lower bound {m['mu_lower_bound_peak']:.3g}")
     if "simulate" in by:
         _print_simulation_summary(read_artifact(by["simulate"].manifest).summary)
+    if "compare" in by:
+        for c in read_artifact(by["compare"].manifest).summary["conclusions"]:
+            click.echo(f"  {c['headline']}")
     if "report" in by:
         click.echo(f"report: {by['report'].manifest.with_suffix('.html')}")
 
@@ -308,6 +311,26 @@ def _print_simulation_summary(s):
             lo, hi = r["largest_passing_amplitude_rad"], r["smallest_failing_amplitude_rad"]
             click.echo(f"working range ({ctrl}): tracks {lo if lo is not None else 'nothing'} rad"
                        + (f", fails at {hi:.3g} rad" if hi is not None else " (the maximum tried)"))
+
+
+@main.command(context_settings=CONTEXT)
+@spec_argument
+@out_option
+@domain_errors
+def compare(spec, out_dir):
+    """Compare the SMC and mu designs and check the study's conclusions (one rule for every row).
+
+    Reads both designs and, when present, the analysis and the simulations; writes
+    compare.yaml (rule, rows, verdicts with their rules and evidence, headlines).
+    """
+    from .artifacts import read_artifact
+    from .spec import load_study
+    from .stages import compare as stage
+    study = load_study(spec)
+    path = stage.run(study, _out_dir(study, out_dir), _command_line())
+    for c in read_artifact(path).summary["conclusions"]:
+        click.echo(c["headline"])
+    click.echo(f"wrote {path}")
 
 
 @main.command(context_settings=CONTEXT)

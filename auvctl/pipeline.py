@@ -28,7 +28,7 @@ from . import __version__
 from .artifacts import PIPELINE_RECORD, file_sha256, load_manifest, read_artifact
 from .errors import ArtifactError
 from .spec import Study, canonical_hash
-from .stages import analyze, design_mu, design_smc, linearize, report, simulate
+from .stages import analyze, compare, design_mu, design_smc, linearize, report, simulate
 
 __all__ = ["Stage", "STAGES", "stage_order", "inputs_record", "why_stale", "run_pipeline", "StageOutcome"]
 
@@ -55,8 +55,9 @@ STAGES = (
     Stage("design mu", design_mu, ("design_mu",), False, ("linearize",)),
     Stage("analyze", analyze, ("design_mu",), False, ("linearize",), ("design smc", "design mu")),
     Stage("simulate", simulate, ("simulate",), True, ("linearize",), ("design smc", "design mu")),
+    Stage("compare", compare, (), False, ("design smc", "design mu"), ("analyze", "simulate")),
     Stage("report", report, ("name", "description"), True, (),
-          ("linearize", "design smc", "design mu", "analyze", "simulate")),
+          ("linearize", "design smc", "design mu", "analyze", "simulate", "compare")),
 )
 _BY_NAME = {s.name: s for s in STAGES}
 

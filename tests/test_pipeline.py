@@ -32,6 +32,9 @@ def test_stage_order_respects_dependencies():
     names = [s.name for s in stage_order()]
     assert names.index("linearize") < names.index("design smc") < names.index("simulate")
     assert names.index("design mu") < names.index("analyze") < names.index("report")
+    # the comparison draws on the designs, the analysis and the simulations, and the report on it
+    assert max(names.index(n) for n in ("design smc", "design mu", "analyze", "simulate")) < names.index("compare") \
+        < names.index("report")
 
 
 def _edit(path, fn):
@@ -105,8 +108,8 @@ def test_design_mu_and_analyze_artifacts(spec_dir):
 def test_run_command_reports_why(spec_dir):
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
-    assert "[1/6] linearize: running (no artifact yet)" in res.output
+    assert "[1/7] linearize: running (no artifact yet)" in res.output
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
-    assert res.output.count("up to date, skipped") == 6
+    assert res.output.count("up to date, skipped") == 7
     assert "report:" in res.output

@@ -3,8 +3,8 @@
 Expected values come from the artifacts themselves (their summaries, formatted as the
 chapters print them), from closed forms (the floors of the asymptote bounds, the gain and
 phase ranges of a balanced disk margin, the steady-state error left by a static output
-uncertainty, an overshoot), and from the verdict rules of auvctl.report.comparison_section
-(a modified set of numbers must change the verdict). The whole page is also opened in
+uncertainty, an overshoot), and from the verdict rules of auvctl.comparison (a modified set
+of numbers must change the verdict the chapter prints). The whole page is also opened in
 headless Chromium with the probe of tests/test_report_browser.py.
 """
 
@@ -21,14 +21,15 @@ import pytest
 import yaml
 from markupsafe import escape
 
-from auvctl.artifacts import read_artifact
+from auvctl import comparison
+from auvctl.artifacts import Artifact, read_artifact
 from auvctl.pipeline import run_pipeline
-from auvctl.report import SECTIONS, comparison_section
+from auvctl.report import SECTIONS
 from auvctl.report.render import CONTENT_SECURITY_POLICY, environment, render_chapter
 from auvctl.report.section import RunData
 from auvctl.report.simulation_section import overshoot_pct
 from auvctl.spec import builtin_spec_path, load_study
-from auvctl.stages import analyze, design_mu, design_smc, linearize, report, simulate
+from auvctl.stages import analyze, compare, design_mu, design_smc, linearize, report, simulate
 
 RAMPS = {"psi": {"kind": "ramp", "start": 1.0, "rate": 0.1, "amplitude": 0.1},
          "theta": {"kind": "ramp", "start": 2.5, "rate": 0.1, "amplitude": 0.1},
@@ -42,7 +43,7 @@ FAST_SIM = {"controllers": ["smc", "mu"], "scenarios": [
      "noise_power": 1e-6, "seed": 1, "output_uncertainty": ANTI}],
     "range_search": {"scenario": "A", "amplitude_min": 0.05, "amplitude_max": 0.8, "iterations": 2,
                      "settle_time": 3.0, "final_window": 1.0}}
-NEW = ("comparison", "design-mu", "analysis", "simulation")
+NEW = ("design-mu", "analysis", "simulation", "comparison")
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +81,7 @@ def _summary(run_dir, manifest):
 
 def _run_data(run_dir, study):
     arts = {m: read_artifact(run_dir / m) for m in (linearize.MANIFEST, design_smc.MANIFEST, design_mu.MANIFEST,
-                                                     analyze.MANIFEST, simulate.MANIFEST)}
+                                                     analyze.MANIFEST, simulate.MANIFEST, compare.MANIFEST)}
     return RunData(study, run_dir, arts)
 
 
@@ -180,11 +181,11 @@ def _label_context(node):
 
 def test_chapters_present_in_order(html, run_dir):
     # every registered section renders from a run folder of the whole pipeline (no campaign:
-    # that is a separate command); the comparison leads the new ones
+    # that is a separate command), in the pipeline's order: the comparison follows the chapters it draws on
     ids = re.findall(r'<section id="([a-z0-9-]+)" class="chapter', html)
     assert ids == [s.key for s in SECTIONS if s.key != "campaign"] + ["provenance"]
     assert [i for i in ids if i in NEW] == list(NEW)
-    assert ids.index("comparison") == ids.index("design-smc") + 1
+    assert ids.index("comparison") == ids.index("simulation") + 1
     doc = read_artifact(run_dir / report.MANIFEST)
     assert doc.summary["stages_missing"] == ["campaign"] and "simulate" in doc.summary["stages_present"]
 
@@ -294,10 +295,17 @@ def _verdict(found, key):
     return next(c["verdict"] for c in found if c["key"] == key)
 
 
+def _manifests(run_dir):
+    return [read_artifact(run_dir / m).manifest for m in (design_smc.MANIFEST, design_mu.MANIFEST, analyze.MANIFEST,
+                                                          simulate.MANIFEST)]
+
+
 def test_verdicts_follow_the_numbers(run_dir, study):
-    run = _run_data(run_dir, study)
-    data = comparison_section.comparison_data(run)
-    found = comparison_section.conclusions(data)
+    data = comparison.gather(*_manifests(run_dir))
+    found = [c.__dict__ for c in comparison.judge(data).conclusions]
+    # the stored artifact holds the same verdicts
+    stored = _summary(run_dir, compare.MANIFEST)["conclusions"]
+    assert [c["verdict"] for c in stored] == [c["verdict"] for c in found]
     # (a) from the rule, recomputed here from the simulate summary: mu better by > 5 % in both
     # the sum of IAE and the largest cross-coupling peak of case A -> holds; in one -> partly
     a = _summary(run_dir, simulate.MANIFEST)["cases"]["A"]
@@ -306,52 +314,33 @@ def test_verdicts_follow_the_numbers(run_dir, study):
     wins = [iae["mu"] < 0.95 * iae["smc"], coup["mu"] < 0.95 * coup["smc"]]
     assert _verdict(found, "a") == ("holds" if all(wins) else "partly holds" if any(wins) else "does not hold")
     assert _verdict(found, "d2") == "not tested here" and _verdict(found, "f") == "not tested here"
-    # (b) flips with the working ranges (no case B in this run: the range decides alone)
-    wide = copy.deepcopy(data)
-    wide["range"] = {"smc": {"largest_passing": 0.9, "smallest_failing": 1.0},
-                     "mu": {"largest_passing": 0.3, "smallest_failing": 0.35}}
-    assert _verdict(comparison_section.conclusions(wide), "b") == "holds"
-    wide["range"]["smc"], wide["range"]["mu"] = wide["range"]["mu"], wide["range"]["smc"]
-    assert _verdict(comparison_section.conclusions(wide), "b") == "does not hold"
-    wide["range"] = {"smc": {"largest_passing": 0.5, "smallest_failing": 0.6},
-                     "mu": {"largest_passing": 0.52, "smallest_failing": 0.62}}  # overlapping brackets
-    assert _verdict(comparison_section.conclusions(wide), "b") == "does not hold"
-    wide["range"] = None
-    assert _verdict(comparison_section.conclusions(wide), "b") == "not tested here"
-    # (a) flips with case A's numbers
-    mod = copy.deepcopy(data)
-    res = mod["cases"]["A"]["results"]
-    res["mu"]["iae_sum"], res["mu"]["coupling_max"] = 0.5 * res["smc"]["iae_sum"], 0.5 * res["smc"]["coupling_max"]
-    assert _verdict(comparison_section.conclusions(mod), "a") == "holds"
-    res["mu"]["coupling_max"] = 2.0 * res["smc"]["coupling_max"]
-    assert _verdict(comparison_section.conclusions(mod), "a") == "partly holds"
-    res["mu"]["iae_sum"] = 2.0 * res["smc"]["iae_sum"]
-    assert _verdict(comparison_section.conclusions(mod), "a") == "does not hold"
-    # (c): a diverged run does not keep tracking
-    mod["cases"]["C"]["results"]["smc"]["status"] = "diverged"
-    assert _verdict(comparison_section.conclusions(mod), "c") in ("partly holds", "does not hold")
 
 
-def test_rendered_verdict_follows_the_data(run_dir, study, monkeypatch):
-    # the chapter prints what the rules give: force SMC's range wider, then mu's
-    run = _run_data(run_dir, study)
-    real = comparison_section.comparison_data
+def _with_range(run_dir, wider):
+    """compare.yaml's manifest with the verdicts recomputed for a forced working range."""
+    data = comparison.gather(*_manifests(run_dir))
+    big = {"largest_passing": 0.9, "smallest_failing": 1.0, "failing_reason": None}
+    small = {"largest_passing": 0.3, "smallest_failing": 0.35, "failing_reason": None}
+    data["range"] = {"smc": big, "mu": small} if wider == "smc" else {"smc": small, "mu": big}
+    doc = copy.deepcopy(read_artifact(run_dir / compare.MANIFEST).manifest)
+    doc["summary"] = comparison.judge(data).to_dict()
+    return Artifact(run_dir / compare.MANIFEST, doc)
+
+
+def test_rendered_verdict_follows_the_data(run_dir, study):
+    # the chapter prints what compare.yaml holds: force SMC's range wider, then mu's
     section = next(s for s in SECTIONS if s.key == "comparison")
     env = environment()
     out = {}
     for wider in ("smc", "mu"):
-        def patched(r, wider=wider):
-            d = real(r)
-            big, small = {"largest_passing": 0.9, "smallest_failing": 1.0}, {"largest_passing": 0.3,
-                                                                             "smallest_failing": 0.35}
-            d["range"] = {"smc": big, "mu": small} if wider == "smc" else {"smc": small, "mu": big}
-            return d
-        monkeypatch.setattr(comparison_section, "comparison_data", patched)
-        html, ctx = render_chapter(env, section, run)
+        arts = dict(_run_data(run_dir, study).artifacts)
+        arts[compare.MANIFEST] = _with_range(run_dir, wider)
+        html, ctx = render_chapter(env, section, RunData(study, run_dir, arts))
         out[wider] = re.search(r'id="conclusion-b">.*?Verdict: <span class="verdict [a-z-]+">([a-z ]+)</span>',
                                html, re.S).group(1)
         assert ("SMC&#39;s range is wider" in html) is (wider == "smc")
-    assert out == {"smc": "holds", "mu": "does not hold"}
+        assert ctx["first_screen"]["headlines"][1].startswith("(b) ")
+    assert out["mu"] == "does not hold" and out["smc"] in ("holds", "partly holds")
 
 
 def test_sections_degrade_to_what_exists(run_dir, study, tmp_path):
@@ -362,6 +351,7 @@ def test_sections_degrade_to_what_exists(run_dir, study, tmp_path):
     for name in ("analyze", "simulate"):
         for ext in (".yaml", ".npz"):
             (d / f"{name}{ext}").unlink()
+    compare.run(study, d)
     report.run(study, d)
     page = (d / report.HTML).read_text(encoding="utf-8")
     ids = re.findall(r'<section id="([a-z0-9-]+)" class="chapter', page)

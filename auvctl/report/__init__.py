@@ -39,17 +39,17 @@ from .section import RunData, Section
 __all__ = ["SECTIONS", "PIPELINE", "Section", "RunData", "required_artifacts"]
 
 #: Pipeline stages in order (method.md); the summary box says which are present.
-PIPELINE = ("linearize", "design smc", "design mu", "analyze", "simulate", "campaign")
+PIPELINE = ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "campaign")
 
-#: Report chapters in reading order.
+#: Report chapters in reading order: the pipeline's order (the comparison draws on every chapter before it).
 SECTIONS = (
     linearize_sections.VEHICLE,
     linearize_sections.OPEN_LOOP,
     smc_section.SECTION,
-    comparison_section.SECTION,
     mu_section.SECTION,
     analysis_section.SECTION,
     simulation_section.SECTION,
+    comparison_section.SECTION,
     campaign_section.SECTION,
 )
 
