@@ -24,7 +24,7 @@ The closed loop ``N = F_l(P, K)`` maps ``[w_unc; w]`` to ``[z_unc; z_perf]``:
 full complex block ``Delta_i`` of size ``k1 x k2``, ``N`` of size
 ``sum(k2) x sum(k1)``) is ``[[ny, nu], [ny, ny]]``:
 
-* the uncertainty block ``Delta_A`` (``ny x nu`` = 3 x 8, full complex), closing
+* the uncertainty block ``Delta_A`` (``ny x nu``, e.g. 3 x 8 for the NPS AUV II, full complex), closing
   ``z_unc -> w_unc``; it "sees" the ``nu x ny`` (8 x 3) transfer ``W_unc M_o``
   (robust stability against additive plant uncertainty ``||Delta_A|| <= 1``);
 * the performance block ``Delta_P`` (``ny x ny`` = 3 x 3, full complex), closing

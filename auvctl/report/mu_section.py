@@ -116,8 +116,10 @@ def mu_context(run: RunData) -> dict:
     art = run[mu_stage.MANIFEST]
     s, z = art.summary, art.arrays
     w = s["weights"]
-    bounds = [_bound_row("performance bound", "S_o = (I + G K)^-1, each of the 3 outputs", w["performance_bound"]),
-              _bound_row("control bound", "M_o = K (I + G K)^-1, each of the 8 fins", w["control_bound"])]
+    n_out, n_fin = (int(v) for v in s["blocks"]["structure"][0])  # Delta_A is outputs x fins (see blocks below)
+    bounds = [_bound_row("performance bound", f"S_o = (I + G K)^-1, each of the {n_out} outputs",
+                         w["performance_bound"]),
+              _bound_row("control bound", f"M_o = K (I + G K)^-1, each of the {n_fin} fins", w["control_bound"])]
     grid = np.logspace(np.log10(_BOUND_GRID[0]), np.log10(_BOUND_GRID[1]), _BOUND_GRID[2])
     curves = []
     for label, key in (("S_o bound", "performance_bound"), ("M_o bound", "control_bound")):
@@ -145,7 +147,7 @@ def mu_context(run: RunData) -> dict:
     return {
         "bounds": bounds, "bounds_svg": bounds_svg,
         "integrator_shift": w.get("integrator_shift_1_s"),
-        "blocks": blocks,
+        "blocks": blocks, "n_outputs": n_out, "n_fins": n_fin,
         "iterations": iterations, "best_iteration": s["best_iteration"], "stop_reason": s["stop_reason"],
         "first_peak": first, "best_peak": best["mu_upper_bound_peak"] if best else math.nan,
         "controller_order": s["controller_order"], "full_order": s["full_order"], "reduced": s["reduced"],
