@@ -70,8 +70,14 @@ def main():
 
     Pipeline: linearize -> design smc | design mu -> analyze -> simulate -> report.
     SPEC is a study spec (YAML) or the name of a built-in one; the default is the
-    built-in study of the NPS AUV II at 3 m/s.
+    built-in study of the NPS AUV II at 3 m/s. Numerical libraries run single-threaded
+    (AUVCTL_THREADS=N to change; 0 keeps their defaults).
     """
+    from .threads import pin_threads
+    try:
+        pin_threads()
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from None
 
 
 @main.command(context_settings=CONTEXT)
