@@ -294,14 +294,24 @@ def simulate(spec, out_dir, controllers):
 
 
 def _print_simulation_summary(s):
-    click.echo(f"{'case':<5}{'ctrl':<5}{'status':<10}" + "".join(
-        f"{'IAE ' + ch:>11}{'peak ' + ch:>12}" for ch in ("phi", "theta", "psi")) + f"{'fin sat':>9}")
+    from .simulation.metrics import channel_summary, saturation_rows
+    click.echo(f"{'case':<5}{'ctrl':<5}{'status':<10}" + "".join(f"{'IAE ' + ch:>11}" for ch in ("phi", "theta", "psi"))
+               + f"{'IAE sum':>9}{'lin':>8}{'overshoot':>11}{'lin':>8}{'angle lim':>11}{'rate lim':>10}")
+    sat = {(r.case, r.controller): r for r in saturation_rows(s)}
     for case, per in s["cases"].items():
         for ctrl, m in per.items():
             row = f"{case:<5}{ctrl:<5}{m['status']:<10}"
             for ch in ("phi", "theta", "psi"):
-                row += f"{m['channels'][ch]['iae']:>11.4f}{m['channels'][ch]['peak_error']:>12.4f}"
-            click.echo(row + f"{m['fins']['time_saturated_fraction']:>9.0%}")
+                row += f"{m['channels'][ch]['iae']:>11.4f}"
+            nl = channel_summary(m)
+            li = channel_summary(m["linear"]) if "linear" in m else None
+            row += f"{nl['iae_sum']:>9.4f}" + (f"{li['iae_sum']:>8.4f}" if li else f"{'-':>8}")
+            row += f"{nl['overshoot_max_pct']:>10.1f}%" + (f"{li['overshoot_max_pct']:>7.1f}%" if li else f"{'-':>8}")
+            r = sat[(case, ctrl)]
+            click.echo(row + f"{r.angle_limit_pct:>10.1f}%{r.rate_limit_pct:>9.1f}%")
+    click.echo("(lin: the linear prediction, same controller on the linear model without fin limits; "
+               "overshoot: max over the channels; angle/rate lim: time with any fin within "
+               f"{100 * s['settings'].get('fin_limit_tolerance', 0.01):g} % of its limit)")
     rs = s.get("range_search")
     if rs:
         for ctrl, r in rs["results"].items():

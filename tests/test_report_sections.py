@@ -3,7 +3,7 @@
 Expected values come from the artifacts themselves (their summaries, formatted as the
 chapters print them), from closed forms (the floors of the asymptote bounds, the gain and
 phase ranges of a balanced disk margin, the steady-state error left by a static output
-uncertainty, an overshoot), and from the verdict rules of auvctl.report.comparison_section
+uncertainty), and from the verdict rules of auvctl.report.comparison_section
 (a modified set of numbers must change the verdict). The whole page is also opened in
 headless Chromium with the probe of tests/test_report_browser.py.
 """
@@ -26,7 +26,6 @@ from auvctl.pipeline import run_pipeline
 from auvctl.report import SECTIONS, comparison_section
 from auvctl.report.render import CONTENT_SECURITY_POLICY, environment, render_chapter
 from auvctl.report.section import RunData
-from auvctl.report.simulation_section import overshoot_pct
 from auvctl.spec import builtin_spec_path, load_study
 from auvctl.stages import analyze, design_mu, design_smc, linearize, report, simulate
 
@@ -244,6 +243,19 @@ def test_simulation_chapter(run_dir, chapters):
                 assert f'<td class="n">{m["iae"]:.4g}</td>' in text
                 assert f'<td class="n">{m["peak_error"]:.4g}</td>' in text
             assert f'<td class="n">{r["fins"]["rms_deg"]:.3g}</td>' in text
+            # overshoot, occupancy and the linear prediction are the artifact's numbers
+            for m in r["channels"].values():
+                if math.isfinite(m["overshoot_pct"]) and m["overshoot_pct"] > 1e-9:
+                    assert f'<td class="n">{m["overshoot_pct"]:.3g}</td>' in text
+            assert f'<td class="n">{100 * r["fins"]["angle_limit_fraction"]:.3g}</td>' in text
+            assert f'<td class="n">{100 * r["fins"]["rate_limit_fraction"]:.3g}</td>' in text
+            for pf in r["fins"]["per_fin"]:
+                assert f'<td>{pf["name"]}</td><td class="n">{100 * pf["angle_limit_fraction"]:.3g}</td>' in text
+            nl = r["nonlinearity"]
+            assert f'<td class="n">{nl["iae_sum"]["linear"]:.4g}</td><td class="n">{nl["iae_sum"]["nonlinear"]:.4g}</td>' in text
+            assert f'<td class="n">{nl["peak_fin_rate_deg_s"]["linear"]:.3g}</td>' in text
+        assert f"Case {case}: the fin rates of each controller over time" in text
+        assert f"Case {case}: attitude of each controller on the nonlinear vehicle and its linear prediction" in text
     for ctrl, r in s["range_search"]["results"].items():
         if r["largest_passing_amplitude_rad"] is not None:
             assert f">{r['largest_passing_amplitude_rad']:.4g}</td>" in text
@@ -254,16 +266,8 @@ def test_simulation_chapter(run_dir, chapters):
     floor = abs(0.1 / 1.5 - 0.1)
     assert f"steady-state error of [{floor:.3g}, {floor:.3g}, {floor:.3g}] rad" in text
     assert "IAE [rad s]" in text and "fin rate RMS [deg/s]" in text and "overshoot [%]" in text
-
-
-def test_overshoot_closed_form():
-    # a response that reaches 1.2 after a unit ramp ending at t = 1: 20 % overshoot; none below the reference
-    t = np.linspace(0.0, 3.0, 301)
-    r = np.minimum(t, 1.0)
-    y = np.where(t < 1.0, t, 1.0 + 0.2 * np.sin(np.pi * (t - 1.0) / 2.0) * (t < 3.0))
-    assert overshoot_pct(t, y, r, 1.0, 1.0) == pytest.approx(20.0, rel=1e-3)
-    assert overshoot_pct(t, 0.9 * r, r, 1.0, 1.0) == 0.0
-    assert overshoot_pct(t, -y, -r, 1.0, -1.0) == pytest.approx(20.0, rel=1e-3)  # sign of the command
+    assert f"within {100 * s['settings']['fin_limit_tolerance']:g} % of the rate limit" in text
+    assert "time with a fin at its angle limit [%]" in text and "time with a fin at its rate limit [%]" in text
 
 
 def test_every_mu_number_is_labelled(html, run_dir):

@@ -173,5 +173,5 @@ def test_metrics_closed_forms():
     assert m["psi"]["ise"] == pytest.approx(0.01, rel=1e-9)
     assert m["psi"]["peak_error"] == pytest.approx(0.1)
     f = fin_metrics(res)
-    assert f["time_saturated_fraction"] == pytest.approx(101 / 1001)
+    assert f["angle_limit_fraction"] == pytest.approx(101 / 1001)  # fin 0 at the limit from t = 9 s
     assert f["peak_deg"] == pytest.approx(25.0)

@@ -126,7 +126,7 @@ def _evaluate(res, sc, criteria, settling_band, final_window):
     diverged = res.diverged
     passed = (not diverged and ss <= criteria["steady_state_error_max"]
               and peak <= criteria["peak_error_max"])
-    return (float(passed), float(diverged), iae, peak, ss, m["fins"]["time_saturated_fraction"],
+    return (float(passed), float(diverged), iae, peak, ss, m["fins"]["angle_limit_fraction"],
             m["fins"]["rate_rms_deg_s"])
 
 

@@ -32,7 +32,7 @@ from ..stages import simulate as simulate_stage
 from .analysis_section import controller_label, fval
 from .mu_section import mu_span
 from .section import RunData, Section
-from .simulation_section import final_reference, measurement_floor, overshoots, scenario_params
+from .simulation_section import final_reference, measurement_floor, scenario_params
 
 __all__ = ["SECTION", "comparison_context", "comparison_data", "conclusions", "better", "case_roles", "REL",
            "VERDICTS"]
@@ -86,7 +86,7 @@ def _case_numbers(name, results, params, z) -> dict:
     out = {"amplitude": amp, "floor": None if floor is None else [float(v) for v in floor], "results": {}}
     for c, r in results.items():
         ch = r["channels"]
-        over = overshoots(name, c, z, params["references"]) if z is not None else {}
+        over = {k: fval(m["overshoot_pct"]) for k, m in ch.items()}
         out["results"][c] = {
             "status": r["status"],
             "iae_sum": sum(fval(m["iae"]) for m in ch.values()),
@@ -97,7 +97,7 @@ def _case_numbers(name, results, params, z) -> dict:
             "settling_max": max(fval(m["settling_time"]) for m in ch.values()),
             "overshoot_max": max((v for v in over.values() if math.isfinite(v)), default=math.nan),
             "fin_rate_rms": fval(r["fins"]["rate_rms_deg_s"]), "chatter": fval(r["fins"]["chattering_reversals_per_s"]),
-            "saturated": fval(r["fins"]["time_saturated_fraction"]), "fin_rms": fval(r["fins"]["rms_deg"]),
+            "saturated": fval(r["fins"]["angle_limit_fraction"]), "fin_rms": fval(r["fins"]["rms_deg"]),
         }
     return out
 

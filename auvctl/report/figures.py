@@ -16,7 +16,7 @@ values over frequency), section 3 (closed-loop poles of the sliding mode
 design), section 4 (the bounds of the mu design, mu upper and lower bounds over
 frequency, D scales and their rational fits, closed-loop singular values against
 the bounds) and section 5 (attitude responses against the references, fin
-angles, the working-range probes).
+angles and rates, the working-range probes).
 """
 
 from __future__ import annotations
@@ -758,4 +758,95 @@ def worst_case_responses(channels: Sequence[str], columns: Sequence[Mapping], *,
                     ax.set_xlabel("time [s]")
                     ax.set_xlim(float(t[0]), float(t[-1]))
         fig.suptitle(title, fontsize=9.5)
+        return _to_svg(fig)
+
+
+# --- Actuator usage of the nonlinear runs -----------------------------------------------------------
+
+__all__ += ["fin_rates", "linear_predictions"]
+
+
+def fin_rates(series: Sequence[tuple[str, Sequence, Sequence]], fin_names: Sequence[str], limit_deg_s, *,
+              title: str) -> str:
+    """Fin rates over time, one panel per controller (shared axes), with the rate limit.
+
+    Parameters
+    ----------
+    series : sequence of (label, t, rates_deg_s)
+        Per controller: time [s] (n,) at which each rate is drawn (e.g. the middle
+        of its sample interval) and the fin rates [deg/s] (n, n_fins).
+    fin_names : sequence of str
+    limit_deg_s : float or sequence of float
+        Rate limit(s) of the fins [deg/s]; each distinct value is drawn at +/- limit.
+    title : str
+
+    Returns
+    -------
+    str
+        SVG document.
+    """
+    limits = sorted({float(v) for v in np.atleast_1d(np.asarray(limit_deg_s, float))})
+    n = len(series)
+    with rc_context(_STYLE):
+        fig = _new_figure(6.4, 1.9 * n + 1.1)
+        axes = fig.subplots(n, 1, sharex=True, sharey=True, squeeze=False)[:, 0]
+        for ax, (label, t, rates) in zip(axes, series):
+            rates = np.asarray(rates, float)
+            for j, name in enumerate(fin_names):
+                tj, rj = envelope(t, rates[:, j])
+                ax.plot(tj, rj, color=PALETTE[j % len(PALETTE)],
+                        linestyle=_LINESTYLES[(j // 4 + j // len(PALETTE)) % len(_LINESTYLES)], linewidth=1.0,
+                        label=name)
+            for lim in limits:
+                for sign in (1.0, -1.0):
+                    ax.axhline(sign * lim, color="#777777", linewidth=1.0, linestyle=(0, (5, 3)),
+                               label=f"rate limit ±{lim:g} deg/s" if sign > 0 else None)
+            ax.set_ylabel("fin rate [deg/s]")
+            ax.set_title(f"{title}: {label}")
+        axes[-1].set_xlabel("time [s]")
+        axes[-1].set_xlim(min(float(np.min(t)) for _, t, _ in series), max(float(np.max(t)) for _, t, _ in series))
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=5, frameon=False, fontsize=7.0)
+        return _to_svg(fig)
+
+
+def linear_predictions(channels: Sequence[str], t_ref, ref, series: Sequence[Mapping], *, title: str) -> str:
+    """Attitude of each controller on the nonlinear vehicle beside its linear prediction.
+
+    One panel per channel; per controller one colour, the nonlinear run solid and
+    the linear prediction dotted; the reference dashed black; legend below.
+
+    Parameters
+    ----------
+    channels : sequence of str
+    t_ref, ref : arrays (n,), (n, n_channels)  time [s] and reference [rad]
+    series : sequence of mapping
+        Per controller: ``label``, ``t`` and ``attitude`` (nonlinear run) and
+        ``t_linear`` and ``attitude_linear`` (linear prediction) [s, rad].
+    title : str
+
+    Returns
+    -------
+    str
+        SVG document.
+    """
+    ref = np.asarray(ref, float)
+    with rc_context(_STYLE):
+        fig = _new_figure(6.4, 1.9 * len(channels) + 1.0)
+        axes = fig.subplots(len(channels), 1, sharex=True, squeeze=False)[:, 0]
+        for i, (ax, ch) in enumerate(zip(axes, channels)):
+            ax.plot(t_ref, ref[:, i], color="#000000", linestyle=(0, (4, 2)), linewidth=1.1, label="reference")
+            for k, s in enumerate(series):
+                colour = PALETTE[(1 + k) % len(PALETTE)]
+                t, a = envelope(s["t"], np.asarray(s["attitude"], float)[:, i])
+                ax.plot(t, a, color=colour, linestyle="-", linewidth=1.5, label=f"{s['label']}, nonlinear")
+                t, a = envelope(s["t_linear"], np.asarray(s["attitude_linear"], float)[:, i])
+                ax.plot(t, a, color=colour, linestyle=":", linewidth=1.8, label=f"{s['label']}, linear prediction")
+            ax.set_ylabel(f"{ch} [rad]")
+            if i == 0:
+                ax.set_title(title)
+        axes[-1].set_xlabel("time [s]")
+        axes[-1].set_xlim(float(np.min(t_ref)), float(np.max(t_ref)))
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False, fontsize=7.5)
         return _to_svg(fig)

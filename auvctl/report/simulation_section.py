@@ -2,10 +2,15 @@
 
 Per case: the attitude of every controller against the reference (one panel
 per channel, the controllers on the same axes, as the study plots them), the
-fin angles, the tracking metrics per channel and controller and the fin usage
-(definitions in :mod:`auvctl.simulation.metrics`; the overshoot is computed
-here from the time series, see :func:`overshoot_pct`); then the working-range
-search: each probed amplitude with its verdict and the range found. For a case
+same against the linear prediction (the controller on the linear model without
+fin limits), the tracking metrics per channel and controller, the linear
+prediction beside the nonlinear run (overshoot, IAE, peak error, and the fin
+angle and rate the linear loop needs), the fin angles and rates with their
+limits and the fin usage, over all fins and per fin. Every number is read from
+the artifact (definitions in :mod:`auvctl.simulation.metrics`; the fin rates
+drawn are :func:`auvctl.simulation.metrics.fin_rates` of the stored angles).
+Then the working-range search: each probed amplitude with its verdict and the
+range found. For a case
 with static output uncertainty y_m = (I + Delta_o) y the chapter states the
 steady-state error any controller that zeroes the *measured* error must leave,
 (I + Delta_o)^-1 r - r, so that error is not mistaken for a controller defect.
@@ -17,6 +22,7 @@ import math
 
 import numpy as np
 
+from ..simulation.metrics import fin_rates
 from ..simulation.scenario import CHANNELS
 from ..stages import simulate as simulate_stage
 from . import figures
@@ -24,13 +30,20 @@ from .analysis_section import controller_label, fval
 from .section import RunData, Section
 
 __all__ = ["SECTION", "simulation_context", "final_reference", "measurement_floor", "scenario_params",
-           "command_end", "overshoot_pct", "overshoots", "tiny", "METRIC_COLUMNS"]
+           "tiny", "METRIC_COLUMNS"]
 
 #: (key, heading, unit, format) of the tracking-metric columns
 METRIC_COLUMNS = (("iae", "IAE", "rad s", ".4g"), ("ise", "ISE", "rad² s", ".3g"),
                   ("peak_error", "peak error", "rad", ".4g"), ("steady_state_error", "steady-state error", "rad", ".3g"),
                   ("cross_coupling_peak", "cross-coupling peak", "rad", ".3g"),
                   ("settling_time", "settling time", "s", ".3g"))
+#: (heading, unit) of the linear-prediction columns (values from ``nonlinearity`` and ``linear.fins``)
+LINEAR_COLUMNS = (("overshoot max, linear", "%"), ("overshoot max, nonlinear", "%"),
+                  ("IAE sum, linear", "rad s"), ("IAE sum, nonlinear", "rad s"),
+                  ("peak error, linear", "rad"), ("peak error, nonlinear", "rad"),
+                  ("fin angle needed (linear peak)", "deg"), ("fin rate needed (linear peak)", "deg/s"),
+                  ("linear demand at/over the angle limit", "% of time"),
+                  ("linear demand at/over the rate limit", "% of time"))
 #: numbers below this [rad] print as "< 1e-9" (round-off, not a measured error)
 TINY = 1e-9
 
@@ -58,44 +71,6 @@ def final_reference(refs: dict) -> np.ndarray:
             out[i] = float(r["value"])
         else:
             out[i] = float(r["values"][-1])
-    return out
-
-
-def command_end(ref: dict | None):
-    """(end time [s], signed amplitude [rad]) of a channel's command, or None (no command)."""
-    if not ref:
-        return None
-    if ref["kind"] == "ramp":
-        amp = fval(ref["amplitude"])
-        return fval(ref["start"]) + abs(amp) / abs(fval(ref["rate"])), amp
-    if ref["kind"] == "step":
-        return fval(ref["time"]), fval(ref["value"])
-    return fval(ref["times"][-1]), fval(ref["values"][-1]) - fval(ref["values"][0])
-
-
-def overshoot_pct(t, y, r, end: float, amplitude: float) -> float:
-    """Overshoot [%]: largest excursion of y beyond its final reference after the command ends, / |amplitude|.
-
-    Computed on the true attitude ``y`` against the reference ``r`` (same
-    units); 0 when the response never passes the reference; NaN without a
-    command or when the run ends before the command does.
-    """
-    t, y, r = (np.asarray(a, float) for a in (t, y, r))
-    after = t >= end
-    if amplitude == 0 or not np.any(after):
-        return math.nan
-    excess = np.sign(amplitude) * (y[after] - r[after])
-    return float(max(0.0, np.max(excess)) / abs(amplitude) * 100.0)
-
-
-def overshoots(case: str, controller: str, z, refs: dict) -> dict:
-    """Overshoot [%] per channel of one run from its time series (see :func:`overshoot_pct`)."""
-    key = f"{case}.{controller}."
-    t, x, r = z[key + "t"], np.asarray(z[key + "x"]), np.asarray(z[key + "references"])
-    out = {}
-    for i, ch in enumerate(CHANNELS):
-        cmd = command_end(refs.get(ch))
-        out[ch] = math.nan if cmd is None else overshoot_pct(t, x[:, 3 + i], r[:, i], cmd[0], cmd[1])
     return out
 
 
@@ -136,31 +111,82 @@ def _ref_text(refs: dict) -> str:
     return "; ".join(parts)
 
 
-def _case(name: str, results: dict, params: dict, z, fin_names, limits, dt: float | None) -> dict:
+def _pct(value) -> float:
+    return 100.0 * fval(value)
+
+
+def _linear_rows(ctrls, results) -> list[dict]:
+    """Per controller: the linear prediction beside the nonlinear run (from ``nonlinearity``)."""
+    rows = []
+    for c in ctrls:
+        nl = results[c].get("nonlinearity")
+        if not nl:
+            continue
+        lf = results[c]["linear"]["fins"]
+        rows.append({"controller": controller_label(c),
+                     "status": f"{nl['status']['linear']} / {nl['status']['nonlinear']}",
+                     "cells": [tiny(nl["overshoot_max_pct"]["linear"], ".3g"),
+                               tiny(nl["overshoot_max_pct"]["nonlinear"], ".3g"),
+                               tiny(nl["iae_sum"]["linear"], ".4g"), tiny(nl["iae_sum"]["nonlinear"], ".4g"),
+                               tiny(nl["peak_error_max"]["linear"], ".4g"),
+                               tiny(nl["peak_error_max"]["nonlinear"], ".4g"),
+                               format(fval(nl["peak_fin_deg"]["linear"]), ".3g"),
+                               format(fval(nl["peak_fin_rate_deg_s"]["linear"]), ".3g"),
+                               format(_pct(lf["angle_limit_fraction"]), ".3g"),
+                               format(_pct(lf["rate_limit_fraction"]), ".3g")]})
+    return rows
+
+
+def _case(name: str, results: dict, params: dict, z, fins: list, dt: float | None) -> dict:
     ctrls = list(results)
+    fin_names = [f["name"] for f in fins]
+    angle_limit = max(fval(f["max_angle_deg"]) for f in fins)
     first = f"{name}.{ctrls[0]}."
     t_ref, ref = z[first + "t"], z[first + "references"]
     resp = figures.attitude_responses(CHANNELS, t_ref, ref,
                                       [(controller_label(c), z[f"{name}.{c}.t"], np.asarray(z[f"{name}.{c}.x"])[:, 3:6])
                                        for c in ctrls],
                                       title=f"Case {name}: attitude against the reference")
-    fins = figures.fin_angles([(controller_label(c), z[f"{name}.{c}.t"], np.degrees(z[f"{name}.{c}.fins"]))
-                               for c in ctrls], fin_names, limits, title=f"Case {name}: fin angles")
+    lin = [c for c in ctrls if f"{name}.{c}.linear.x" in z]
+    lin_svg = None
+    if lin:
+        lin_svg = figures.linear_predictions(
+            CHANNELS, t_ref, ref,
+            [{"label": controller_label(c), "t": z[f"{name}.{c}.t"], "attitude": np.asarray(z[f"{name}.{c}.x"])[:, 3:6],
+              "t_linear": z[f"{name}.{c}.linear.t"], "attitude_linear": np.asarray(z[f"{name}.{c}.linear.x"])[:, 3:6]}
+             for c in lin], title=f"Case {name}: nonlinear runs and linear predictions")
+    fins_svg = figures.fin_angles([(controller_label(c), z[f"{name}.{c}.t"], np.degrees(z[f"{name}.{c}.fins"]))
+                                   for c in ctrls], fin_names, angle_limit, title=f"Case {name}: fin angles")
+    rate_series = []
+    for c in ctrls:
+        t = np.asarray(z[f"{name}.{c}.t"], float)
+        if t.size > 1:
+            h = t[1] - t[0]
+            rate_series.append((controller_label(c), t[:-1] + 0.5 * h, np.degrees(fin_rates(z[f"{name}.{c}.fins"], h))))
+    rates_svg = (figures.fin_rates(rate_series, fin_names, [fval(f["max_rate_deg_s"]) for f in fins],
+                                   title=f"Case {name}: fin rates") if rate_series else None)
     rows = []
-    over = {c: overshoots(name, c, z, params["references"]) for c in ctrls}
     for ch in CHANNELS:
         for c in ctrls:
             m = results[c]["channels"][ch]
             rows.append({"channel": ch, "controller": controller_label(c),
                          "cells": [tiny(m[k], spec) for k, _, _, spec in METRIC_COLUMNS]
-                         + [tiny(over[c][ch], ".3g")]})
-    fin_rows, notes = [], []
+                         + [tiny(m["overshoot_pct"], ".3g")]})
+    fin_rows, per_fin, notes = [], [], []
     for c in ctrls:
         f = results[c]["fins"]
         fin_rows.append({"controller": controller_label(c), "status": results[c]["status"],
                          "simulated": fval(results[c]["simulated_time"]), "rms": fval(f["rms_deg"]),
-                         "peak": fval(f["peak_deg"]), "saturated_pct": 100 * fval(f["time_saturated_fraction"]),
-                         "rate_rms": fval(f["rate_rms_deg_s"]), "chatter": fval(f["chattering_reversals_per_s"])})
+                         "peak": fval(f["peak_deg"]), "angle_pct": _pct(f["angle_limit_fraction"]),
+                         "rate_pct": _pct(f["rate_limit_fraction"]), "rate_rms": fval(f["rate_rms_deg_s"]),
+                         "rate_peak": fval(f["peak_rate_deg_s"]), "chatter": fval(f["chattering_reversals_per_s"]),
+                         "chatter_max": fval(f["max_reversals_per_s"])})
+        for k, pf in enumerate(f["per_fin"]):
+            per_fin.append({"controller": controller_label(c), "first": k == 0, "name": pf["name"],
+                            "angle_pct": _pct(pf["angle_limit_fraction"]), "rate_pct": _pct(pf["rate_limit_fraction"]),
+                            "reversals": fval(pf["reversals_per_s"]), "peak": fval(pf["peak_deg"]),
+                            "rms": fval(pf["rms_deg"]), "rate_peak": fval(pf["peak_rate_deg_s"]),
+                            "rate_rms": fval(pf["rms_rate_deg_s"])})
         if results[c]["status"] != "completed":
             notes.append(f"{controller_label(c)} {results[c]['status']} at t = {fval(results[c]['simulated_time']):.3g} s;"
                          f" its metrics cover the simulated part only.")
@@ -181,7 +207,9 @@ def _case(name: str, results: dict, params: dict, z, fin_names, limits, dt: floa
     return {
         "name": name, "description": params.get("description") or "",
         "duration": fval(params.get("duration")), "references": _ref_text(params["references"]),
-        "extras": extras, "response_svg": resp, "fins_svg": fins, "rows": rows, "fin_rows": fin_rows,
+        "extras": extras, "response_svg": resp, "linear_svg": lin_svg, "fins_svg": fins_svg,
+        "rates_svg": rates_svg, "rows": rows, "fin_rows": fin_rows, "per_fin": per_fin,
+        "linear_rows": _linear_rows(ctrls, results),
         "notes": notes, "controllers": [controller_label(c) for c in ctrls],
         "floor": None if floor is None else [f"{v:.3g}" for v in floor],
     }
@@ -213,12 +241,10 @@ def simulation_context(run: RunData) -> dict:
     art = run[simulate_stage.MANIFEST]
     s, z = art.summary, art.arrays
     params = scenario_params(art)
-    fins = run.study.vehicle["fins"]
-    fin_names = [f["name"] for f in fins]
-    limits = max(fval(f["max_angle_deg"]) for f in fins)
+    fins = s["settings"]["fins"]
     dts = [fval(v) for v in (s["settings"].get("sample_times_s") or {}).values()]
     dt = min(dts) if dts else None
-    cases = [_case(name, results, params.get(name, {"references": {}}), z, fin_names, limits, dt)
+    cases = [_case(name, results, params.get(name, {"references": {}}), z, fins, dt)
              for name, results in s["cases"].items() if results]
     st = s["settings"]
     return {
@@ -226,7 +252,11 @@ def simulation_context(run: RunData) -> dict:
         + [{"title": "overshoot", "unit": "%"}],
         "settings": st, "sample_times": st.get("sample_times_s") or {},
         "range": _range(s["range_search"]) if s.get("range_search") else None,
-        "fin_limit": limits, "n_fins": len(fin_names),
+        "fin_limit": max(fval(f["max_angle_deg"]) for f in fins),
+        "fin_rate_limit": max(fval(f["max_rate_deg_s"]) for f in fins), "n_fins": len(fins),
+        "fin_names": [f["name"] for f in fins],
+        "limit_tolerance_pct": 100.0 * fval(st["fin_limit_tolerance"]),
+        "linear_columns": LINEAR_COLUMNS,
         "settling_band": art.provenance["parameters"]["simulate"].get("settling_band"),
         "final_window": art.provenance["parameters"]["simulate"].get("final_window"),
         "tiny": TINY,

@@ -7,7 +7,8 @@ samples the plant is integrated with ``n_sub`` classical RK4 sub-steps.
   follows its command as a first-order servo with time constant ``tau`` and
   a rate limit (``tau = 0``: an ideal rate-limited servo). Within a sub-step the
   fin angle is the *exact* solution of that servo (:func:`fin_angle`), so RK4
-  sees a smooth input and the rate and angle limits hold exactly.
+  sees a smooth input and the rate and angle limits hold exactly. Infinite
+  limits (``max_angle = max_rate = inf``) leave the first-order servo alone.
 - Measurements at each sample: ``y_m = (I + Delta_o) (attitude - trim) + noise``.
 - Controllers (``kind``): 0 = sliding mode law with the current-form discrete
   Kalman estimator (x_filt = x_pred + M (y - C x_pred); u = law(x_filt, x_ref);
@@ -39,6 +40,8 @@ def fin_angle(d0, dc, t, tau, rate):
     """Angle at time t of a rate-limited first-order servo from d0 toward dc.
 
     delta' = clip((dc - delta) / tau, -rate, rate); tau = 0 is the ideal rate limiter.
+    rate = inf (no rate limit) gives the plain first-order lag dc - (dc - d0) exp(-t / tau)
+    (the knee rate * tau is infinite), or for tau = 0 as well an ideal actuator (dc for t > 0).
     """
     e0 = dc - d0
     s = 1.0 if e0 >= 0.0 else -1.0

@@ -5,7 +5,9 @@ extended so the last ramp ends ``settle_time`` seconds before the end. The run
 passes when it (1) does not diverge, (2) ends with a steady-state error (mean
 |e| over the final window) below ``tolerance`` x A in every channel, and (3)
 does not keep the fins saturated: the fraction of the last ``settle_time``
-seconds with a fin at its limit is below ``saturation_limit``. Bisection
+seconds with any fin at its angle limit (the occupancy test of
+:func:`auvctl.simulation.metrics.at_angle_limit`, within 1 % of the limit) is
+below ``saturation_limit``. Bisection
 between ``amplitude_min`` and ``amplitude_max`` assumes that a controller
 that fails at A fails at every larger amplitude (each probe is recorded, so a
 non-monotone result is visible).
@@ -17,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .metrics import tracking_metrics
+from .metrics import at_angle_limit, tracking_metrics
 from .runner import simulate
 
 __all__ = ["RangeResult", "working_range", "evaluate_amplitude"]
@@ -50,7 +52,7 @@ def evaluate_amplitude(model, x_trim, u_trim, controller, scenario, amplitude, s
     if worst > cfg["tolerance"] * amplitude:
         return False, f"final error {worst:.3g} rad > {cfg['tolerance']:g} x amplitude", res
     tail = res.t >= res.t[-1] - cfg["settle_time"]
-    sat = np.mean(np.any(np.abs(res.fins[tail]) >= res.max_angle - 1e-9, axis=1))
+    sat = float(np.mean(np.any(at_angle_limit(res.fins[tail], res.max_angle), axis=1)))
     if sat > cfg["saturation_limit"]:
         return False, f"fins saturated {sat:.0%} of the final {cfg['settle_time']:g} s", res
     return True, "tracks", res

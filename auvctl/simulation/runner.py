@@ -1,4 +1,13 @@
-"""Run one scenario with one controller on the nonlinear (or linear) vehicle."""
+"""Run one scenario with one controller on the nonlinear (or linear) vehicle.
+
+The linear plant (``SimulationSettings.plant = 'linear'``) is the attitude model
+x' = A x + B (delta - delta_trim) on the states :data:`ATTITUDE_STATES` with the
+fins as inputs (:func:`attitude_model` selects it from the full Jacobians); it
+ignores currents and hull perturbations. ``fin_limits = False`` removes the fin
+angle and rate limits (infinite limits: the servo is then the plain first-order
+lag of time constant ``actuator_time_constant``), which with the linear plant
+gives the linear prediction of a loop.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +21,11 @@ from .closed_loop import STATUS, closed_loop
 from .controllers import LtiController, SmcController
 from .scenario import Scenario, noise_samples, reference
 
-__all__ = ["SimulationSettings", "SimulationResult", "simulate", "perturbed_model"]
+__all__ = ["SimulationSettings", "SimulationResult", "simulate", "perturbed_model", "attitude_model",
+           "ATTITUDE_STATES", "linear_prediction"]
+
+#: states of the linear plant, in the simulator's order (indices 3..11 of the 12-state vector)
+ATTITUDE_STATES = ("phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
 
 
 @dataclass(frozen=True)
@@ -26,6 +39,7 @@ class SimulationSettings:
     speed_bound : float  [m/s] |u - u_trim| beyond which a run is declared diverged
     reference_rates : bool  put the commanded angle rates into p, q, r of the SMC reference state
     plant : 'nonlinear' or 'linear'
+    fin_limits : bool  enforce the fins' angle and rate limits (False: infinite limits)
     """
 
     substeps: int = 2
@@ -33,6 +47,12 @@ class SimulationSettings:
     speed_bound: float = 2.0
     reference_rates: bool = False
     plant: str = "nonlinear"
+    fin_limits: bool = True
+
+
+def linear_prediction(settings: SimulationSettings) -> SimulationSettings:
+    """The same settings on the linear plant without fin limits (servo time constant, sub-steps kept)."""
+    return replace(settings, plant="linear", fin_limits=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,7 +64,10 @@ class SimulationResult:
     t : (N+1,) [s]; x : (N+1, 12) state; fins : (N+1, nf) actual angles [rad];
     commands : (N, nf) commanded angles [rad]; measurements : (N, 3) y_m [rad];
     references : (N+1, 3) attitude references [rad] (absolute);
-    controller_state : (N+1, nc); status : 'completed' | 'diverged'; samples : int done.
+    controller_state : (N+1, nc); status : 'completed' | 'diverged'; samples : int done;
+    max_angle, max_rate : (nf,) the vehicle's fin limits [rad, rad/s] (recorded even when
+    the run did not enforce them); fin_names : (nf,) str; fin_limits : whether the run
+    enforced the limits.
     """
 
     controller: str
@@ -60,6 +83,8 @@ class SimulationResult:
     samples: int
     max_angle: np.ndarray
     max_rate: np.ndarray
+    fin_names: tuple = ()
+    fin_limits: bool = True
 
     @property
     def diverged(self) -> bool:
@@ -84,6 +109,24 @@ def perturbed_model(model: VehicleModel, perturbations: dict) -> VehicleModel:
         k = names.index(name)
         C[:, k] = C[:, k] * p.get("scale", 1.0) + np.where(C[:, k] != 0, p.get("offset", 0.0), 0.0)
     return replace(model, hull=model.hull.with_coefficients(C))
+
+
+def attitude_model(A_full, B_full, state_names, input_names, fin_inputs):
+    """(A, B) of the linear plant: rows/columns of :data:`ATTITUDE_STATES` and the fin columns.
+
+    From the full Jacobians of ``linearize`` (names in ``state_names``,
+    ``input_names``); ``fin_inputs`` are the fins' input names in the model's fin
+    order (``model.input_names[:model.n_fins]``). The positions x, y, z are
+    dropped as in method.md 2.
+    """
+    states, inputs = [str(s) for s in state_names], [str(u) for u in input_names]
+    missing = [n for n in ATTITUDE_STATES if n not in states] + [u for u in fin_inputs if u not in inputs]
+    if missing:
+        raise KeyError(f"the linear model lacks {missing}; it has states {states} and inputs {inputs}")
+    si = [states.index(s) for s in ATTITUDE_STATES]
+    ui = [inputs.index(f) for f in fin_inputs]
+    A_full, B_full = np.asarray(A_full, float), np.asarray(B_full, float)
+    return A_full[np.ix_(si, si)], B_full[np.ix_(si, ui)]
 
 
 def simulate(model: VehicleModel, x_trim, u_trim, controller, scenario: Scenario,
@@ -136,13 +179,17 @@ def simulate(model: VehicleModel, x_trim, u_trim, controller, scenario: Scenario
                 c(controller.Dk))
     else:  # pragma: no cover - typed by the callers
         raise TypeError(f"unknown controller type {type(controller).__name__}")
+    if settings.fin_limits:
+        max_angle, max_rate = (np.ascontiguousarray(v, float) for v in (model.fins.max_angle, model.fins.max_rate))
+    else:  # fin_angle and the command clip are exact with infinite limits (first-order lag only)
+        max_angle, max_rate = np.full(n, np.inf), np.full(n, np.inf)
     status, done = closed_loop(
-        P, plant_linear, A_lin, B_lin, x_trim.copy(), fin_trim, tau_g,
-        np.ascontiguousarray(model.fins.max_angle), np.ascontiguousarray(model.fins.max_rate),
+        P, plant_linear, A_lin, B_lin, x_trim.copy(), fin_trim, tau_g, max_angle, max_rate,
         float(settings.actuator_time_constant), dt, int(settings.substeps), controller.kind, *args,
         x_ref, np.ascontiguousarray(r), noise, np.ascontiguousarray(Delta if Delta.shape == (3, 3) else e33),
         current, current_dot, earth, x_trim, float(settings.speed_bound), X, FIN, CMD, YM, XC)
     refs = np.vstack([r, r[-1:]]) + x_trim[3:6]
     return SimulationResult(controller.name, scenario.name, t[:done + 1], X[:done + 1], FIN[:done + 1],
                             CMD[:done], YM[:done], refs[:done + 1], XC[:done + 1], STATUS[int(status)],
-                            int(done), model.fins.max_angle.copy(), model.fins.max_rate.copy())
+                            int(done), model.fins.max_angle.copy(), model.fins.max_rate.copy(),
+                            tuple(model.fins.names), bool(settings.fin_limits))

@@ -4,6 +4,14 @@ Reads ``linearize`` (trim, linear model) and the design artifacts of the
 controllers listed in ``simulate.controllers``; writes ``simulate.yaml``
 (metrics per scenario, controller and channel; the range search) and
 ``simulate.npz`` (time series, keys ``<scenario>.<controller>.<signal>``).
+
+Every case also runs as its linear prediction: the same controller, noise and
+output uncertainty on the linear attitude model of ``linearize`` with no fin
+limits (same servo time constant). Its metrics are stored under
+``cases.<case>.<controller>.linear`` (same keys as the nonlinear run), the
+comparison under ``cases.<case>.<controller>.nonlinearity``
+(:func:`auvctl.simulation.metrics.nonlinearity`), its time series as
+``<case>.<controller>.linear.t|x|fins``.
 """
 
 from __future__ import annotations
@@ -11,13 +19,14 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
 
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, SpecError
 from ..simulation.controllers import LtiController, SmcController
-from ..simulation.metrics import run_metrics
+from ..simulation.metrics import LIMIT_TOLERANCE, nonlinearity, run_metrics
 from ..simulation.range_search import working_range
-from ..simulation.runner import SimulationSettings, simulate
+from ..simulation.runner import SimulationSettings, attitude_model, linear_prediction, simulate
 from ..simulation.scenario import Scenario
 from ..spec import Study
 from ..vehicle.compiled import pack
@@ -85,11 +94,26 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
     x_trim, u_trim = lin.arrays["x_trim"], lin.arrays["u_trim"]
     settings = settings_from_spec(sim)
     scenarios = scenarios_from_spec(sim)
-
+    la = lin.arrays
+    try:
+        linear = attitude_model(la["A_full"], la["B_full"], la["full_states"], la["full_inputs"],
+                                model.input_names[:model.n_fins])
+    except KeyError as exc:
+        raise ArtifactError(f"{lin_path}: cannot build the linear attitude model for the linear "
+                            f"prediction: {exc.args[0]}") from exc
+    lin_settings = linear_prediction(settings)
+    fins = model.fins
     summary = {"settings": {"substeps": settings.substeps,
                             "actuator_time_constant_s": settings.actuator_time_constant,
                             "speed_bound_m_s": settings.speed_bound,
-                            "sample_times_s": {c.name: c.dt for c in ctrls}},
+                            "sample_times_s": {c.name: c.dt for c in ctrls},
+                            "fin_limit_tolerance": LIMIT_TOLERANCE,
+                            "fins": [{"name": str(nm), "max_angle_deg": float(np.degrees(a)),
+                                      "max_rate_deg_s": float(np.degrees(r))}
+                                     for nm, a, r in zip(fins.names, fins.max_angle, fins.max_rate)],
+                            "linear_prediction": {"plant": "linear attitude model of linearize",
+                                                  "fin_limits": False,
+                                                  "actuator_time_constant_s": lin_settings.actuator_time_constant}},
                "cases": {}, "range_search": None}
     arrays = {}
     packed = pack(model)
@@ -101,12 +125,20 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
             wall = time.perf_counter() - t0
             m = run_metrics(res, sc, sim["settling_band"], sim["final_window"])
             m["wall_time_s"] = wall
+            t0 = time.perf_counter()
+            lres = simulate(model, x_trim, u_trim, c, sc, lin_settings, linear=linear, packed=packed)
+            lm = run_metrics(lres, sc, sim["settling_band"], sim["final_window"])
+            lm["wall_time_s"] = time.perf_counter() - t0
+            m["linear"] = lm
+            m["nonlinearity"] = nonlinearity(m, lm)
             summary["cases"][sc.name][c.name] = m
-            say(f"case {sc.name}, {c.name}: {res.status} ({res.t[-1]:.1f} s simulated in {wall:.2f} s)")
+            say(f"case {sc.name}, {c.name}: {res.status} ({res.t[-1]:.1f} s simulated in {wall:.2f} s;"
+                f" linear prediction {lres.status})")
             key = f"{sc.name}.{c.name}."
             arrays.update({key + "t": res.t, key + "x": res.x, key + "fins": res.fins,
                            key + "commands": res.commands, key + "measurements": res.measurements,
-                           key + "references": res.references, key + "controller_state": res.controller_state})
+                           key + "references": res.references, key + "controller_state": res.controller_state,
+                           key + "linear.t": lres.t, key + "linear.x": lres.x, key + "linear.fins": lres.fins})
     rs = sim["range_search"]
     if rs is not None:
         base = next(sc for sc in scenarios if sc.name == rs["scenario"])
