@@ -32,8 +32,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .simulation.scenario import CHANNELS, final_reference, measurement_floor
+
 __all__ = ["EQUAL_BAND", "VERDICTS", "LIMIT_OCCUPANCY_NOTABLE", "Row", "Conclusion", "Comparison", "better",
-           "bracket_resolution", "case_roles", "final_reference", "measurement_floor", "gather", "judge", "compare",
+           "bracket_resolution", "case_roles", "gather", "judge", "compare",
            "fval"]
 
 #: relative difference below which two values count as equal (the study's numbers are compared at 5 %)
@@ -45,7 +47,6 @@ LIMIT_OCCUPANCY_NOTABLE = 0.01
 _TOLERANCE, _SATURATION = 0.1, 0.2
 _FAILED_STOP = ("failed", "unstable", "time limit")
 _LABEL = {"smc": "SMC", "mu": "mu"}
-CHANNELS = ("phi", "theta", "psi")
 
 
 def fval(v) -> float:
@@ -97,40 +98,6 @@ def bracket_resolution(ranges: dict) -> float:
 
 # --- scenario content ------------------------------------------------------------------------
 
-def final_reference(refs: dict) -> np.ndarray:
-    """Final reference value per channel (phi, theta, psi) [rad] of a scenario's references."""
-    out = np.zeros(len(CHANNELS))
-    for i, ch in enumerate(CHANNELS):
-        r = refs.get(ch)
-        if not r:
-            continue
-        if r["kind"] == "ramp":
-            out[i] = fval(r["amplitude"])
-        elif r["kind"] == "step":
-            out[i] = fval(r["value"])
-        else:
-            out[i] = fval(r["values"][-1])
-    return out
-
-
-def measurement_floor(params: dict) -> np.ndarray | None:
-    """|(I + Delta_o)^-1 r - r| per channel [rad]: the steady-state error of any loop that zeroes y_m - r.
-
-    With y_m = (I + Delta_o) y a controller that drives the measured attitude to r leaves the true
-    attitude at (I + Delta_o)^-1 r. None if the scenario has no output uncertainty (or I + Delta_o
-    is singular).
-    """
-    D = np.asarray(params.get("output_uncertainty") or np.zeros((3, 3)), float)
-    if not np.any(D):
-        return None
-    r = final_reference(params["references"])
-    try:
-        y = np.linalg.solve(np.eye(3) + D, r)
-    except np.linalg.LinAlgError:
-        return None
-    return np.abs(y - r)
-
-
 def _nominal(p: dict) -> bool:
     D = np.asarray(p.get("output_uncertainty") or np.zeros((3, 3)), float)
     return (fval(p.get("noise_power", 0.0)) == 0.0 and not np.any(D) and not p.get("perturbations")
@@ -171,6 +138,7 @@ def _run_numbers(r: dict) -> dict:
         "fin_rate_peak": fval(fins.get("peak_rate_deg_s")),
         "fin_peak": fval(fins.get("peak_deg")),
         "chatter": fval(fins.get("chattering_reversals_per_s")),
+        "chatter_max": fval(fins.get("max_reversals_per_s", fins.get("chattering_reversals_per_s"))),
         "angle_limit": fval(fins.get("angle_limit_fraction", fins.get("time_saturated_fraction"))),
         "rate_limit": fval(fins.get("rate_limit_fraction")),
     }
@@ -243,7 +211,7 @@ def gather(smc: dict, mu: dict, analysis: dict | None = None, simulation: dict |
                    "s_corner": 10.0 ** fval(mu_s["weights"]["performance_bound"]["log10_corner_freq"])},
         },
         "robust": None, "input_side": None, "cases": None, "roles": {"A": None, "B": None, "C": None},
-        "range": None, "range_scenario": None,
+        "range": None, "range_scenario": None, "fin_limits": None,
         "criteria": {"tolerance": _TOLERANCE, "saturation_limit": _SATURATION},
     }
     if analysis is not None:
@@ -269,6 +237,10 @@ def gather(smc: dict, mu: dict, analysis: dict | None = None, simulation: dict |
         params = {sc["name"]: sc for sc in simulation["provenance"]["parameters"]["simulate"]["scenarios"]}
         cases = simulation["summary"]["cases"]
         data["cases"] = {n: _case_numbers(r, params[n]) for n, r in cases.items() if r}
+        fins = simulation["summary"].get("settings", {}).get("fins") or []
+        if fins:  # the smallest limits of any fin [deg, deg/s]
+            data["fin_limits"] = {"angle_deg": min(fval(f["max_angle_deg"]) for f in fins),
+                                  "rate_deg_s": min(fval(f["max_rate_deg_s"]) for f in fins)}
         data["roles"] = case_roles({n: params[n] for n in data["cases"]})
         rs = simulation["summary"].get("range_search")
         if rs:
@@ -477,14 +449,23 @@ def _fmt_pair(label, smc, mu, unit, spec=".4g"):
     return f"{label}: SMC {format(fval(smc), spec)} {unit}, mu {format(fval(mu), spec)} {unit}"
 
 
-def _limits_text(case) -> str | None:
-    """'fins at the rate limit SMC 4 %, mu 11 % of the time' when a limit is notably occupied, else None."""
+def _limits_text(case, limits=None) -> str | None:
+    """'a fin at its rate limit SMC 10 %, mu 27 % of the time' when a limit is notably occupied, and what the
+    linear loops would need of the fins when that exceeds the limits; else None."""
     s, m = case["results"]["smc"], case["results"]["mu"]
     parts = []
     for key, what in (("rate_limit", "rate"), ("angle_limit", "angle")):
         a, b = fval(s[key]), fval(m[key])
         if max(a, b) > LIMIT_OCCUPANCY_NOTABLE:
             parts.append(f"a fin at its {what} limit SMC {100 * a:.0f} %, mu {100 * b:.0f} % of the time")
+    lin = case["linear"]
+    if limits and {"smc", "mu"} <= set(lin):
+        need = {c: (lin[c]["fin_peak"], lin[c]["fin_rate_peak"]) for c in ("smc", "mu")}
+        over = [c for c, (a, r) in need.items() if a > limits["angle_deg"] or r > limits["rate_deg_s"]]
+        if over:
+            parts.append("without limits the loops would need " + ", ".join(
+                f"{_label(c)} {need[c][0]:.0f} deg and {need[c][1]:.0f} deg/s" for c in ("smc", "mu"))
+                + f" of fin (limits {limits['angle_deg']:g} deg, {limits['rate_deg_s']:g} deg/s)")
     return "; ".join(parts) or None
 
 
@@ -521,7 +502,7 @@ def _conclusion_a(data, band):
           + f" ({100 * s['coupling_max'] / amp:.2g} % and {100 * m['coupling_max'] / amp:.2g} % of the amplitude): "
           + _who(coup, "decouples better", band),
           _fmt_pair("largest overshoot", s["overshoot_max"], m["overshoot_max"], "%", ".3g")]
-    why = [t for t in (_limits_text(case), _linear_why(case, "iae_sum", band)) if t]
+    why = [t for t in (_limits_text(case, data['fin_limits']), _linear_why(case, "iae_sum", band)) if t]
     ev += why
     if not completed:
         ev.append("a run did not complete: " + ", ".join(f"{_label(c)} {r['status']}"
@@ -584,7 +565,7 @@ def _conclusion_b(data, band):
         ev.append(f"case {name} ({case['amplitude']:g} rad): " + _fmt_pair("sum of IAE", s["iae_sum"], m["iae_sum"],
                                                                            "rad s") + ": " + _who(res, "tracks better",
                                                                                                   band))
-        lim = _limits_text(case)
+        lim = _limits_text(case, data['fin_limits'])
         if lim:
             ev.append(f"case {name}: {lim}")
         parts.append(res == "smc")
@@ -634,7 +615,7 @@ def _conclusion_c(data, band):
     res = better(s["iae_sum"], m["iae_sum"], band=band)
     ev.append(f"case {name}: " + _fmt_pair("sum of IAE", s["iae_sum"], m["iae_sum"], "rad s") + ": "
               + _who(res, "tracks better", band))
-    lim = _limits_text(case)
+    lim = _limits_text(case, data['fin_limits'])
     if lim:
         ev.append(f"case {name}: {lim}")
     ev.append(f"chattering: SMC {s['chatter']:.3g}, mu {m['chatter']:.3g} reversals of the fin command per second")
@@ -730,12 +711,14 @@ def _findings(data, band) -> list[str]:
 def _saturation(data) -> list[dict]:
     rows = []
     for name, case in (data["cases"] or {}).items():
+        lin = case["linear"]
         for c, r in case["results"].items():
             rows.append({"case": name, "controller": c, "status": r["status"],
                          "angle_limit_pct": 100 * r["angle_limit"], "rate_limit_pct": 100 * r["rate_limit"],
-                         "chattering_per_s": r["chatter"], "overshoot_max_pct": r["overshoot_max"],
-                         "linear_overshoot_max_pct": case["linear"][c]["overshoot_max"] if c in case["linear"]
-                         else None})
+                         "chattering_per_s": r["chatter_max"], "overshoot_max_pct": r["overshoot_max"],
+                         "linear_overshoot_max_pct": lin[c]["overshoot_max"] if c in lin else None,
+                         "linear_peak_fin_deg": lin[c]["fin_peak"] if c in lin else None,
+                         "linear_peak_fin_rate_deg_s": lin[c]["fin_rate_peak"] if c in lin else None})
     return rows
 
 

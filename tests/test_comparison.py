@@ -11,7 +11,8 @@ import math
 
 import pytest
 
-from auvctl.comparison import (EQUAL_BAND, better, bracket_resolution, case_roles, judge, measurement_floor)
+from auvctl.comparison import EQUAL_BAND, better, bracket_resolution, case_roles, judge
+from auvctl.simulation.scenario import measurement_floor
 
 
 def test_better_applies_the_band():
@@ -103,7 +104,7 @@ def _data():
             "roles": {"A": "A", "B": "B", "C": "C"},
             "range": {"smc": {"largest_passing": 0.84, "smallest_failing": 0.86, "failing_reason": None},
                       "mu": {"largest_passing": 0.82, "smallest_failing": 0.84, "failing_reason": None}},
-            "range_scenario": "A", "criteria": {"tolerance": 0.1, "saturation_limit": 0.2}}
+            "range_scenario": "A", "fin_limits": None, "criteria": {"tolerance": 0.1, "saturation_limit": 0.2}}
 
 
 def _verdict(comparison, key):

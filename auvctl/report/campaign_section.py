@@ -29,7 +29,7 @@ from ..stages import campaign as campaign_stage
 from . import figures
 from .analysis_section import controller_label, fval
 from .section import RunData, Section
-from .simulation_section import measurement_floor
+from ..simulation.scenario import measurement_floor
 
 __all__ = ["SECTION", "campaign_context", "parameter_meaning", "parameter_unit", "mode_text", "bounds_text", "pct",
            "ci_text", "significance_threshold", "most_influential", "METRICS", "KIND_MEANING"]

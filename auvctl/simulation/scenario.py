@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["CHANNELS", "Scenario", "reference", "noise_samples", "study_manoeuvre", "ANTI_DIAGONAL_05"]
+__all__ = ["CHANNELS", "Scenario", "reference", "noise_samples", "study_manoeuvre", "ANTI_DIAGONAL_05",
+           "final_reference", "measurement_floor"]
 
 CHANNELS = ("phi", "theta", "psi")
 
@@ -112,3 +113,37 @@ def noise_samples(scenario: Scenario, n: int, dt: float, stream: int = 0):
         return np.zeros((n, 3))
     rng = np.random.default_rng([scenario.seed, stream])
     return rng.normal(scale=np.sqrt(scenario.noise_power / dt), size=(n, 3))
+
+
+def final_reference(refs: dict) -> np.ndarray:
+    """Final reference value per channel (phi, theta, psi) [rad] of a scenario's references (spec form)."""
+    out = np.zeros(len(CHANNELS))
+    for i, ch in enumerate(CHANNELS):
+        r = refs.get(ch)
+        if not r:
+            continue
+        if r["kind"] == "ramp":
+            out[i] = float(r["amplitude"])
+        elif r["kind"] == "step":
+            out[i] = float(r["value"])
+        else:
+            out[i] = float(r["values"][-1])
+    return out
+
+
+def measurement_floor(params: dict) -> np.ndarray | None:
+    """|(I + Delta_o)^-1 r - r| per channel [rad]: the steady-state error of any loop that zeroes y_m - r.
+
+    With y_m = (I + Delta_o) y, a controller that drives the measured attitude to r leaves the true
+    attitude at (I + Delta_o)^-1 r. ``params`` is a scenario in spec form (``references``,
+    ``output_uncertainty``). None if the scenario has no output uncertainty (or I + Delta_o is singular).
+    """
+    D = np.asarray(params.get("output_uncertainty") or np.zeros((3, 3)), float)
+    if not np.any(D):
+        return None
+    r = final_reference(params["references"])
+    try:
+        y = np.linalg.solve(np.eye(3) + D, r)
+    except np.linalg.LinAlgError:
+        return None
+    return np.abs(y - r)
