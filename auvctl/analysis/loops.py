@@ -11,6 +11,11 @@
   "An introduction to disk margins", IEEE Control Systems 2020), with the gain
   and phase variations it guarantees: gain in [(2 - a)/(2 + a), (2 + a)/(2 - a)],
   phase +/- 2 atan(a / 2);
+- input-side responses (loop broken at the plant input): input sensitivity
+  S_i = (I + K G)^-1, complementary input sensitivity T_i = K G S_i and S_o G = G S_i,
+  the transfer from a disturbance added to the plant input (the fins) to the plant
+  output (Skogestad & Postlethwaite, Multivariable Feedback Control, 2nd ed. 2005,
+  section 3.2: S_o G = G S_i, K S_o = S_i K);
 - the multivariable (simultaneous, all output channels) balanced disk margin
   alpha = 2 / sup_w mu(S_o - T_o) with a diagonal complex block structure,
   reported from the mu upper bound (a guaranteed lower bound on the margin) and
@@ -27,8 +32,9 @@ import numpy as np
 from .blocks import BlockStructure
 from .mu import mu_frequency_response
 
-__all__ = ["LoopResponses", "loop_responses", "closed_loop_poles", "loop_margins",
-           "disk_margin_from_sensitivity", "multivariable_disk_margin", "LoopMargin"]
+__all__ = ["LoopResponses", "loop_responses", "InputLoopResponses", "input_loop_responses",
+           "closed_loop_poles", "loop_margins", "disk_margin_from_sensitivity", "multivariable_disk_margin",
+           "LoopMargin"]
 
 
 def _response(sys, omega):
@@ -66,6 +72,48 @@ def loop_responses(G, K, omega) -> LoopResponses:
     T = L @ S
     KS = Kw @ S
     return LoopResponses(np.asarray(omega), S, T, KS, L)
+
+
+@dataclass(frozen=True)
+class InputLoopResponses:
+    """Frequency responses of the loop broken at the plant input (arrays (nw, ., .)).
+
+    Attributes
+    ----------
+    omega : ndarray (nw,)  [rad/s]
+    Si : ndarray (nw, nu, nu)  input sensitivity (I + K G)^-1
+    Ti : ndarray (nw, nu, nu)  complementary input sensitivity K G (I + K G)^-1
+    SoG : ndarray (nw, ny, nu)  S_o G = G S_i, plant-input disturbance to plant output
+    Li : ndarray (nw, nu, nu)  input loop transfer K G
+    """
+
+    omega: np.ndarray
+    Si: np.ndarray
+    Ti: np.ndarray
+    SoG: np.ndarray
+    Li: np.ndarray
+
+
+def input_loop_responses(G, K, omega) -> InputLoopResponses:
+    """S_i, T_i and S_o G of the loop u = K e, e = r - y, y = G u over ``omega``.
+
+    Evaluated with the same batched state-space solve as :func:`loop_responses`.
+
+    Examples
+    --------
+    >>> import control, numpy as np
+    >>> G = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    >>> K = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[3.0]])
+    >>> r = input_loop_responses(G, K, [0.0])
+    >>> float(r.Si[0, 0, 0].real), float(r.SoG[0, 0, 0].real)  # 1/(1 + 3), 1/(1 + 3)
+    (0.25, 0.25)
+    """
+    Gw = _response(G, omega)
+    Kw = _response(K, omega)
+    Li = Kw @ Gw
+    eye = np.eye(Li.shape[1])[None]
+    Si = np.linalg.inv(eye + Li)
+    return InputLoopResponses(np.asarray(omega), Si, Li @ Si, Gw @ Si, Li)
 
 
 def closed_loop_poles(G, K):

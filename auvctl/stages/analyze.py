@@ -13,9 +13,12 @@ For each controller on the linear attitude model G (from ``linearize``):
   loop bandwidths; the simulator uses the sampled forms);
 - closed-loop poles; singular values of S_o, T_o, K S_o against the study's bounds;
 - nominal performance sup sigma_max(W_perf S_o), robust stability sup sigma_max(W_unc K S_o)
-  (exact mu for the single full 3x8 uncertainty block), and robust performance mu of
+  (exact mu for the single full ny x nu uncertainty block), and robust performance mu of
   F_l(P, K) for the [uncertainty, performance] block structure, upper AND lower bound;
-- loop-at-a-time classical and disk margins, and the multivariable disk margin.
+- loop-at-a-time classical and disk margins, and the multivariable disk margin;
+- the input side (auvctl.analysis.input_side): S_i and S_o G, the response to a constant
+  1 deg bias on the rudder pair and to a steady 0.5 m/s beam current, and closed-loop poles
+  left on plant poles (cancellations) or slow, visible in those responses.
 """
 
 from __future__ import annotations
@@ -25,18 +28,55 @@ from pathlib import Path
 import control
 import numpy as np
 
+from ..analysis import input_side as inside
 from ..analysis.loops import closed_loop_poles, loop_margins, loop_responses, multivariable_disk_margin
 from ..analysis.mu import mu_frequency_response
 from ..artifacts import make_provenance, read_artifact, write_artifact
+from ..errors import ArtifactError, ModelError
+from ..linearize import reduce
 from ..spec import Study
 from . import design_mu as mu_stage
 from . import design_smc as smc_stage
 from . import linearize as linearize_stage
 
-__all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller"]
+__all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller", "current_input_matrix",
+           "FIN_BIAS_GROUP", "FIN_BIAS_DEG", "CURRENT_NAMES", "CURRENT_M_S"]
 
 KIND = "analysis"
 MANIFEST = "analyze.yaml"
+
+#: The fin bias of the input-side analysis: the rudder pair (vertical tail fins, found by
+#: orientation in the linear model's B, see input_side.fin_group), each fin 1 deg: a
+#: typical fin zero offset (mounting or servo calibration error).
+FIN_BIAS_GROUP = "rudder"
+FIN_BIAS_DEG = 1.0
+#: The steady current: body-frame components and value [m/s]. A beam current (vc) of
+#: 0.5 m/s, the campaign's largest current speed, from the side that excites yaw; switched
+#: on at t = 0 with zero derivative input (as the simulator applies a constant current).
+CURRENT_NAMES = ("uc", "vc", "wc")
+CURRENT_M_S = (0.0, 0.5, 0.0)
+
+
+def current_input_matrix(lin_arrays, path="linearize.npz"):
+    """Columns of the current components of the attitude model, from the stored 12-state Jacobians.
+
+    The linearize artifact stores the full B_full (12 x (n_fins + 12)) but reduces only the fin
+    columns; the current columns are reduced here the same way (``auvctl.linearize.reduce``:
+    the rows of the kept states; exact because no kept state depends on a dropped one, which
+    linearize records as ``dropped_state_coupling``).
+    """
+    z = lin_arrays
+    missing = [k for k in ("A_full", "B_full", "full_states", "full_inputs", "states", "outputs") if k not in z]
+    if missing:
+        raise ArtifactError(f"{path}: expected arrays {', '.join(missing)} for the current input of the analysis")
+    inputs = [str(u) for u in z["full_inputs"]]
+    absent = [c for c in CURRENT_NAMES if c not in inputs]
+    if absent:
+        raise ArtifactError(f"{path}: full_inputs: expected the current components {', '.join(CURRENT_NAMES)}, "
+                            f"got {', '.join(inputs)}")
+    red = reduce(z["A_full"], z["B_full"], [str(s) for s in z["full_states"]], inputs,
+                 [str(s) for s in z["states"]], list(CURRENT_NAMES), [str(s) for s in z["outputs"]])
+    return red.B
 
 
 def smc_equivalent_controller(z) -> control.StateSpace:
@@ -53,6 +93,44 @@ def smc_equivalent_controller(z) -> control.StateSpace:
 def _sv(M):
     s = np.linalg.svd(M, compute_uv=False)
     return s[:, 0], s[:, -1]
+
+
+def _response_summary(r) -> dict | None:
+    if r is None:
+        return None
+    return {"error_at_s": {f"{h:g}": r.at_horizons[i].tolist() for i, h in enumerate(r.horizons)},
+            "final_value_rad": None if r.final_value is None else r.final_value.tolist(),
+            "time_within_0p01_rad_s": r.time_within_band_s,
+            "peak_abs_error_rad": np.max(np.abs(r.y), axis=0).tolist()}
+
+
+def _flag_summary(c) -> dict:
+    return {"pole": c.pole, "multiplicity": c.multiplicity, "open_loop_pole": c.open_loop_pole,
+            "open_loop_source": c.open_loop_source, "distance_1_s": c.distance,
+            "relative_distance": c.relative_distance, "time_constant_s": c.time_constant_s,
+            "near": c.near, "slow": c.slow, "fraction": dict(c.fraction), "amplitude_rad": dict(c.amplitude),
+            "visible_in": list(c.visible_in), "flagged": c.flagged}
+
+
+def _input_side_summary(ins, group) -> dict:
+    s = ins.sensitivity
+    out = {
+        "sigma_max_Si_peak": s.Si_peak, "sigma_max_Si_peak_frequency_rad_s": s.Si_peak_omega,
+        "sigma_max_SoG_peak": s.SoG_peak, "sigma_max_SoG_peak_frequency_rad_s": s.SoG_peak_omega,
+        "low_frequency": {"at_rad_s": float(s.omega[0]), "sigma_Si": s.Si_low.tolist(),
+                          "sigma_SoG": s.SoG_low.tolist()},
+        "dc_sigma_SoG": None if ins.dc_SoG_sigma is None else ins.dc_SoG_sigma.tolist(),
+        "closed_loop_stable": ins.stable,
+        "fin_bias": None, "current": None,
+        "near_cancellations": [_flag_summary(c) for c in ins.near_cancellations],
+        "cancellation_candidates": [_flag_summary(c) for c in ins.candidates],
+        "slow_tail": ins.slow_tail,
+    }
+    if ins.fin_bias is not None:
+        out["fin_bias"] = dict(fins=list(group.fins), magnitude_deg=FIN_BIAS_DEG, **_response_summary(ins.fin_bias))
+        out["current"] = dict(components=list(CURRENT_NAMES), value_m_s=list(CURRENT_M_S),
+                              **_response_summary(ins.current))
+    return out
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=None) -> Path:
@@ -85,6 +163,27 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                "controllers": {}}
     arrays = {"omega": omega, "bound_S": bS, "bound_KS": bM}
     outputs = [str(s) for s in lin.arrays["outputs"]]
+    ny, nu = G.noutputs, G.ninputs
+    try:
+        group = inside.fin_group(lin.arrays["B"], lin.arrays["states"], lin.arrays["inputs"], FIN_BIAS_GROUP)
+    except ModelError as exc:
+        raise ModelError(f"{lin_path.with_suffix('.npz')}: {exc}") from exc
+    bias = group.weights * np.radians(FIN_BIAS_DEG)
+    B_current = current_input_matrix(lin.arrays, lin_path.with_suffix(".npz"))
+    summary["input_side_settings"] = {
+        "fin_bias": {"group": group.name, "fins": list(group.fins), "magnitude_deg": FIN_BIAS_DEG, "rule": group.rule},
+        "current": {"components": list(CURRENT_NAMES), "value_m_s": list(CURRENT_M_S), "frame": "body",
+                    "onset": "step at t = 0, derivative input zero (as the simulator)",
+                    "input_matrix": "rows of the attitude states of linearize's B_full, current columns"},
+        "horizons_s": list(inside.DEFAULT_HORIZONS_S),
+        "attitude_error": "attitude minus reference, the reference held at zero [rad]",
+        "thresholds": dict(inside.THRESHOLDS),
+        "flag_rule": ("a closed-loop pole is flagged when it lies within near_pole_relative_distance of a plant "
+                      "pole (|p_cl - p_ol| / max(|p_cl|, |p_ol|)) or its time constant exceeds "
+                      "slow_time_constant_s, AND its share of the step response (modal amplitude "
+                      "C A^-1 P_c b over the sum over all modes) reaches visible_fraction for the fin bias or "
+                      "the current"),
+    }
     for name, K in controllers.items():
         say(f"analysing {name} (order {K.nstates})")
         poles = closed_loop_poles(G, K)
@@ -110,8 +209,9 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
             "nominal_performance": {"value": nominal_perf, "peak_frequency_rad_s": np_freq,
                                     "definition": "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"},
             "robust_stability": {"value": robust_stab, "peak_frequency_rad_s": rs_freq,
-                                 "definition": "sup sigma_max(W_unc K S_o) = mu for the full 3x8 additive "
-                                               "uncertainty block Delta_A, which sees the 8x3 W_unc K S_o "
+                                 "uncertainty_block": [ny, nu],
+                                 "definition": f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive "
+                                               f"uncertainty block Delta_A, which sees the {nu}x{ny} W_unc K S_o "
                                                "(exact for one full block; < 1: robustly stable)"},
             "robust_performance": None if rp is None else {
                 "mu_upper_bound_peak": rp.peak_upper, "mu_lower_bound_peak": rp.peak_lower,
@@ -128,6 +228,12 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                 "alpha_destabilising_from_mu_lower_bound": mimo["alpha_destabilising"],
                 "mu_upper_bound_peak": mimo["mu_upper_peak"], "mu_lower_bound_peak": mimo["mu_lower_peak"]},
         }
+        ins = inside.input_side(G, K, omega, bias, B_current, np.asarray(CURRENT_M_S, float))
+        summary["controllers"][name]["input_side"] = _input_side_summary(ins, group)
+        arrays.update({f"{name}.sigma_Si": ins.sensitivity.sigma_Si, f"{name}.sigma_SoG": ins.sensitivity.sigma_SoG})
+        if ins.fin_bias is not None:
+            arrays.update({f"{name}.bias_t": ins.fin_bias.t, f"{name}.bias_y": ins.fin_bias.y,
+                           f"{name}.current_t": ins.current.t, f"{name}.current_y": ins.current.y})
         arrays.update({f"{name}.sigma_S": np.column_stack(sS), f"{name}.sigma_T": np.column_stack(sT),
                        f"{name}.sigma_KS": np.column_stack(sKS), f"{name}.poles": poles})
         if rp is not None:
@@ -135,7 +241,11 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                            f"{name}.rp_lower": rp.lower})
     prov = make_provenance(KIND, command, study, {"design_mu_bounds": {
         "performance_bound": study.spec["design_mu"]["performance_bound"],
-        "control_bound": study.spec["design_mu"]["control_bound"]}, "omega": [1e-4, 1e4, 400]}, parents=parents)
+        "control_bound": study.spec["design_mu"]["control_bound"]}, "omega": [1e-4, 1e4, 400],
+        "input_side": {"fin_bias_group": FIN_BIAS_GROUP, "fin_bias_deg": FIN_BIAS_DEG,
+                       "current_m_s": dict(zip(CURRENT_NAMES, CURRENT_M_S)),
+                       "horizons_s": list(inside.DEFAULT_HORIZONS_S), "thresholds": dict(inside.THRESHOLDS)}},
+        parents=parents)
     path = write_artifact(out_dir / MANIFEST, prov, summary, arrays)
     say(f"wrote {path}")
     return path
