@@ -7,6 +7,7 @@ import pytest
 from auvctl.analysis.loops import (
     closed_loop_poles,
     disk_margin_from_sensitivity,
+    input_loop_responses,
     loop_margins,
     loop_responses,
     multivariable_disk_margin,
@@ -61,3 +62,21 @@ def test_multivariable_disk_margin_of_decoupled_loops_is_the_worst_loop():
 def test_disk_margin_helper():
     assert disk_margin_from_sensitivity([0.5], [0.5]) == np.inf
     assert disk_margin_from_sensitivity([1.0 + 0j], [0.0]) == pytest.approx(2.0)
+
+
+def test_input_loop_responses_closed_forms():
+    # G = 1/(s + 1), K = 3: S_i = (s + 1)/(s + 4), T_i = 3/(s + 4), S_o G = 1/(s + 4)
+    G = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    K = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[3.0]])
+    r = input_loop_responses(G, K, W)
+    s = 1j * W
+    assert np.allclose(r.Si[:, 0, 0], (s + 1) / (s + 4), rtol=1e-13)
+    assert np.allclose(r.Ti[:, 0, 0], 3 / (s + 4), rtol=1e-13)
+    assert np.allclose(r.SoG[:, 0, 0], 1 / (s + 4), rtol=1e-13)
+    # a 2 x 5 plant: K G has rank <= 2, so S_i = (I + K G)^-1 keeps 5 - 2 = 3 singular values at 1
+    rng = np.random.default_rng(0)
+    G2 = control.ss(-np.eye(3) + 0.1 * rng.normal(size=(3, 3)), rng.normal(size=(3, 5)), rng.normal(size=(2, 3)),
+                    np.zeros((2, 5)))
+    K2 = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((5, 0)), rng.normal(size=(5, 2)))
+    sv = np.linalg.svd(input_loop_responses(G2, K2, W).Si, compute_uv=False)
+    assert np.sum(np.isclose(sv, 1.0, atol=1e-12), axis=1).min() >= 3

@@ -389,7 +389,7 @@ def _clusters(lam, rel_tol):
     scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
     used = np.zeros(lam.size, bool)
     out = []
-    for i in np.argsort(np.abs(lam), kind="stable"):
+    for i in np.lexsort((np.abs(lam), np.abs(lam.real))):  # slowest (smallest |Re|) first
         if used[i]:
             continue
         c = complex(lam[i].real, abs(lam[i].imag))
