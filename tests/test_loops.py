@@ -73,10 +73,11 @@ def test_input_loop_responses_closed_forms():
     assert np.allclose(r.Si[:, 0, 0], (s + 1) / (s + 4), rtol=1e-13)
     assert np.allclose(r.Ti[:, 0, 0], 3 / (s + 4), rtol=1e-13)
     assert np.allclose(r.SoG[:, 0, 0], 1 / (s + 4), rtol=1e-13)
-    # a 2 x 5 plant: K G has rank <= 2, so S_i = (I + K G)^-1 keeps 5 - 2 = 3 singular values at 1
+    # a 2 x 5 plant: K G (5 x 5) has rank <= 2, so at least 5 - 2 = 3 of its eigenvalues are 0 and
+    # S_i = (I + K G)^-1 has at least 3 eigenvalues equal to 1
     rng = np.random.default_rng(0)
     G2 = control.ss(-np.eye(3) + 0.1 * rng.normal(size=(3, 3)), rng.normal(size=(3, 5)), rng.normal(size=(2, 3)),
                     np.zeros((2, 5)))
     K2 = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((5, 0)), rng.normal(size=(5, 2)))
-    sv = np.linalg.svd(input_loop_responses(G2, K2, W).Si, compute_uv=False)
-    assert np.sum(np.isclose(sv, 1.0, atol=1e-12), axis=1).min() >= 3
+    ev = np.linalg.eigvals(input_loop_responses(G2, K2, W).Si)
+    assert np.sum(np.isclose(ev, 1.0, atol=1e-9), axis=1).min() >= 3
