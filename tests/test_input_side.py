@@ -28,11 +28,15 @@ from auvctl.analysis.input_side import (
     time_within_band,
 )
 from auvctl.analysis.loops import input_loop_responses, loop_responses
+from auvctl.artifacts import read_artifact
 from auvctl.errors import ModelError
 from auvctl.linearize import jacobians, reduce, trim
 from auvctl.pipeline import run_pipeline
+from auvctl.report import analysis_section
+from auvctl.report.render import environment, num, render_chapter
+from auvctl.report.section import RunData
 from auvctl.spec import load_study
-from auvctl.stages import analyze
+from auvctl.stages import analyze, design_smc, linearize
 from auvctl.vehicle.model import STATE_NAMES, build_model
 
 W = np.logspace(-3, 3, 200)
@@ -231,11 +235,17 @@ def test_remus100_four_fins_through_the_same_functions(remus):
     assert not res.slow_tail and all(not c.near for c in res.candidates)
 
 
-def test_analyze_stage_on_remus100_writes_input_side_and_sizes(tmp_path):
+@pytest.fixture(scope="module")
+def remus_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("remus") / "run"
+    run_pipeline(load_study("remus100_study"), out, only=["linearize", "design smc", "analyze"])
+    return out
+
+
+def test_analyze_stage_on_remus100_writes_input_side_and_sizes(remus_run):
     # the stage on REMUS 100 (linearize, design smc, analyze): the RS block is 3 x 4 (3 attitude
     # outputs, 4 fins), the rudder pair is found by orientation, arrays have the plant's sizes
-    out = tmp_path / "run"
-    run_pipeline(load_study("remus100_study"), out, only=["linearize", "design smc", "analyze"])
+    out = remus_run
     doc = yaml.safe_load((out / analyze.MANIFEST).read_text())["summary"]
     smc = doc["controllers"]["smc"]
     assert smc["robust_stability"]["uncertainty_block"] == [3, 4]
@@ -249,3 +259,21 @@ def test_analyze_stage_on_remus100_writes_input_side_and_sizes(tmp_path):
     assert z["smc.bias_y"].shape == (z["smc.bias_t"].size, 3) and z["smc.current_y"].shape[1] == 3
     # the stored error at 3000 s is the last sample of the stored trajectory
     assert side["fin_bias"]["error_at_s"]["3000"] == pytest.approx(z["smc.bias_y"][-1].tolist())
+
+
+def test_analysis_chapter_prints_the_input_side_numbers(remus_run):
+    # the chapter formats what the artifact holds: the RS block size, the S_i / S_o G peaks, the
+    # fin-bias errors at each horizon, one table row per candidate mode, and the stored thresholds
+    arts = {m: read_artifact(remus_run / m) for m in (linearize.MANIFEST, design_smc.MANIFEST, analyze.MANIFEST)}
+    run = RunData(load_study("remus100_study"), remus_run, arts)
+    html, ctx = render_chapter(environment(), analysis_section.SECTION, run)
+    s = arts[analyze.MANIFEST].summary
+    side = s["controllers"]["smc"]["input_side"]
+    assert "mu of the single full 3 x 4 block" in html and "3 x 8" not in html
+    assert f">{side['sigma_max_Si_peak']:.4g} at " in html and f">{side['sigma_max_SoG_peak']:.4g} at " in html
+    for h in ("100", "3000"):
+        assert "[" + ", ".join(num(v, ".3g") for v in side["fin_bias"]["error_at_s"][h]) + "]" in html
+    assert len(ctx["input_side"]["flags"]) == len(side["cancellation_candidates"])
+    th = s["input_side_settings"]["thresholds"]
+    assert f"time constant above {th['slow_time_constant_s']:g} s" in html
+    assert "delta_stern_top, delta_stern_bottom" in html

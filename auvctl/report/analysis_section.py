@@ -5,7 +5,9 @@ controller: closed-loop poles, the singular values of S_o, T_o and K S_o
 against the study's bounds, nominal performance, robust stability and robust
 performance (mu upper and lower bound), loop-at-a-time classical and disk
 margins, and the multivariable disk margin from the mu upper bound
-(guaranteed) and the mu lower bound (destabilising). Disk margins follow
+(guaranteed) and the mu lower bound (destabilising); the input side (S_i, S_o G, the
+responses to a constant fin bias and a steady current, and the closed-loop poles left on
+plant poles or slow, with the thresholds of auvctl.analysis.input_side). Disk margins follow
 Seiler, Packard & Gahinet, "An introduction to disk margins", IEEE Control
 Systems 40(5), 2020: a balanced disk margin alpha guarantees simultaneous gain
 variations in [(2 - alpha)/(2 + alpha), (2 + alpha)/(2 - alpha)] or phase
@@ -25,7 +27,7 @@ from markupsafe import Markup
 
 from . import figures
 from .mu_section import mu_span
-from .section import RunData, Section, poles_text, sorted_poles
+from .section import RunData, Section, as_complex, pole_text, poles_text, sorted_poles
 
 __all__ = ["SECTION", "analysis_context", "CONTROLLER_LABEL", "controller_label", "disk_ranges", "fval",
            "edge_note"]
@@ -159,6 +161,133 @@ def _controller(name: str, c: dict, z, omega, bS, bKS) -> dict:
     }
 
 
+#: how the disturbances of the input-side analysis are named in the text
+_DISTURBANCE = {"fin_bias": "fin bias", "current": "current"}
+
+
+def _response_row(label: str, r: dict | None, horizons) -> dict | None:
+    if r is None:
+        return None
+    return {"label": label, "at": [[fval(x) for x in r["error_at_s"][f"{h:g}"]] for h in horizons],
+            "final": None if r["final_value_rad"] is None else [fval(x) for x in r["final_value_rad"]],
+            "peak": [fval(x) for x in r["peak_abs_error_rad"]], "within": fval(r["time_within_0p01_rad_s"])}
+
+
+def _flag_row(f: dict) -> dict:
+    return {"pole": pole_text(as_complex(f["pole"])), "multiplicity": f["multiplicity"],
+            "open_loop": pole_text(as_complex(f["open_loop_pole"])), "source": f["open_loop_source"],
+            "distance": fval(f["distance_1_s"]), "relative": fval(f["relative_distance"]),
+            "tau": fval(f["time_constant_s"]), "near": f["near"], "slow": f["slow"],
+            "fraction_bias": fval(f["fraction"].get("fin_bias")), "fraction_current": fval(f["fraction"].get("current")),
+            "flagged": f["flagged"]}
+
+
+def _input_side_findings(label: str, side: dict, settings: dict, outputs, horizons) -> list[str]:
+    """What the input-side numbers say, one sentence each (the rules are the library's, stored in the artifact)."""
+    out = []
+    fb = side.get("fin_bias")
+    fins = ", ".join(settings["fin_bias"]["fins"])
+    if fb is None:
+        return [f"{label}: the closed loop is unstable; no disturbance responses."]
+    at = {h: fb["error_at_s"][f"{h:g}"] for h in horizons}
+    worst = int(np.argmax(np.abs(np.asarray(at[horizons[-1]], float))))
+    ch = outputs[worst] if worst < len(outputs) else f"output {worst}"
+    times = " and ".join(f"{fval(at[h][worst]):.3g} rad at {h:g} s" for h in horizons)
+    text = (f"A constant {settings['fin_bias']['magnitude_deg']:g} deg bias on the {settings['fin_bias']['group']} "
+            f"fins ({fins}) leaves a {ch} error of {times}")
+    final = fb["final_value_rad"]
+    if final is not None:
+        text += f"; its final value (DC gain) is {fval(final[worst]):.3g} rad"
+    within, band = fval(fb["time_within_0p01_rad_s"]), fval(settings["thresholds"]["settle_band_rad"])
+    if within == 0.0:
+        text += f", and the error never leaves the {band:g} rad band."
+    elif math.isfinite(within):
+        text += f", and the error stays within {band:g} rad after {within:.3g} s."
+    else:
+        text += (f"; the error does not stay within {band:g} rad (not within {horizons[-1]:g} s, "
+                 f"or its final value lies outside).")
+    out.append(text)
+    slow = [f for f in side["near_cancellations"] if f["slow"]]
+    if slow:
+        f = max(slow, key=lambda f: fval(f["time_constant_s"]))
+        share = max(fval(v) for v in f["fraction"].values())
+        out.append(f"Slow tail: the closed-loop pole at {pole_text(as_complex(f['pole']))} 1/s (time constant "
+                   f"{fval(f['time_constant_s']):.4g} s, nearest plant pole {pole_text(as_complex(f['open_loop_pole']))}) "
+                   f"carries {100 * share:.3g} % of the step response to the "
+                   f"{' and the '.join(_DISTURBANCE.get(v, v) for v in f['visible_in'])}; "
+                   f"the output-side results (S_o, T_o, K S_o, the margins) do not show it, nor does a "
+                   f"simulation much shorter than its time constant.")
+    near = [f for f in side["near_cancellations"] if f["near"] and not f["slow"]]
+    if near:
+        out.append(f"{len(near)} closed-loop pole(s) stay on plant poles (cancelled by the controller) and are "
+                   f"visible in the disturbance responses: "
+                   f"{', '.join(pole_text(as_complex(f['pole'])) for f in near)} 1/s.")
+    if not side["near_cancellations"]:
+        out.append("No closed-loop pole is both near a plant pole or slow and visible in the disturbance responses.")
+    return out
+
+
+def input_side_context(s: dict, z) -> dict | None:
+    """The input-side part of the chapter (None for an artifact written before it existed)."""
+    settings = s.get("input_side_settings")
+    ctrls = [(name, c) for name, c in s["controllers"].items() if "input_side" in c]
+    if settings is None or not ctrls:
+        return None
+    horizons = [float(h) for h in settings["horizons_s"]]
+    outputs = list(settings["outputs"])
+    omega = np.asarray(z["omega"], float)
+    rows, responses, flags, findings = [], [], [], []
+    for name, c in ctrls:
+        side, label = c["input_side"], controller_label(name, analysis=True)
+        grid = (float(omega[0]), float(omega[-1]))
+        rows.append({"label": label, "si": fval(side["sigma_max_Si_peak"]),
+                     "si_at": fval(side["sigma_max_Si_peak_frequency_rad_s"]),
+                     "sog": fval(side["sigma_max_SoG_peak"]), "sog_at": fval(side["sigma_max_SoG_peak_frequency_rad_s"]),
+                     "sog_dc": None if side["dc_sigma_SoG"] is None else fval(side["dc_sigma_SoG"][0]),
+                     "note": " ".join(dict.fromkeys(
+                         edge_note(fval(side[k]), grid).strip() for k in
+                         ("sigma_max_Si_peak_frequency_rad_s", "sigma_max_SoG_peak_frequency_rad_s")))})
+        for key, what in (("fin_bias", "fin bias"), ("current", "current")):
+            r = _response_row(f"{label}, {what}", side.get(key), horizons)
+            if r is not None:
+                responses.append(r)
+        flags += [dict(_flag_row(f), label=label) for f in side["cancellation_candidates"]]
+        findings.append({"label": label, "text": _input_side_findings(label, side, settings, outputs, horizons)})
+    si_svg = figures.input_sensitivities(omega, [(controller_label(n, analysis=True),
+                                                  {"Si": z[f"{n}.sigma_Si"], "SoG": z[f"{n}.sigma_SoG"]})
+                                                 for n, _ in ctrls])
+    band = fval(settings["thresholds"]["settle_band_rad"])
+    fb = settings["fin_bias"]
+    bias_series = [(controller_label(n, analysis=True), z[f"{n}.bias_t"], z[f"{n}.bias_y"])
+                   for n, _ in ctrls if f"{n}.bias_t" in z]
+    cur_series = [(controller_label(n, analysis=True), z[f"{n}.current_t"], z[f"{n}.current_y"])
+                  for n, _ in ctrls if f"{n}.current_t" in z]
+    cur = settings["current"]
+    cur_text = ", ".join(f"{k} = {fval(v):g}" for k, v in zip(cur["components"], cur["value_m_s"]))
+    bias_svg = figures.disturbance_responses(
+        outputs, bias_series, band=band,
+        title=f"Attitude error after a constant {fb['magnitude_deg']:g} deg bias on the {fb['group']} fins") \
+        if bias_series else None
+    cur_svg = figures.disturbance_responses(
+        outputs, cur_series, band=band, title=f"Attitude error after a steady current ({cur_text} m/s, body frame)") \
+        if cur_series else None
+    return {"settings": settings, "horizons": horizons, "rows": rows, "responses": responses, "flags": flags,
+            "findings": findings, "si_svg": si_svg, "bias_svg": bias_svg, "current_svg": cur_svg,
+            "current_text": cur_text, "thresholds": {k: fval(v) for k, v in settings["thresholds"].items()}}
+
+
+def _rs_block(s: dict, run: RunData) -> str:
+    """'3 x 8': the uncertainty block's size as the artifact records it (or from the linear model's sizes)."""
+    for c in s["controllers"].values():
+        block = c["robust_stability"].get("uncertainty_block")
+        if block:
+            return f"{block[0]} x {block[1]}"
+    if linearize_stage.MANIFEST in run.artifacts:
+        B, C = run[linearize_stage.MANIFEST].arrays["B"], run[linearize_stage.MANIFEST].arrays["C"]
+        return f"{C.shape[0]} x {B.shape[1]}"
+    return "ny x nu"
+
+
 def smc_equivalent_text(run: RunData) -> list[str]:
     """How the SMC small-signal equivalent is built, with the design's rho and delta when available."""
     out = ["The sliding mode law is nonlinear, so the linear tools of this chapter need a linear stand-in. "
@@ -198,7 +327,7 @@ def analysis_context(run: RunData) -> dict:
         if rp_curves else None
     grid = s["frequency_grid_rad_s"]
     return {
-        "controllers": ctrls,
+        "controllers": ctrls, "rs_block": _rs_block(s, run), "input_side": input_side_context(s, z),
         "smc_text": smc_equivalent_text(run) if any(c["name"] == "smc" for c in ctrls) else [],
         "pole_svg": pole_svg, "sv_svg": sv_svg, "rp_svg": rp_svg,
         "grid": grid, "slowest_count": _SLOWEST,

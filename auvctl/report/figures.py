@@ -464,6 +464,100 @@ def loop_gains(omega, series: Sequence[tuple[str, Mapping]], bound_S, bound_KS) 
         return _to_svg(fig)
 
 
+# --- input side: plant-input disturbances (auvctl.analysis.input_side) -----------------------
+
+__all__ += ["input_sensitivities", "disturbance_responses"]
+
+
+def input_sensitivities(omega, series: Sequence[tuple[str, Mapping]]) -> str:
+    """Largest and smallest singular values of S_i = (I + K G)^-1 and of S_o G, per controller (dB).
+
+    Parameters
+    ----------
+    omega : array (n_freq,)
+        Frequencies [rad/s].
+    series : sequence of (label, mapping)
+        Per controller, ``Si`` (n_freq, n_inputs) and ``SoG`` (n_freq, k): all singular
+        values, descending (absolute, not dB); the largest and the smallest are drawn.
+
+    Returns
+    -------
+    str
+        SVG document.
+    """
+    omega = np.asarray(omega, float)
+    panels = (("Si", "input sensitivity $S_i = (I + K G)^{-1}$", "gain [dB]\n(20 log10 rad/rad)"),
+              ("SoG", "fin disturbance to attitude $S_o G$", "gain [dB]\n(20 log10 rad/rad)"))
+    with rc_context(_STYLE):
+        fig = _new_figure(6.4, 5.4)
+        axes = fig.subplots(2, 1, sharex=True)
+        for ax, (key, name, ylabel) in zip(axes, panels):
+            for k, (label, sv) in enumerate(series):
+                colour = PALETTE[(1 + k) % len(PALETTE)]
+                s = np.asarray(sv[key], float)
+                ax.semilogx(omega, _db(s[:, 0]), color=colour, linestyle=_LINESTYLES[k % 2], linewidth=1.6,
+                            label=f"{label}: largest singular value")
+                ax.semilogx(omega, _db(s[:, -1]), color=colour, linestyle=_LINESTYLES[2 + k % 2],
+                            linewidth=0.9, label=f"{label}: smallest singular value")
+            ax.axhline(0.0, color="#555555", linewidth=0.6)
+            ax.set_title(name)
+            ax.set_ylabel(ylabel)
+            ax.legend(loc="best", frameon=True, framealpha=0.9, fontsize=7.0)
+        axes[-1].set_xlim(omega[0], omega[-1])
+        axes[-1].set_xlabel(r"frequency $\omega$ [rad/s]")
+        return _to_svg(fig)
+
+
+def disturbance_responses(channels: Sequence[str], series: Sequence[tuple[str, Sequence, Sequence]], *,
+                          title: str, band: float | None = None, ylabel_unit: str = "rad") -> str:
+    """Attitude error after a constant disturbance, one panel per channel, on a logarithmic time axis.
+
+    Parameters
+    ----------
+    channels : sequence of str
+        Channel names (phi, theta, psi), one panel each.
+    series : sequence of (label, t, y)
+        Per controller: time [s] (n,), starting at 0 (the t = 0 sample is not drawn on the log
+        axis), and attitude error (n, n_channels) [rad].
+    title : str
+    band : float, optional
+        A settling band +/- band [rad] drawn as dotted lines.
+
+    Returns
+    -------
+    str
+        SVG document.
+    """
+    with rc_context(_STYLE):
+        fig = _new_figure(6.4, 1.9 * len(channels) + 0.6)
+        axes = fig.subplots(len(channels), 1, sharex=True, squeeze=False)[:, 0]
+        t_lo, t_hi = np.inf, 0.0
+        for i, (ax, ch) in enumerate(zip(axes, channels)):
+            for k, (label, t, y) in enumerate(series):
+                t = np.asarray(t, float)
+                y = np.asarray(y, float)[:, i]
+                keep = t > 0
+                t_lo, t_hi = min(t_lo, float(t[keep][0])), max(t_hi, float(t[keep][-1]))
+                marker, filled = _MARKERS[(1 + k) % len(_MARKERS)]
+                ax.semilogx(t[keep], y[keep], color=PALETTE[(1 + k) % len(PALETTE)],
+                            linestyle=_LINESTYLES[(2 * k) % len(_LINESTYLES)] if k else "-", linewidth=1.5,
+                            marker=marker, markevery=0.1, markersize=4,
+                            markerfacecolor=PALETTE[(1 + k) % len(PALETTE)] if filled else "none", label=label)
+            if band is not None:
+                for sgn in (1.0, -1.0):
+                    ax.axhline(sgn * band, color="#555555", linestyle=":", linewidth=0.9,
+                               label=f"$\\pm${band:g} {ylabel_unit}" if sgn > 0 else None)
+            ax.axhline(0.0, color="#555555", linewidth=0.5)
+            ax.set_ylabel(f"{ch} error [{ylabel_unit}]")
+            if i == 0:
+                ax.set_title(title)
+                ax.legend(loc="best", frameon=True, framealpha=0.9, fontsize=7.0)
+        axes[-1].set_xlabel("time [s] (logarithmic)")
+        if t_hi > t_lo:
+            axes[-1].set_xlim(t_lo, t_hi)
+        return _to_svg(fig)
+
+
 def attitude_responses(channels: Sequence[str], t_ref, ref, series: Sequence[tuple[str, Sequence, Sequence]], *,
                        title: str) -> str:
     """Attitude against its reference, one panel per channel, every controller on the same axes.

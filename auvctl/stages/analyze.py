@@ -176,6 +176,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                     "onset": "step at t = 0, derivative input zero (as the simulator)",
                     "input_matrix": "rows of the attitude states of linearize's B_full, current columns"},
         "horizons_s": list(inside.DEFAULT_HORIZONS_S),
+        "outputs": outputs,
         "attitude_error": "attitude minus reference, the reference held at zero [rad]",
         "thresholds": dict(inside.THRESHOLDS),
         "flag_rule": ("a closed-loop pole is flagged when it lies within near_pole_relative_distance of a plant "
