@@ -178,7 +178,8 @@ def _flag_row(f: dict) -> dict:
             "open_loop": pole_text(as_complex(f["open_loop_pole"])), "source": f["open_loop_source"],
             "distance": fval(f["distance_1_s"]), "relative": fval(f["relative_distance"]),
             "tau": fval(f["time_constant_s"]), "near": f["near"], "slow": f["slow"],
-            "fraction_bias": fval(f["fraction"].get("fin_bias")), "fraction_current": fval(f["fraction"].get("current")),
+            "fraction_bias": fval(f["fraction"].get("fin_bias")),
+            "fraction_current": fval(f["fraction"].get("current")),
             "flagged": f["flagged"]}
 
 
@@ -212,7 +213,8 @@ def _input_side_findings(label: str, side: dict, settings: dict, outputs, horizo
         f = max(slow, key=lambda f: fval(f["time_constant_s"]))
         share = max(fval(v) for v in f["fraction"].values())
         out.append(f"Slow tail: the closed-loop pole at {pole_text(as_complex(f['pole']))} 1/s (time constant "
-                   f"{fval(f['time_constant_s']):.4g} s, nearest plant pole {pole_text(as_complex(f['open_loop_pole']))}) "
+                   f"{fval(f['time_constant_s']):.4g} s, nearest plant pole "
+                   f"{pole_text(as_complex(f['open_loop_pole']))}) "
                    f"carries {100 * share:.3g} % of the step response to the "
                    f"{' and the '.join(_DISTURBANCE.get(v, v) for v in f['visible_in'])}; "
                    f"the output-side results (S_o, T_o, K S_o, the margins) do not show it, nor does a "
@@ -242,7 +244,8 @@ def input_side_context(s: dict, z) -> dict | None:
         grid = (float(omega[0]), float(omega[-1]))
         rows.append({"label": label, "si": fval(side["sigma_max_Si_peak"]),
                      "si_at": fval(side["sigma_max_Si_peak_frequency_rad_s"]),
-                     "sog": fval(side["sigma_max_SoG_peak"]), "sog_at": fval(side["sigma_max_SoG_peak_frequency_rad_s"]),
+                     "sog": fval(side["sigma_max_SoG_peak"]),
+                     "sog_at": fval(side["sigma_max_SoG_peak_frequency_rad_s"]),
                      "sog_dc": None if side["dc_sigma_SoG"] is None else fval(side["dc_sigma_SoG"][0]),
                      "note": " ".join(dict.fromkeys(
                          edge_note(fval(side[k]), grid).strip() for k in
