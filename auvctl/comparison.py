@@ -164,6 +164,11 @@ def _smc_knobs(cfg: dict) -> list:
             ["estimator V_diagonal", len(est.get("V_diagonal") or [])]]
 
 
+def _never_is_inf(v) -> float:
+    x = fval(v)
+    return math.inf if math.isnan(x) else x
+
+
 def _input_side(a: dict) -> dict | None:
     side = a.get("input_side")
     if not side:
@@ -176,7 +181,8 @@ def _input_side(a: dict) -> dict | None:
     return {"bias_fins": bias.get("fins"), "bias_deg": fval(bias.get("magnitude_deg")),
             "horizon_s": fval(last), "bias_error_max": max((abs(v) for v in err), default=math.nan),
             "bias_error": err,
-            "bias_time_within": fval(max(within) if isinstance(within, list) else within),
+            # NaN in the artifact means "never within the band over the horizon": infinitely late
+            "bias_time_within": _never_is_inf(max(within) if isinstance(within, list) else within),
             "slow_tail": bool(side.get("slow_tail")),
             "cancellations": len(side.get("near_cancellations") or [])}
 
@@ -398,7 +404,7 @@ def _rows(data: dict, band: float) -> list[Row]:
         rows += [_row(g, f"largest attitude error {s['horizon_s']:g} s after a constant {s['bias_deg']:g} deg "
                          f"fin bias ({', '.join(s['bias_fins'] or [])})", "rad", s["bias_error_max"],
                       m["bias_error_max"], band),
-                 _row(g, "time until every attitude error stays within 0.01 rad (n/a: never within the horizon)",
+                 _row(g, "time until every attitude error stays within 0.01 rad (inf: never within the horizon)",
                       "s", s["bias_time_within"], m["bias_time_within"], band),
                  _row(g, "slow closed-loop tail visible from the fins (flagged)", "", "yes" if s["slow_tail"] else "no",
                       "yes" if m["slow_tail"] else "no", band, judge=False)]
