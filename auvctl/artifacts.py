@@ -1,22 +1,35 @@
-"""Artifacts: atomic writes, hashes, provenance, refusal of stale inputs.
+"""Artifacts: atomic writes, hashes, provenance, refusal of edited or stale inputs.
 
 An artifact is a YAML manifest (structured results, readable by any YAML
-reader) plus, optionally, an NPZ file of arrays next to it (readable with
-``numpy.load``; it repeats the provenance as JSON under ``_provenance``). The
-manifest records:
+reader) plus, optionally, data files next to it: an NPZ file of arrays (readable
+with ``numpy.load``; it repeats the provenance as JSON under ``_provenance``),
+other files the stage writes with it (the report's HTML page) and files it keeps
+(the campaign's chunks). The manifest records:
 
 - ``provenance``: artifact kind and schema version, the command, the spec path
   and the sha256 of its canonical content, the parameters, every parent
-  artifact with the sha256 of its manifest, auvctl version and git commit,
-  library versions, creation time;
-- ``files``: the sha256 of each data file;
-- ``summary``: the stage's results.
+  artifact with the sha256 of its manifest file, auvctl version and git commit,
+  library versions, creation time, and (``provenance.pipeline``) the stage's
+  inputs record (see :mod:`auvctl.pipeline`);
+- ``files``: the sha256 of each data file, by its path relative to the manifest;
+- ``summary``: the stage's results;
+- ``manifest_sha256``: the manifest's self-hash, the sha256 of the canonical JSON
+  (:func:`canonical_hash`) of everything above, i.e. of the manifest as read back
+  with ``yaml.safe_load`` without this key. A manifest whose content was edited
+  (a number in its summary, a hash in its provenance) no longer matches it.
 
-Writes are atomic (temporary file in the same folder, fsync, ``os.replace``);
-data files are written before the manifest, so an interrupted stage leaves no
-manifest that points at missing or half-written data. Reading checks the data
-files and, recursively, the parents: an edited or stale artifact is refused
-with a message that says which file changed.
+So every byte a result depends on is covered: the manifest by its self-hash,
+each data file by its sha256 in the manifest, each parent by the sha256 of its
+manifest file in the child. :func:`read_artifact` verifies all three, recursively
+through the parents, and refuses the first mismatch with an
+:class:`~auvctl.errors.IntegrityError` naming the file. A manifest without a
+self-hash (written by an older auvctl) is refused too: rerun the stage.
+
+Writes go through :func:`auvctl.atomic.write_files`: every file is staged as a
+fsynced temporary, then the data files and last the manifest are renamed into
+place, so an OS error (disk full, read-only folder) leaves the previous
+artifact as it was and no temporary behind, and a kill can at worst leave new
+data next to an old manifest, which its hashes then refuse.
 """
 
 from __future__ import annotations
@@ -29,7 +42,6 @@ import json
 import os
 import platform
 import subprocess
-import tempfile
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -38,10 +50,12 @@ import numpy as np
 import yaml
 
 from . import __version__
-from .errors import ArtifactError, StaleArtifactError
+from .atomic import atomic_write_bytes, write_files
+from .errors import ArtifactError, IntegrityError
 
 __all__ = [
     "SCHEMA_VERSION",
+    "MANIFEST_HASH_KEY",
     "PIPELINE_RECORD",
     "atomic_write_bytes",
     "file_sha256",
@@ -51,6 +65,8 @@ __all__ = [
     "write_artifact",
     "read_artifact",
     "load_manifest",
+    "manifest_hash",
+    "verify_manifest",
     "Artifact",
     "provenance_chain",
     "to_plain",
@@ -58,35 +74,12 @@ __all__ = [
 
 SCHEMA_VERSION = 1
 
+#: top-level manifest key of the manifest's self-hash
+MANIFEST_HASH_KEY = "manifest_sha256"
+
 #: Set by the pipeline while a stage runs: the stage's inputs record (spec-section,
 #: vehicle and parent hashes), stored in the provenance for up-to-date checks.
 PIPELINE_RECORD: contextvars.ContextVar = contextvars.ContextVar("auvctl_pipeline_record", default=None)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temp file + fsync + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; artifacts are ordinary files
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def file_sha256(path: Path) -> str:
@@ -191,29 +184,62 @@ def _manifest_kind(path) -> str | None:
         return None
 
 
-def write_artifact(manifest_path, provenance: dict, summary: dict, arrays: dict | None = None) -> Path:
-    """Write NPZ data (if any) then the YAML manifest, both atomically."""
+def manifest_hash(doc: dict) -> str:
+    """The self-hash of a manifest: sha256 of the canonical JSON of ``doc`` without its own hash key."""
+    return canonical_hash({k: v for k, v in doc.items() if k != MANIFEST_HASH_KEY})
+
+
+def _manifest_bytes(doc: dict) -> bytes:
+    """The manifest's YAML text, its self-hash (of the content as read back) appended."""
+    dump = lambda d: yaml.safe_dump(d, sort_keys=False, default_flow_style=None, width=100)
+    doc = dict(doc)
+    doc.pop(MANIFEST_HASH_KEY, None)
+    doc[MANIFEST_HASH_KEY] = manifest_hash(yaml.safe_load(dump(doc)))
+    return dump(doc).encode("utf-8")
+
+
+def write_artifact(manifest_path, provenance: dict, summary: dict, arrays: dict | None = None, *,
+                   files: dict | None = None, keep=()) -> Path:
+    """Write an artifact: its data files, then its manifest, all or nothing (see the module docstring).
+
+    Parameters
+    ----------
+    manifest_path : path
+        The manifest (``<stage>.yaml``); the arrays go to the ``.npz`` of the same stem.
+    provenance, summary : dict
+    arrays : dict, optional
+        Arrays of the NPZ file.
+    files : dict, optional
+        Other files written with the artifact, ``{name: bytes}`` (name relative to the
+        manifest's folder), e.g. the report's HTML page.
+    keep : sequence of paths
+        Existing files the artifact is made of (e.g. the campaign's chunks): their
+        sha256 is recorded and verified like that of the other data files.
+    """
     manifest_path = Path(manifest_path)
-    manifest_path.parent.mkdir(parents=True, exist_ok=True)
+    folder = manifest_path.parent
     # parents are recorded relative to the manifest's folder, so a run folder can be moved
     provenance = dict(provenance)
     provenance["parents"] = [
-        {**p, "path": os.path.relpath(Path(p["path"]).resolve(), manifest_path.parent.resolve())}
+        {**p, "path": os.path.relpath(Path(p["path"]).resolve(), folder.resolve())}
         for p in provenance.get("parents") or []
     ]
-    files = {}
+    digests, writes = {}, []
     if arrays:
-        npz_path = manifest_path.with_suffix(".npz")
         buf = io.BytesIO()
         payload = {k: np.asarray(v) for k, v in arrays.items()}
         payload["_provenance"] = np.array(json.dumps(provenance, sort_keys=True))
         np.savez(buf, **payload)
-        data = buf.getvalue()
-        atomic_write_bytes(npz_path, data)
-        files[npz_path.name] = hashlib.sha256(data).hexdigest()
-    doc = {"provenance": provenance, "files": files, "summary": to_plain(summary)}
-    text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=100)
-    atomic_write_bytes(manifest_path, text.encode("utf-8"))
+        writes.append((manifest_path.with_suffix(".npz"), buf.getvalue()))
+    for name, data in (files or {}).items():
+        writes.append((folder / name, data))
+    for path, data in writes:
+        digests[os.path.relpath(path, folder)] = hashlib.sha256(data).hexdigest()
+    for path in keep:
+        digests[os.path.relpath(Path(path).resolve(), folder.resolve())] = file_sha256(path)
+    doc = {"provenance": provenance, "files": digests, "summary": to_plain(summary)}
+    writes.append((manifest_path, _manifest_bytes(doc)))
+    write_files(writes)
     return manifest_path
 
 
@@ -239,12 +265,13 @@ class Artifact:
 
     @property
     def arrays(self) -> dict:
+        """The arrays of the artifact's own NPZ file (``<stem>.npz``), without ``_provenance``."""
         if self._arrays is None:
             out = {}
-            for name in self.manifest.get("files", {}):
-                if name.endswith(".npz"):
-                    with np.load(self.path.parent / name, allow_pickle=False) as z:
-                        out.update({k: z[k] for k in z.files if k != "_provenance"})
+            name = self.path.with_suffix(".npz").name
+            if name in (self.manifest.get("files") or {}):
+                with np.load(self.path.parent / name, allow_pickle=False) as z:
+                    out.update({k: z[k] for k in z.files if k != "_provenance"})
             self._arrays = out
         return self._arrays
 
@@ -263,11 +290,35 @@ def _load_manifest(path: Path) -> dict:
         raise ArtifactError(f"{path}: no such artifact (run the stage that makes it first)")
     try:
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise ArtifactError(f"{path}: not a readable artifact manifest (malformed YAML)") from exc
+    except OSError as exc:
+        raise ArtifactError(f"{path}: cannot read the artifact manifest ({exc.strerror or exc})") from exc
     if not isinstance(doc, dict) or "provenance" not in doc or "kind" not in (doc.get("provenance") or {}):
         raise ArtifactError(f"{path}: not an auvctl artifact (no provenance record)")
     return doc
+
+
+def verify_manifest(path, doc: dict) -> None:
+    """Check a parsed manifest against its self-hash (``manifest_sha256``).
+
+    Raises
+    ------
+    IntegrityError
+        No self-hash, or the content differs from the one it was written with.
+    """
+    recorded = doc.get(MANIFEST_HASH_KEY)
+    if not isinstance(recorded, str):
+        raise IntegrityError(f"{path}: has no {MANIFEST_HASH_KEY} (written by an older auvctl, or the key "
+                             f"was removed), so its content cannot be verified; rerun the stage")
+    try:
+        actual = manifest_hash(doc)
+    except (TypeError, ValueError):  # a value JSON has no form for (e.g. an unquoted date added by hand)
+        actual = "not hashable"
+    if actual != recorded:
+        raise IntegrityError(
+            f"{path}: its content was edited after it was written ({MANIFEST_HASH_KEY} {recorded[:12]}... "
+            f"recorded, {actual[:12]}... for the content on disk); rerun the stage")
 
 
 def read_artifact(path, kind: str | None = None, _seen=None) -> Artifact:
@@ -277,11 +328,13 @@ def read_artifact(path, kind: str | None = None, _seen=None) -> Artifact:
     ------
     ArtifactError
         Missing, malformed, or of another kind than ``kind``.
-    StaleArtifactError
-        A data file or a parent (recursively) no longer matches its recorded hash.
+    IntegrityError
+        The manifest (self-hash), a data file, or a parent (recursively) no
+        longer matches its recorded hash; the message names the file.
     """
     path = Path(path)
     doc = _load_manifest(path)
+    verify_manifest(path, doc)
     prov = doc["provenance"]
     if kind is not None and prov["kind"] != kind:
         raise ArtifactError(f"{path}: expected a '{kind}' artifact, got a '{prov['kind']}' artifact")
@@ -291,19 +344,19 @@ def read_artifact(path, kind: str | None = None, _seen=None) -> Artifact:
     for name, digest in (doc.get("files") or {}).items():
         data = path.parent / name
         if not data.exists():
-            raise StaleArtifactError(f"{path}: its data file {data} is missing; rerun the stage")
+            raise IntegrityError(f"{path}: its data file {data} is missing; rerun the stage")
         if file_sha256(data) != digest:
-            raise StaleArtifactError(
+            raise IntegrityError(
                 f"{path}: its data file {data} changed after it was written (sha256 differs); "
                 f"rerun the stage")
     seen = set() if _seen is None else _seen
     for parent in prov.get("parents") or []:
         ppath = path.parent / parent["path"]
         if not ppath.exists():
-            raise StaleArtifactError(f"{path}: its parent {ppath} ({parent.get('kind')}) is missing; "
+            raise IntegrityError(f"{path}: its parent {ppath} ({parent.get('kind')}) is missing; "
                                      f"rerun the stages")
         if file_sha256(ppath) != parent["sha256"]:
-            raise StaleArtifactError(
+            raise IntegrityError(
                 f"{path}: its parent {ppath} ({parent.get('kind')}) changed after {path.name} was "
                 f"written (sha256 {parent['sha256'][:12]}... recorded, "
                 f"{file_sha256(ppath)[:12]}... on disk); rerun the stages from {parent.get('kind')}")

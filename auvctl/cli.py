@@ -1,7 +1,10 @@
 """The ``auvctl`` command line: a thin click layer over the library.
 
-Domain errors (:class:`auvctl.errors.AuvctlError`) become a one-line message
-and exit code 1 here, at the boundary, and nowhere else; no traceback.
+Domain errors (:class:`auvctl.errors.AuvctlError`) and operating-system errors
+(``OSError``: disk full, read-only folder, ...) become a one-line message and
+exit code 1 here, at the boundary, and nowhere else; no traceback. Every stage
+command goes through :func:`auvctl.pipeline.run_stage` (run-folder lock, the
+check that the parents were made from the spec given, the inputs record).
 """
 
 from __future__ import annotations
@@ -44,6 +47,9 @@ def domain_errors(fn):
             return fn(*args, **kwargs)
         except AuvctlError as exc:
             raise click.ClickException(str(exc)) from None
+        except OSError as exc:  # not raised through auvctl.atomic: say which file and why
+            where = f"{exc.filename}: " if exc.filename else ""
+            raise click.ClickException(f"{where}{exc.strerror or exc}") from None
         except KeyboardInterrupt:
             click.echo("interrupted: no artifact of the running stage was written", err=True)
             sys.exit(130)
@@ -96,9 +102,9 @@ def linearize(spec, out_dir):
     signal names, the full 12-state model, poles, mode shapes, singular values).
     """
     from .spec import load_study
-    from .stages import linearize as stage
+    from .pipeline import run_stage
     study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
+    path = run_stage("linearize", study, _out_dir(study, out_dir), _command_line(), _progress)
     _print_linearize_summary(path)
 
 
@@ -133,9 +139,9 @@ def design_smc(spec, out_dir):
     """
     from .artifacts import read_artifact
     from .spec import load_study
-    from .stages import design_smc as stage
+    from .pipeline import run_stage
     study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
+    path = run_stage("design smc", study, _out_dir(study, out_dir), _command_line(), _progress)
     s = read_artifact(path).summary
     fmt = lambda ps: ", ".join(f"{p[0]:.4g}{p[1]:+.4g}j" if p[1] else f"{p[0]:.4g}" for p in ps)
     click.echo(f"sliding poles: {fmt(s['sliding_poles'])}")
@@ -158,9 +164,9 @@ def design_mu(spec, out_dir):
     """
     from .artifacts import read_artifact
     from .spec import load_study
-    from .stages import design_mu as stage
+    from .pipeline import run_stage
     study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
+    path = run_stage("design mu", study, _out_dir(study, out_dir), _command_line(), _progress)
     s = read_artifact(path).summary
     for it in s["iterations"]:
         click.echo(f"iteration {it['iteration']}: gamma {it['gamma']:.4g}, mu upper bound peak "
@@ -185,9 +191,9 @@ def analyze(spec, out_dir):
     """
     from .artifacts import read_artifact
     from .spec import load_study
-    from .stages import analyze as stage
+    from .pipeline import run_stage
     study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
+    path = run_stage("analyze", study, _out_dir(study, out_dir), _command_line(), _progress)
     _print_analysis_summary(read_artifact(path).summary)
     click.echo(f"wrote {path}")
 
@@ -286,9 +292,10 @@ def simulate(spec, out_dir, controllers):
     """
     from .artifacts import read_artifact
     from .spec import load_study
-    from .stages import simulate as stage
+    from .pipeline import run_stage
     study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress, list(controllers) or None)
+    path = run_stage("simulate", study, _out_dir(study, out_dir), _command_line(), _progress,
+                     controllers=list(controllers) or None)
     _print_simulation_summary(read_artifact(path).summary)
     click.echo(f"wrote {path}")
 
@@ -323,9 +330,9 @@ def report(spec, out_dir):
     """
     from .artifacts import read_artifact
     from .spec import load_study
-    from .stages import report as stage
+    from .pipeline import run_stage
     study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
+    path = run_stage("report", study, _out_dir(study, out_dir), _command_line(), _progress)
     s = read_artifact(path).summary
     click.echo(f"sections: {', '.join(s['sections'])}")
     if s["stages_missing"]:
@@ -352,9 +359,9 @@ def campaign(spec, out_dir, samples, workers, scheduler):
     """
     from .artifacts import read_artifact
     from .spec import load_study
-    from .stages import campaign as stage
+    from .pipeline import run_stage
     study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress, workers=workers,
+    path = run_stage("campaign", study, _out_dir(study, out_dir), _command_line(), _progress, workers=workers,
                      scheduler=scheduler, samples=samples)
     s = read_artifact(path).summary
     for sc, per in s["results"].items():

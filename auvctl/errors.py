@@ -10,6 +10,10 @@ __all__ = [
     "SpecError",
     "ArtifactError",
     "StaleArtifactError",
+    "IntegrityError",
+    "ParentMismatchError",
+    "OutputError",
+    "RunFolderBusyError",
     "ModelError",
     "KinematicsSingularityError",
     "TrimError",
@@ -49,6 +53,27 @@ class ArtifactError(AuvctlError, ValueError):
 
 class StaleArtifactError(ArtifactError):
     """A parent of an artifact changed after the artifact was written."""
+
+
+class IntegrityError(StaleArtifactError):
+    """A file of an artifact (manifest, data file, chunk, report page) no longer matches
+    the sha256 recorded when it was written: it was edited, damaged or replaced."""
+
+
+class ParentMismatchError(StaleArtifactError):
+    """A parent artifact was not made from the spec given (another version of a spec
+    section it reads, another vehicle, another auvctl version, or other parents)."""
+
+
+class OutputError(AuvctlError, OSError):
+    """An output folder or file cannot be written (disk full, read-only, not a folder).
+
+    Raised from the operating system's error; nothing half-written is left behind.
+    """
+
+
+class RunFolderBusyError(AuvctlError, RuntimeError):
+    """Another process holds the lock of a run folder (it is writing there)."""
 
 
 class ModelError(AuvctlError, ValueError):

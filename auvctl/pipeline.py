@@ -1,20 +1,37 @@
-"""The pipeline: stages, their order, and why each one runs or is skipped.
+"""The pipeline: stages, their order, why each one runs or is skipped, and the rule
+"made from this spec" that every stage command applies to the artifacts it reads.
 
 Each stage is a pure function ``run(study, out_dir, command, progress) -> manifest``
 bound to the spec sections it reads and the stages whose artifacts it reads.
-Order comes from :class:`graphlib.TopologicalSorter` (no framework).
+Order comes from :class:`graphlib.TopologicalSorter` (no framework). ``campaign``
+is a stage too (its record and checks are the same) but ``auvctl run`` does not
+run it: it is a separate, longer command.
 
-Up-to-date check (as DVC separates the stage definition from its lock entry):
-a stage's *inputs record* is the hash of each spec section it reads, of the
-vehicle spec (when it uses the vehicle), the auvctl version, and the sha256 of
-each parent manifest. The record is stored in the artifact's provenance
-(``provenance.pipeline``). A stage is skipped when its artifact exists, verifies
-(data files and parents intact) and has the same record; otherwise the log says
-which input changed. Editing only a scenario changes only ``simulate``'s record:
-the mu synthesis is not rerun.
+Inputs record (as DVC separates the stage definition from its lock entry): a
+stage's :func:`inputs_record` is the hash of each spec section it reads, of the
+vehicle spec (when it uses the vehicle), the auvctl version, the sha256 of each
+parent manifest present, and the options that change its result (``simulate
+-c``). Every stage run through this module, by ``auvctl run`` or by a single-stage
+command (:func:`run_stage`), stores it in its artifact (``provenance.pipeline``).
 
-Interrupted runs leave no half-written artifact (atomic writes, data before
-manifest); the next run resumes at the first stage whose artifact is missing.
+ONE rule, :func:`why_stale`: an artifact is up to date with a spec when it exists,
+its manifest verifies (self-hash), its stored record equals the record computed
+now, and it verifies completely (data files, parents, recursively). ``auvctl run``
+skips a stage whose artifact is up to date and otherwise says why it runs (an
+edited artifact is made again; the log names the file). A stage run alone
+(:func:`run_stage`, and every stage of ``auvctl run`` before it starts) first
+applies the same rule to every ancestor artifact it may read
+(:func:`check_parents`): a parent made from another version of a spec section
+it reads, another vehicle, another auvctl version, or from other parents is
+refused, naming the stage to rerun (options such as ``simulate -c`` are not
+compared there: they choose what a stage computes, not from what).
+
+Run folder: every writer holds the folder's lock (:func:`auvctl.atomic.run_folder_lock`),
+taken before any computation (so an unwritable folder, or one in use by another
+auvctl, is refused at once). Interrupted runs leave no half-written artifact
+(staged writes, data before manifest, see :mod:`auvctl.atomic`); the lock of a
+killed run is released by the kernel and its temporaries are removed, so the next
+``auvctl run`` resumes at the first stage whose artifact is missing or not up to date.
 """
 
 from __future__ import annotations
@@ -25,12 +42,14 @@ from graphlib import TopologicalSorter
 from pathlib import Path
 
 from . import __version__
-from .artifacts import PIPELINE_RECORD, file_sha256, load_manifest, read_artifact
-from .errors import ArtifactError
+from .artifacts import PIPELINE_RECORD, file_sha256, load_manifest, read_artifact, to_plain, verify_manifest
+from .atomic import run_folder_lock
+from .errors import ArtifactError, IntegrityError, ParentMismatchError
 from .spec import Study, canonical_hash
-from .stages import analyze, design_mu, design_smc, linearize, report, simulate
+from .stages import analyze, campaign, design_mu, design_smc, linearize, report, simulate
 
-__all__ = ["Stage", "STAGES", "stage_order", "inputs_record", "why_stale", "run_pipeline", "StageOutcome"]
+__all__ = ["Stage", "STAGES", "CAMPAIGN", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
+           "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
 
 
 @dataclass(frozen=True)
@@ -43,10 +62,17 @@ class Stage:
     uses_vehicle: bool
     parents: tuple
     optional_parents: tuple = ()
+    #: keyword options of ``module.run`` that change the result (recorded when given)
+    options: tuple = ()
 
     @property
     def manifest(self) -> str:
         return self.module.MANIFEST
+
+    @property
+    def command(self) -> str:
+        """The command that makes this stage's artifact."""
+        return f"auvctl {self.name}"
 
 
 STAGES = (
@@ -54,17 +80,51 @@ STAGES = (
     Stage("design smc", design_smc, ("design_smc",), False, ("linearize",)),
     Stage("design mu", design_mu, ("design_mu",), False, ("linearize",)),
     Stage("analyze", analyze, ("design_mu",), False, ("linearize",), ("design smc", "design mu")),
-    Stage("simulate", simulate, ("simulate",), True, ("linearize",), ("design smc", "design mu")),
+    Stage("simulate", simulate, ("simulate",), True, ("linearize",), ("design smc", "design mu"),
+          options=("controllers",)),
     Stage("report", report, ("name", "description"), True, (),
-          ("linearize", "design smc", "design mu", "analyze", "simulate")),
+          ("linearize", "design smc", "design mu", "analyze", "simulate", "campaign")),
 )
-_BY_NAME = {s.name: s for s in STAGES}
+#: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
+CAMPAIGN = Stage("campaign", campaign, ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
+_BY_NAME = {s.name: s for s in (*STAGES, CAMPAIGN)}
+
+
+def stage(name: str) -> Stage:
+    """The stage called ``name`` ("linearize", "design smc", ..., "campaign")."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise ValueError(f"no stage {name!r}; the stages are {', '.join(_BY_NAME)}") from None
 
 
 def stage_order(stages=STAGES) -> list[Stage]:
-    ts = TopologicalSorter({s.name: set(s.parents) | set(s.optional_parents) for s in stages})
+    names = {s.name for s in stages}
+    ts = TopologicalSorter({s.name: (set(s.parents) | set(s.optional_parents)) & names for s in stages})
     order = list(ts.static_order())
     return [_BY_NAME[n] for n in order]
+
+
+def ancestors(st: Stage) -> list[Stage]:
+    """Every stage whose artifact ``st`` may read, directly or through its parents, parents first."""
+    found, todo = set(), list(st.parents + st.optional_parents)
+    while todo:
+        name = todo.pop()
+        if name not in found:
+            found.add(name)
+            todo.extend(_BY_NAME[name].parents + _BY_NAME[name].optional_parents)
+    return stage_order([_BY_NAME[n] for n in found])
+
+
+def _required(st: Stage) -> set:
+    """Stages whose artifact ``st`` cannot run without (required parents, transitively)."""
+    found, todo = set(), list(st.parents)
+    while todo:
+        name = todo.pop()
+        if name not in found:
+            found.add(name)
+            todo.extend(_BY_NAME[name].parents)
+    return found
 
 
 def _parents_present(stage: Stage, out_dir: Path) -> dict:
@@ -76,46 +136,124 @@ def _parents_present(stage: Stage, out_dir: Path) -> dict:
     return out
 
 
-def inputs_record(stage: Stage, study: Study, out_dir: Path) -> dict:
-    """What the stage's result depends on, each part hashed separately."""
+def inputs_record(stage: Stage, study: Study, out_dir: Path, options: dict | None = None) -> dict:
+    """What the stage's result depends on, each part hashed separately.
+
+    ``options``: keyword options given to the stage; those in ``stage.options``
+    that are not None are recorded.
+    """
+    out_dir = Path(out_dir)
     rec = {"stage": stage.name, "auvctl": __version__,
            "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in stage.sections},
            "parents": _parents_present(stage, out_dir)}
     if stage.uses_vehicle:
         rec["vehicle"] = canonical_hash(study.vehicle)
+    chosen = {k: v for k, v in (options or {}).items() if k in stage.options and v is not None}
+    if chosen:
+        rec["options"] = to_plain(chosen)
     return rec
 
 
-def why_stale(stage: Stage, study: Study, out_dir: Path) -> str | None:
-    """None if the stage is up to date, else the reason it must run."""
-    path = out_dir / stage.manifest
+def _staleness(stage: Stage, study: Study, out_dir: Path, options=None, compare_options=True):
+    """(reason or None, the verification error behind the reason or None)."""
+    path = Path(out_dir) / stage.manifest
     if not path.exists():
-        return "no artifact yet"
+        return "no artifact yet", None
     try:
         manifest = load_manifest(path)
+        verify_manifest(path, manifest)
     except ArtifactError as exc:
-        return f"artifact not usable ({exc})"
+        return f"artifact not usable ({exc})", exc
     old = manifest["provenance"].get("pipeline")
-    new = inputs_record(stage, study, out_dir)
+    new = inputs_record(stage, study, out_dir, options)
     if not old:
-        return "artifact made outside the pipeline (no inputs record)"
+        return "artifact made outside the pipeline (no inputs record)", None
     if old.get("auvctl") != new["auvctl"]:
-        return f"auvctl version changed ({old.get('auvctl')} -> {new['auvctl']})"
+        return f"auvctl version changed ({old.get('auvctl')} -> {new['auvctl']})", None
     for sec, h in new["spec_sections"].items():
         if old.get("spec_sections", {}).get(sec) != h:
-            return f"spec section '{sec}' changed"
+            return f"spec section '{sec}' changed", None
     if old.get("vehicle") != new.get("vehicle"):
-        return "vehicle spec changed"
+        return "vehicle spec changed", None
     oldp, newp = old.get("parents", {}), new["parents"]
     for name in sorted(set(oldp) | set(newp)):
         if oldp.get(name) != newp.get(name):
             what = "appeared" if name not in oldp else ("disappeared" if name not in newp else "changed")
-            return f"parent artifact '{name}' {what}"
+            return f"parent artifact '{name}' {what}", None
+    if compare_options and old.get("options") != new.get("options"):
+        return f"options changed ({old.get('options') or 'none'} -> {new.get('options') or 'none'})", None
     try:  # inputs unchanged: the artifact must still verify (data files, parents)
         read_artifact(path)
     except ArtifactError as exc:
-        return f"artifact not usable ({exc})"
-    return None
+        return f"artifact not usable ({exc})", exc
+    return None, None
+
+
+def why_stale(stage: Stage, study: Study, out_dir: Path, options: dict | None = None) -> str | None:
+    """None if the stage's artifact is up to date with ``study``, else the reason it must run."""
+    return _staleness(stage, study, out_dir, options)[0]
+
+
+def check_parents(stage: Stage, study: Study, out_dir: Path) -> None:
+    """Refuse to run ``stage`` on artifacts that were not made from ``study``.
+
+    Every ancestor artifact present (and every required one) must be up to date
+    with ``study`` by :func:`why_stale`, options aside; the first one, in pipeline
+    order, that is not is named with the command to rerun.
+
+    Raises
+    ------
+    ArtifactError
+        A required parent is missing.
+    IntegrityError
+        An ancestor's manifest, data file or parent hash does not verify.
+    ParentMismatchError
+        An ancestor was made from another version of the spec, vehicle, auvctl or parents.
+    """
+    out_dir = Path(out_dir)
+    required = _required(stage)
+    for anc in ancestors(stage):
+        path = out_dir / anc.manifest
+        if not path.exists():
+            if anc.name in required:
+                raise ArtifactError(f"{path}: no such artifact, and {stage.name} needs it: run "
+                                    f"`{anc.command}` first (or `auvctl run`)")
+            continue
+        reason, exc = _staleness(anc, study, out_dir, compare_options=False)
+        if reason is None:
+            continue
+        alternative = "`auvctl run`" if anc in STAGES else f"remove {anc.manifest}"
+        if exc is not None:
+            cls = IntegrityError if isinstance(exc, IntegrityError) else ArtifactError
+            raise cls(f"{exc}. {stage.command} refused it: rerun `{anc.command}` first "
+                      f"(or {alternative})") from exc
+        raise ParentMismatchError(
+            f"{path}: not made from {study.path} ({reason}), so {stage.name} cannot use it; rerun "
+            f"`{anc.command}` first (or {alternative})")
+
+
+def _run(stage: Stage, study: Study, out_dir: Path, command: str, progress, options: dict) -> Path:
+    token = PIPELINE_RECORD.set(inputs_record(stage, study, out_dir, options))
+    try:
+        return stage.module.run(study, out_dir, command, progress, **options)
+    finally:
+        PIPELINE_RECORD.reset(token)
+
+
+def run_stage(name: str, study: Study, out_dir, command: str | None = None, progress=None, **options) -> Path:
+    """Run one stage alone (a single-stage command); return its manifest path.
+
+    Locks the run folder, refuses ancestors not made from ``study``
+    (:func:`check_parents`), then runs the stage with the inputs record stored in
+    its artifact, so that ``auvctl run`` later skips it when nothing changed.
+    ``options`` go to the stage's ``run`` (``controllers`` for simulate; ``workers``,
+    ``scheduler``, ``samples`` for campaign).
+    """
+    st = stage(name)
+    out_dir = Path(out_dir)
+    with run_folder_lock(out_dir):
+        check_parents(st, study, out_dir)
+        return _run(st, study, out_dir, command or st.command, progress, options)
 
 
 @dataclass(frozen=True)
@@ -134,21 +272,19 @@ def run_pipeline(study: Study, out_dir: Path, *, force=False, only=None, command
     out_dir = Path(out_dir)
     order = [s for s in stage_order() if only is None or s.name in only]
     outcomes = []
-    for k, stage in enumerate(order, 1):
-        reason = "forced (--force)" if force else why_stale(stage, study, out_dir)
-        head = f"[{k}/{len(order)}] {stage.name}"
-        if reason is None:
-            say(f"{head}: up to date, skipped (inputs unchanged)")
-            outcomes.append(StageOutcome(stage.name, False, "up to date", 0.0, out_dir / stage.manifest))
-            continue
-        say(f"{head}: running ({reason})")
-        token = PIPELINE_RECORD.set(inputs_record(stage, study, out_dir))
-        t0 = time.perf_counter()
-        try:
-            path = stage.module.run(study, out_dir, command, progress)
-        finally:
-            PIPELINE_RECORD.reset(token)
-        dt = time.perf_counter() - t0
-        say(f"{head}: done in {dt:.1f} s")
-        outcomes.append(StageOutcome(stage.name, True, reason, dt, path))
+    with run_folder_lock(out_dir):
+        for k, st in enumerate(order, 1):
+            reason = "forced (--force)" if force else why_stale(st, study, out_dir)
+            head = f"[{k}/{len(order)}] {st.name}"
+            if reason is None:
+                say(f"{head}: up to date, skipped (inputs unchanged)")
+                outcomes.append(StageOutcome(st.name, False, "up to date", 0.0, out_dir / st.manifest))
+                continue
+            say(f"{head}: running ({reason})")
+            check_parents(st, study, out_dir)
+            t0 = time.perf_counter()
+            path = _run(st, study, out_dir, command, progress, {})
+            dt = time.perf_counter() - t0
+            say(f"{head}: done in {dt:.1f} s")
+            outcomes.append(StageOutcome(st.name, True, reason, dt, path))
     return outcomes

@@ -2,7 +2,12 @@
 
 Both paths call the same :func:`auvctl.campaign.worker.run_chunk` on the same
 chunks; each finished chunk is written at once (atomically) to the chunk folder,
-so an interrupted campaign resumes with the chunks that are missing. Results do
+so an interrupted campaign resumes with the chunks that are missing. Each chunk
+file carries its own hash (``_sha256``: sha256 of the chunk folder's name and of
+every array's name, dtype, shape and bytes), checked whenever a chunk is read: a
+chunk that was edited, damaged or copied from another campaign's folder is
+refused, said so, and computed again (the campaign manifest also records each
+chunk file's sha256). Results do
 not depend on the number of workers or the order of completion (each sample's
 random streams derive from (campaign seed, sample index)).
 
@@ -14,6 +19,7 @@ Dask: start a scheduler and workers on the cluster machines, e.g.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import os
 import time
@@ -25,33 +31,64 @@ import numpy as np
 from ..artifacts import atomic_write_bytes
 from .worker import CampaignJob, run_chunk
 
-__all__ = ["chunk_plan", "run_chunks", "load_chunks"]
+__all__ = ["chunk_plan", "chunk_path", "run_chunks", "load_chunks", "read_chunk"]
 
 
 def chunk_plan(samples: int, chunk_size: int):
     return [list(range(s, min(s + chunk_size, samples))) for s in range(0, samples, chunk_size)]
 
 
-def _chunk_path(folder: Path, indices) -> Path:
-    return folder / f"chunk_{indices[0]:07d}_{indices[-1]:07d}.npz"
+def chunk_path(folder: Path, indices) -> Path:
+    """The file of the chunk of samples ``indices`` in ``folder``."""
+    return Path(folder) / f"chunk_{indices[0]:07d}_{indices[-1]:07d}.npz"
+
+
+def _chunk_digest(folder: Path, arrays: dict) -> str:
+    h = hashlib.sha256(Path(folder).name.encode("utf-8"))
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode("utf-8"))
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def _save(folder: Path, result: dict):
     buf = io.BytesIO()
-    np.savez(buf, **result)
-    atomic_write_bytes(_chunk_path(folder, list(result["indices"])), buf.getvalue())
+    arrays = {k: np.asarray(v) for k, v in result.items()}
+    np.savez(buf, **arrays, _sha256=np.array(_chunk_digest(folder, arrays)))
+    atomic_write_bytes(chunk_path(folder, list(result["indices"])), buf.getvalue())
 
 
-def load_chunks(folder: Path, plan):
-    """(done results, pending index lists)."""
+def read_chunk(path: Path, indices=None) -> tuple[dict | None, str | None]:
+    """(the chunk's arrays, None) if the chunk file verifies, else (None, why not)."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except Exception as exc:  # noqa: BLE001 - a damaged archive raises OSError, ValueError, BadZipFile, ...
+        return None, f"unreadable ({type(exc).__name__}: {exc})"
+    recorded = arrays.pop("_sha256", None)
+    if recorded is None:
+        return None, "no _sha256 (written by an older auvctl)"
+    if str(recorded) != _chunk_digest(path.parent, arrays):
+        return None, "edited or damaged after it was written (its sha256 differs)"
+    if "indices" not in arrays or (indices is not None and list(arrays["indices"]) != list(indices)):
+        return None, "holds other samples than its name says"
+    return arrays, None
+
+
+def load_chunks(folder: Path, plan, progress=None):
+    """(done results, pending index lists); a chunk that does not verify is pending again."""
+    say = progress or (lambda msg: None)
     done, pending = [], []
     for idx in plan:
-        p = _chunk_path(folder, idx)
+        p = chunk_path(folder, idx)
         if p.exists():
-            with np.load(p) as z:
-                if list(z["indices"]) == idx:
-                    done.append({k: z[k] for k in z.files})
-                    continue
+            arrays, why = read_chunk(p, idx)
+            if arrays is not None:
+                done.append(arrays)
+                continue
+            say(f"campaign: chunk {p} refused: {why}; computing it again")
         pending.append(idx)
     return done, pending
 
@@ -83,7 +120,7 @@ def run_chunks(job: CampaignJob, samples: int, chunk_size: int, folder: Path, *,
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     plan = chunk_plan(samples, chunk_size)
-    done, pending = load_chunks(folder, plan)
+    done, pending = load_chunks(folder, plan, say)
     if done:
         say(f"campaign: resuming, {sum(len(d['indices']) for d in done)} samples already done")
     bar = _Progress(samples, sum(len(d["indices"]) for d in done), say)

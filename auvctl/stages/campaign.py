@@ -6,6 +6,11 @@ the listed scenarios and controllers (local process pool, or a Dask cluster with
 interrupted campaign resumes; writes ``campaign.yaml`` (success rates with 95 %
 intervals, percentiles, worst samples, sensitivities) and ``campaign.npz``
 (per-sample values and metrics).
+
+The chunk files used are data files of the artifact: ``campaign.yaml`` records
+the sha256 of each (``files``, by path relative to the run folder), so ``auvctl
+show campaign.yaml`` and every reader verify them; each chunk also carries its
+own hash, checked when a campaign resumes (:mod:`auvctl.campaign.executor`).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..artifacts import file_sha256, make_provenance, read_artifact, write_artifact
-from ..campaign.executor import run_chunks
+from ..campaign.executor import chunk_path, chunk_plan, run_chunks
 from ..campaign.statistics import summarise
 from ..campaign.worker import METRIC_NAMES, CampaignJob, simulate_sample
 from ..errors import SpecError
@@ -100,6 +105,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl campaign", progress=
                            key_ + "references": res.references, key_ + "fins": res.fins})
     prov = make_provenance(KIND, command, study, {"campaign": camp, "samples": n, "job_key": key},
                            parents=parents)
-    path = write_artifact(out_dir / MANIFEST, prov, summary, arrays)
+    path = write_artifact(out_dir / MANIFEST, prov, summary, arrays,
+                          keep=[chunk_path(folder, idx) for idx in chunk_plan(n, camp["chunk_size"])])
     say(f"wrote {path}")
     return path

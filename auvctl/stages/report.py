@@ -3,9 +3,17 @@
 Reads every artifact a report section needs that exists in the run folder,
 verifying each (data-file hashes and parents, recursively) with
 :func:`auvctl.artifacts.read_artifact`, and checks that each was made from the
-study given (same spec sha256); renders the chapters whose artifacts are all
-present (``auvctl.report.SECTIONS``); writes ``report.html`` atomically, then
-the manifest ``report.yaml`` whose parents are the artifacts used.
+study given (same vehicle); renders the chapters whose artifacts are all
+present (``auvctl.report.SECTIONS``); writes ``report.html`` and its manifest
+``report.yaml`` (parents: the artifacts used) as one artifact.
+
+The page is a data file of the artifact: its sha256 is in ``report.yaml``'s
+``files`` (and, as before, in ``summary.html_sha256``), so ``auvctl show
+report.yaml`` and the pipeline's up-to-date check verify it, and an edited page
+is refused (``auvctl run`` renders it again). Both files are staged before
+either is renamed into place, the page first: a kill between the two renames
+leaves a page that the old ``report.yaml`` does not describe, which the same
+check refuses, so the next ``auvctl run`` renders the report again.
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ import hashlib
 from pathlib import Path
 
 from .. import __version__
-from ..artifacts import atomic_write_bytes, make_provenance, provenance_chain, read_artifact, write_artifact
+from ..artifacts import make_provenance, provenance_chain, read_artifact, write_artifact
 from ..errors import ArtifactError, StaleArtifactError
 from ..report import PIPELINE, SECTIONS, RunData, required_artifacts
 from ..report.render import render_page, stage_status
@@ -120,7 +128,6 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
                        provenance=provenance_rows([a.path for a in used], out_dir), renderer=renderer)
     data = html.encode("utf-8")
     html_path = out_dir / HTML
-    atomic_write_bytes(html_path, data)
     status = {row["name"]: row["status"] for row in stage_status(PIPELINE, registered, [s.stage for s in sections])}
     summary = {
         "html": HTML,
@@ -133,6 +140,6 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
     }
     prov = make_provenance(KIND, command, study, {"sections": summary["sections"], "renderer": renderer},
                            parents=[a.path for a in used])
-    path = write_artifact(out_dir / MANIFEST, prov, summary)
+    path = write_artifact(out_dir / MANIFEST, prov, summary, files={HTML: data})
     say(f"wrote {html_path}")
     return path
