@@ -44,8 +44,6 @@ def run(study: Study, out_dir: Path, command: str = "auvctl compare", progress=N
         parents.append(path)
     result = compare(manifests[smc_stage.MANIFEST], manifests[mu_stage.MANIFEST],
                      manifests.get(analyze_stage.MANIFEST), manifests.get(simulate_stage.MANIFEST), EQUAL_BAND)
-    for c in result.conclusions:
-        say(c.headline)
     prov = make_provenance(KIND, command, study, {"equal_band": EQUAL_BAND}, parents=parents)
     path = write_artifact(out_dir / MANIFEST, prov, result.to_dict())
     say(f"wrote {path}")
