@@ -19,17 +19,20 @@
 #    published Ypdot, Kvdot, Krdot, Npdot, Yp, Kv, Kr, Np, ... are left out.
 #
 # 2. Ideal-fluid hull lift. At first order in the cross-flow the hull is a slender
-#    body of revolution in ideal fluid (Munk 1924; Newman, Marine Hydrodynamics, 1977,
-#    sec. 7.9): it feels no lift, only the forces of its added mass, which the explicit
-#    added-mass Coriolis term C_A(nu_r) nu_r supplies (the Munk moment
-#    N = (Yvdot - Xudot) u v, M = (Xudot - Zwdot) u w, and the couplings Xwq, Ywp, ...).
+#    body of revolution in ideal fluid (Munk, NACA Report 184, 1924; Newman, Marine
+#    Hydrodynamics, 1977, on slender bodies): it feels no lift, only the forces of its
+#    added mass, which the explicit added-mass Coriolis term C_A(nu_r) nu_r supplies
+#    (the Munk moment N = (Yvdot - Xudot) u v, M = (Xudot - Zwdot) u w, and the
+#    couplings Xwq, Ywp, ...).
 #    The fins (unchanged, below) carry all the lift. The published viscous lift and
 #    damping of the hull (the part of Yv, Yr, Nv, Nr, ... left after the fins' and
 #    C_A's shares) are left out, and so are the published non-linear terms, which the
 #    explicit C_A (added-mass couplings) and the strip-theory cross-flow drag (viscous,
 #    below) replace. Measured (docs/vehicle-model.md): choice 1 alone leaves the vehicle
 #    stable, because the viscous residual of the published Nv (+0.034) cancels 72 % of
-#    the lateral Munk moment (-0.047); choice 2 removes it.
+#    the lateral Munk moment (-0.047); choice 2 removes it. Each choice alone: stable
+#    (1) / three divergent modes with the flat hull's heave added mass (2); both: one
+#    divergent sway-yaw mode at +0.550 1/s.
 #
 # Kept from Healey & Lienard 1993: mass properties, the lateral-plane added mass, the
 # axial drag, the roll damping, the fins (sized from the published control
