@@ -131,7 +131,8 @@ def test_mass_properties_and_fins_are_those_of_the_nps_auv2(study):
     for section in ("environment", "body"):
         assert {k: v for k, v in study.vehicle[section].items() if k != "source"} == \
             {k: v for k, v in nps[section].items() if k != "source"}, section
-    assert study.vehicle["hydrodynamics"]["crossflow_drag"]["stations"] == nps["hydrodynamics"]["crossflow_drag"]["stations"]
+    cf, cf0 = study.vehicle["hydrodynamics"]["crossflow_drag"], nps["hydrodynamics"]["crossflow_drag"]
+    assert {k: v for k, v in cf.items() if k != "source"} == {k: v for k, v in cf0.items() if k != "source"}
 
 
 # ----------------------------------------------------------------------------------
