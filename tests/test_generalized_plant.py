@@ -21,8 +21,8 @@ FREQS = [1e-2, 0.3, 1.0, 20.0, 300.0]
 
 def _plant(seed=1):
     rng = np.random.default_rng(seed)
-    G = control.rss(5, 3, 8, strictly_proper=True)
-    A = G.A - 0.1 * np.eye(5)  # keep it stable so a static K gives a stable loop
+    M = rng.normal(size=(5, 5))  # seeded (control.rss draws from numpy's global state)
+    A = M - (np.max(np.linalg.eigvals(M).real) + 1.0) * np.eye(5)  # stable, every pole left of -1
     return control.ss(A, rng.normal(size=(5, 8)), rng.normal(size=(3, 5)),
                       np.zeros((3, 8)), inputs=[f"fin{i}" for i in range(8)],
                       outputs=["phi", "theta", "psi"])
