@@ -20,13 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from auvctl.analysis.blocks import Block, BlockStructure, MuError
-from auvctl.analysis.mu_lower import MuLowerBound, mu_lower_bound
+from auvctl.analysis.mu_lower import ORDER_RTOL, MuLowerBound, mu_lower_bound
 from auvctl.analysis.mu_upper import MuUpperBound, mu_upper_bound
 
 __all__ = [
     "Block", "BlockStructure", "MuError",
     "MuUpperBound", "MuLowerBound", "MuResponse",
-    "mu_upper_bound", "mu_lower_bound", "mu_frequency_response",
+    "mu_upper_bound", "mu_lower_bound", "mu_frequency_response", "ORDER_RTOL",
 ]
 
 _ZOOM_LEVELS = 4
@@ -42,9 +42,12 @@ class MuResponse:
     omega : (nf,) ndarray
         Frequencies [rad/s], sorted, including refinement points.
     upper, lower : (nf,) ndarray
-        mu upper bound and verified lower bound at each frequency.
+        mu upper bound and verified lower bound at each frequency (the lower
+        bound is never clipped: ``lower <= upper (1 + ORDER_RTOL)`` because a
+        candidate above the upper bound is rejected, see ``lower_bound.status``).
     gap : (nf,) ndarray
-        Relative gap ``(upper - lower) / upper`` (0 where ``upper`` is 0).
+        Relative gap ``(upper - lower) / upper`` (0 where ``upper`` is 0; down
+        to ``-ORDER_RTOL`` where the bounds agree to rounding).
     peak_upper, peak_upper_omega : float
         Largest upper bound and its frequency.
     peak_lower, peak_lower_omega : float
@@ -132,8 +135,10 @@ def mu_frequency_response(sys_or_frd, omega=None, blocks=None, refine: bool = Tr
         n_ref = int(np.count_nonzero(~on_grid))
     upper = ub.upper
     if compute_lower:
+        # candidates above the upper bound are rejected inside (status recorded),
+        # so lower <= upper * (1 + ORDER_RTOL) holds without clipping
         lb = mu_lower_bound(M, bs, upper=ub, seed=seed)
-        lower = np.minimum(lb.lower, upper)
+        lower = lb.lower
     else:
         lb, lower = None, np.zeros_like(upper)
     gap = np.where(upper > 0, (upper - lower) / np.where(upper > 0, upper, 1.0), 0.0)

@@ -1,24 +1,33 @@
 """Lower bound of the structured singular value with a verified perturbation.
 
-mu(M) = max over structured Q with ||Q|| <= 1 of rho(M Q) for complex
-structures (Doyle 1982; Packard & Doyle, Automatica 29(1) 1993)
-and of the largest real eigenvalue modulus rho_R(M Q) for mixed ones (Young &
-Doyle, "Computation of mu with real and complex uncertainties", CDC 1990;
-IEEE TAC 42(1) 1997). Any such Q with eigenvalue lambda gives the perturbation
-``Delta = Q / lambda`` with ``det(I - M Delta) = 0`` and
-``||Delta|| = ||Q|| / |lambda|``, so every value returned here is checked on
-the perturbation itself.
+Every value returned is ``1 / ||Delta||`` for a structured ``Delta`` that makes
+``I - M Delta`` singular, checked on the perturbation itself:
 
-Complex blocks: the power iteration of Packard, Fan & Doyle (1988) in the form
-of Packard & Doyle (1993): ``a = M b``, ``w = M^H z``, with
-``b = Q a``, ``z = Q^H w`` and Q aligned per block (full block:
-``Q_i = w_i a_i^H / (|w_i| |a_i|)``; repeated scalar: ``q_i = a_i^H w_i /
-|a_i^H w_i|``), from several starts (dominant singular vector, the upper
-bound's scaled singular vectors, seeded random vectors). Real blocks
-(Young-Doyle conditions ``b_i = q_i a_i``, ``z_i = q_i w_i``, ``q_i in
-[-1, 1]``): the complexified iteration is followed by a Newton/ascent
-iteration that makes the eigenvalue real (rotating the complex blocks' phase
-or moving the ``q_i``) and increases its modulus along the realness manifold.
+1. Scale-free problem. ``M`` is multiplied by a power of two and D-balanced,
+   ``M_b = c E_l M E_r^-1`` with block scalars ``E`` (Osborne / Perron
+   balancing, or the upper bound's scalings) rounded to powers of two, so
+   ``M_b`` is an exact similarity of ``c M``; ``E`` commutes with ``Delta``, hence
+   ``det(I - M_b Delta_b) = det(I - M (c Delta_b))`` (Packard & Doyle,
+   Automatica 29(1) 1993, for the invariance of mu under these scalings).
+   ``M = 0`` gives mu = 0 exactly.
+2. Candidates ``(Q, lambda)`` with structured ``||Q|| = 1``: the power iterations
+   of :mod:`auvctl.analysis.mu_power` (complex: Packard, Fan & Doyle 1988;
+   mixed: Young & Doyle 1990/1997) and, for real scalar parameters, the exact
+   two-parameter solves of :mod:`auvctl.analysis.mu_real`.
+3. Exact perturbation. ``lambda`` is recomputed as an eigenvalue of ``M_b Q``
+   (the real one nearest the candidate's, for structures with real blocks),
+   and ``Delta_b = Q / lambda``.
+4. Certificate. With ``x`` the right singular vector of
+   ``sigma_min(I - M_b Delta_b)``, the rank-one
+   ``E = r (Delta_b x)^H / ||Delta_b x||^2`` (``r = (I - M_b Delta_b) x``) makes
+   ``I - (M_b + E) Delta_b`` exactly singular; the check is
+   ``eps = sigma_min / (||M_b|| ||Delta_b x||) <= tol``: ``Delta`` destabilises a
+   matrix within relative distance ``eps`` of the balanced ``M_b``. ``eps`` does
+   not depend on the scale of ``M`` and cannot be small for a ``Delta`` that
+   leaves ``I - M_b Delta_b`` well conditioned (``eps >= sigma_min / (1 +
+   sigma_min)``). With an upper bound given, a candidate above it (beyond
+   rounding) is rejected. Candidates are tried best first; the status says
+   why the better ones failed.
 """
 
 from __future__ import annotations
@@ -27,12 +36,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auvctl.analysis.blocks import Block, BlockStructure, MuError
+from auvctl.analysis import mu_scaling as sc
+from auvctl.analysis.blocks import BlockStructure, MuError
+from auvctl.analysis.mu_power import power_search, starts as power_starts
+from auvctl.analysis.mu_real import N_CANDIDATES, real_scalar_search
+from auvctl.analysis.mu_upper import pow2_scale
 
-__all__ = ["MuLowerBound", "mu_lower_bound"]
+__all__ = ["MuLowerBound", "mu_lower_bound", "ORDER_RTOL"]
 
-_EPS = 1e-300
-_VERTEX_MAX = 6      # pure real structures: enumerate q vertices up to this many
+ORDER_RTOL = 1e-9     # lower may exceed upper by this relative rounding, no more
+_REAL_IMAG = 1e-8     # |Im lambda| / |lambda| accepted as a real eigenvalue (rounded off)
+
+STATUS_VERIFIED = "verified"
+STATUS_ZERO = "zero matrix"
+STATUS_NONE = "no destabilising perturbation found"
+STATUS_NOT_SINGULAR = "candidates failed the singularity certificate"
+STATUS_ABOVE_UPPER = "candidates exceeded the upper bound"
 
 
 @dataclass(frozen=True)
@@ -42,15 +61,24 @@ class MuLowerBound:
     Fields
     ------
     lower : (nf,) ndarray
-        The mu lower bound; 0 where no destabilising perturbation was found.
+        The mu lower bound; 0 where no destabilising perturbation was verified
+        (and where ``M = 0``, for which mu = 0 exactly).
     delta : (nf, n_in, n_out) ndarray
         Structured perturbation with ``sigma_max(delta) = 1 / lower`` and
         ``det(I - M delta) = 0`` (zeros where ``lower`` is 0).
     residual : (nf,) ndarray
-        ``sigma_min(I - M delta)`` (0 up to rounding; 1 where ``lower`` is 0).
+        Certificate ``eps``: ``delta`` makes ``I - M' delta`` singular for an
+        ``M'`` within relative distance ``eps`` of the D-balanced ``M``
+        (``<= tol`` where verified, NaN where ``lower`` is 0).
     verified : (nf,) bool ndarray
-        The checks on ``delta`` passed (structure, norm, singularity); a
-        value that failed them is replaced by 0.
+        ``delta`` passed the checks (structure, certificate, ``lower <= upper``
+        when an upper bound was given); equal to ``lower > 0``.
+    status : (nf,) ndarray of str
+        ``"verified"``, ``"zero matrix"``, ``"no destabilising perturbation
+        found"``, or why no candidate passed (``"candidates failed the
+        singularity certificate"``, ``"candidates exceeded the upper bound"``).
+    n_rejected : (nf,) int ndarray
+        Candidates better than the returned one that failed the checks.
     blocks : BlockStructure
     """
 
@@ -58,11 +86,14 @@ class MuLowerBound:
     delta: np.ndarray
     residual: np.ndarray
     verified: np.ndarray
+    status: np.ndarray
+    n_rejected: np.ndarray
     blocks: BlockStructure
 
 
 def mu_lower_bound(M, blocks, *, restarts: int = 6, iterations: int = 40,
-                   seed: int = 0, upper=None, tol: float = 1e-8) -> MuLowerBound:
+                   seed: int = 0, upper=None, tol: float = 1e-8,
+                   real_search: bool = True) -> MuLowerBound:
     """Lower bound of the structured singular value of ``M``.
 
     Parameters
@@ -70,20 +101,33 @@ def mu_lower_bound(M, blocks, *, restarts: int = 6, iterations: int = 40,
     M : array_like, (n_out, n_in) or (nf, n_out, n_in), complex
     blocks : BlockStructure, sequence of Block, or MATLAB N x 2 description
     restarts : int
-        Number of starts per frequency (deterministic, from ``seed``).
+        Number of power-iteration starts per frequency (deterministic, from ``seed``).
     iterations : int
         Power iterations per start.
     seed : int
         Seed of the random starts.
     upper : MuUpperBound, optional
-        Its optimal scalings supply one start (their scaled singular vectors).
+        Its scalings balance ``M`` and supply one start; candidates above its
+        bound (relative rounding ``ORDER_RTOL``) are rejected.
     tol : float
-        Relative tolerance of the singularity check ``sigma_min(I - M delta)``.
+        Largest accepted certificate ``eps`` (relative backward error of the
+        singularity of ``I - M delta`` on the balanced matrix).
+    real_search : bool
+        Structures of real scalar parameters only (1x1 real blocks): add the
+        exact two-parameter solves of :mod:`auvctl.analysis.mu_real` to the
+        power iteration (False: the power iteration alone, for comparison).
 
     Returns
     -------
     MuLowerBound
-        Fields ``lower``, ``delta``, ``residual``, ``verified``, ``blocks``.
+        Fields ``lower``, ``delta``, ``residual``, ``verified``, ``status``,
+        ``n_rejected``, ``blocks``.
+
+    Raises
+    ------
+    MuError
+        On a matrix that does not match the block structure, is not finite,
+        or on invalid options.
     """
     bs = BlockStructure.coerce(blocks)
     Mf = bs.validate(M)
@@ -91,316 +135,184 @@ def mu_lower_bound(M, blocks, *, restarts: int = 6, iterations: int = 40,
         raise MuError(f"restarts must be an integer >= 1, got {restarts!r}")
     if not (isinstance(iterations, (int, np.integer)) and iterations >= 1):
         raise MuError(f"iterations must be an integer >= 1, got {iterations!r}")
+    if not (tol > 0):
+        raise MuError(f"tol must be > 0, got {tol!r}")
     nf, no, ni = Mf.shape
-    s = np.linalg.norm(Mf, ord=2, axis=(1, 2))
-    sn = np.where(s > 0, s, 1.0)
-    Mn = Mf / sn[:, None, None]
-    # Complexified structure (real scalars treated as complex) for the power phase.
-    cbs = BlockStructure(tuple(Block("complex_repeated", b.rows, b.cols) if b.is_real else b
-                               for b in bs.blocks))
-    starts = _starts(Mn, restarts, seed, upper)
-    R = len(starts)
-    Mr = np.repeat(Mn, R, axis=0)                       # (nf*R, no, ni)
-    b = np.concatenate(starts, axis=1).reshape(nf * R, ni)
-    w = b.copy()
-    Q = None
-    for _ in range(iterations):
-        a = _unit(np.einsum("fij,fj->fi", Mr, b))
-        Q = _align(cbs, a, w)
-        z = np.einsum("fji,fj->fi", np.conj(Q), w)           # Q^H w
-        w = _unit(np.einsum("fji,fj->fi", np.conj(Mr), z))   # M^H z
-        Q = _align(cbs, a, w)
-        b = np.einsum("fij,fj->fi", Q, a)
-    best = np.zeros(nf * R)
-    bestQ = np.zeros((nf * R, ni, no), complex)
-    bestlam = np.ones(nf * R, complex)
-    if not bs.has_real:
-        lam, a, zH = _triplet(Mr @ Q)
-        for it in range(6):   # polish with the eigen-triplet of M Q (exact, then RQI)
-            if it:
-                lam, a, zH = _track(Mr @ Q, lam, a, zH)
-            val = np.abs(lam) / np.maximum(_qnorm(bs, Q), _EPS)
-            take = val > best
-            best, bestQ, bestlam = (np.where(take, val, best),
-                                    np.where(take[:, None, None], Q, bestQ),
-                                    np.where(take, lam, bestlam))
-            w = _unit(np.einsum("fji,fj->fi", np.conj(Mr), np.conj(zH)))
-            Q = _align(cbs, _unit(a), w)
-    else:
-        best, bestQ, bestlam = _mixed(bs, Mr, Q, R)
-    # verify the best start of each frequency on the matrix itself; where the
-    # check fails, fall back to the next best start
-    ok = best > 1e-12
-    if bs.has_real:
-        bestlam = bestlam.real + 0j
-    val = np.where(ok, best, 0.0).reshape(nf, R)
+    up = _upper_values(upper, nf)
+    zero = ~(np.abs(Mf).max(axis=(1, 2)) > 0)
+    Mb, c, e = _balanced(Mf, bs, upper)
+    # candidates (nf, C, ni, no) structured Q with ||Q|| = 1 and eigenvalue guesses
+    Qs, lams = _power_candidates(bs, Mb, restarts, iterations, seed, upper, e, c)
+    if real_search and ni >= 2 and all(b.is_real and b.rows == 1 for b in bs.blocks):
+        lams = _exact(bs, Mb, Qs, lams)[0]          # exact real eigenvalues: valid starts
+        Qr, lr = _real_candidates(Mb, Qs, lams, up * c)
+        Qs, lams = np.concatenate([Qs, Qr], 1), np.concatenate([lams, lr], 1)
+    lower, delta, resid, status, nrej = _select(bs, Mb, c, Qs, lams, up, tol)
+    status[zero] = STATUS_ZERO
+    return MuLowerBound(lower=lower, delta=delta, residual=resid, verified=lower > 0,
+                        status=status, n_rejected=nrej, blocks=bs)
+
+
+# ------------------------------------------------------------------ set-up
+def _upper_values(upper, nf):
+    if upper is None:
+        return np.full(nf, np.nan)
+    u = np.asarray(getattr(upper, "upper", upper), float).reshape(-1)
+    if u.shape != (nf,):
+        raise MuError(f"upper must hold {nf} bounds (one per frequency), got {u.size}")
+    return u
+
+
+def _balanced(Mf, bs, upper):
+    """(M_b, c, e): ``M_b = c E_l M E_r^-1``, c and e powers of two (exact)."""
+    c0 = pow2_scale(Mf)
+    M1 = Mf * c0[:, None, None]
+    d0 = getattr(upper, "d_scalars", None)
+    if d0 is not None and (np.shape(d0) != (Mf.shape[0], bs.n_blocks)
+                           or not np.all(np.isfinite(d0) & (np.asarray(d0) > 0))):
+        d0 = None
+    e = sc.balance(M1, bs, d0)
+    e = e * sc.balance(sc.scale(M1, bs, e), bs)          # a second pass: ratios to 1e12
+    e = np.ldexp(1.0, np.round(np.log2(e)).astype(int))
+    M2 = sc.scale(M1, bs, e)
+    c1 = pow2_scale(M2)
+    return M2 * c1[:, None, None], c0 * c1, e
+
+
+def _power_candidates(bs, Mb, restarts, iterations, seed, upper, e, c):
+    nf = Mb.shape[0]
+    extra = None
+    Dl, Dr = getattr(upper, "D_left", None), getattr(upper, "D_right", None)
+    if Dl is not None and np.shape(Dr)[:1] == (nf,) and np.shape(Dl)[:1] == (nf,):
+        # right singular vector of D_l M D_r^-1, mapped to the coordinates of M_b
+        er = np.concatenate([np.repeat(e[:, [i]], b.rows, 1) for i, b in enumerate(bs.blocks)], 1)
+        el = np.concatenate([np.repeat(e[:, [i]], b.cols, 1) for i, b in enumerate(bs.blocks)], 1)
+        M = Mb / el[:, :, None] * er[:, None, :]          # c M
+        try:
+            Ms = Dl @ M @ np.linalg.inv(Dr)
+            v = np.conj(np.linalg.svd(Ms)[2][:, 0, :])
+            extra = er * np.linalg.solve(Dr, v[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            extra = None
+        if extra is not None and not np.all(np.isfinite(extra)):
+            extra = None
+    st = power_starts(Mb, restarts, seed, extra)
+    R = len(st)
+    val, Q, lam = power_search(bs, Mb, st, iterations)
+    qn = np.linalg.norm(Q, ord=2, axis=(1, 2))
+    ok = (val > 0) & (qn > 0) & np.isfinite(val)
+    qs = np.where(ok, qn, 1.0)
+    Q = np.where(ok[:, None, None], Q / qs[:, None, None], 0.0)
+    lam = np.where(ok, lam / qs, np.nan)
+    return Q.reshape((nf, R) + Q.shape[1:]), lam.reshape(nf, R)
+
+
+def _real_candidates(Mb, Qs, lams, up_b):
+    """Exact real-parameter search, started from the best power-iteration point.
+
+    Real ``M_b`` (where the quadratic of :mod:`auvctl.analysis.mu_real` vanishes)
+    is skipped: the vertex enumeration of the power phase is exact there.
+    """
+    nf, k = Mb.shape[0], Mb.shape[1]
+    Q = np.zeros((nf, N_CANDIDATES, k, k), complex)
+    lam = np.full((nf, N_CANDIDATES), np.nan)
+    rows = np.flatnonzero(np.any(Mb.imag != 0, axis=(1, 2)))
+    if rows.size == 0:
+        return Q, lam
+    Mb, Qs, lams, up_b = Mb[rows], Qs[rows], lams[rows], up_b[rows]
+    nf = rows.size
+    val = np.where(np.isfinite(lams), np.abs(lams), 0.0)
+    j = np.argmax(val, axis=1)
+    v = val[np.arange(nf), j]
+    q = np.diagonal(Qs[np.arange(nf), j], axis1=1, axis2=2).real
+    with np.errstate(all="ignore"):
+        d0 = np.where((v > 0)[:, None], q / np.where(v > 0, lams[np.arange(nf), j].real, 1.0)[:, None], np.nan)
+        r0 = np.where(v > 0, 1.0 / np.where(v > 0, v, 1.0), np.inf)
+    rho = np.where(np.isfinite(up_b) & (up_b > 0), 1.0 / np.where(up_b > 0, up_b, 1.0),
+                   np.where(np.isfinite(r0), r0, 1.0))
+    D = real_scalar_search(Mb, rho, r0, d0)                      # (nf, C, k)
+    C = D.shape[1]
+    r = np.max(np.abs(D), axis=2)
+    ok = np.isfinite(r) & (r > 0)
+    rs = np.where(ok, r, 1.0)
+    idx = np.arange(k)
+    Qn = np.zeros(D.shape + (k,), complex)
+    Qn[..., idx, idx] = np.where(ok[..., None], D / rs[..., None], 0.0)
+    Q[rows, :C] = Qn
+    lam[rows, :C] = np.where(ok, 1.0 / rs, np.nan)
+    return Q, lam
+
+
+# ------------------------------------------------------------ verification
+def _select(bs, Mb, c, Qs, lams, up, tol):
+    """Best verified candidate per frequency (see the module docstring)."""
+    nf, C = lams.shape
+    no, ni = Mb.shape[1], Mb.shape[2]
+    lam, D = _exact(bs, Mb, Qs, lams)                       # (nf, C), (nf, C, ni, no)
+    val = np.where(np.isfinite(lam), np.abs(lam), 0.0)      # ||Q|| = 1: value 1 / ||Delta_b||
     order = np.argsort(-val, axis=1)
-    lower = np.zeros(nf)
+    lower, resid = np.zeros(nf), np.full(nf, np.nan)
     delta = np.zeros((nf, ni, no), complex)
-    resid = np.ones(nf)
-    good = np.zeros(nf, dtype=bool)
+    status = np.full(nf, STATUS_NONE, dtype=object)
+    nrej = np.zeros(nf, dtype=int)
+    mn = np.linalg.norm(Mb, ord=2, axis=(1, 2))
     todo = np.arange(nf)
-    for j in range(R):
+    for j in range(C):
+        idx = order[todo, j]
+        v = val[todo, idx]
+        todo = todo[v > 0]
         if todo.size == 0:
             break
-        idx = todo * R + order[todo, j]
-        cand = ok[idx]
-        d = bestQ[idx] / np.where(cand, bestlam[idx], 1.0)[:, None, None] / sn[todo, None, None]
-        d = np.where(cand[:, None, None], d, 0.0)
-        g, r = _check(bs, Mf[todo], d, cand, tol)
-        fin = todo[g]
-        delta[fin], resid[fin], good[fin] = d[g], r[g], True
-        lower[fin] = 1.0 / np.linalg.norm(d[g], ord=2, axis=(1, 2))
-        todo = todo[~g & cand]
-    return MuLowerBound(lower=lower, delta=delta, residual=resid, verified=good, blocks=bs)
+        idx = order[todo, j]
+        Db = D[todo, idx]
+        dn = np.linalg.norm(Db, ord=2, axis=(1, 2))
+        eps = _certificate(Mb[todo], Db, mn[todo])
+        low = 1.0 / (dn * c[todo])
+        struct = bs.structure_error(Db) <= 1e-12 * dn
+        sing = struct & (eps <= tol) & np.isfinite(low) & (low > 0)
+        order_ok = ~(low > up[todo] * (1 + ORDER_RTOL))      # NaN upper: no comparison
+        good = sing & order_ok
+        fin = todo[good]
+        lower[fin], resid[fin] = low[good], eps[good]
+        delta[fin] = Db[good] * c[fin, None, None]
+        status[fin] = STATUS_VERIFIED
+        bad = ~good
+        first = bad & (nrej[todo] == 0)
+        status[todo[first & ~sing]] = STATUS_NOT_SINGULAR
+        status[todo[first & sing & ~order_ok]] = STATUS_ABOVE_UPPER
+        nrej[todo[bad]] += 1
+        todo = todo[bad]
+    return lower, delta, resid, status.astype(str), nrej
 
 
-def _starts(Mn, restarts, seed, upper):
-    """Start vectors b, list of (nf, 1, ni): singular vector, upper-bound one, random."""
-    nf, no, ni = Mn.shape
-    out = [np.conj(np.linalg.svd(Mn)[2][:, :1, :])]
-    if upper is not None and np.shape(getattr(upper, "D_right", None))[:1] == (nf,):
-        Dr = upper.D_right
-        Ms = upper.D_left @ Mn @ np.linalg.inv(Dr)
-        v = np.conj(np.linalg.svd(Ms)[2][:, 0, :])
-        out.append(np.linalg.solve(Dr, v[..., None])[..., 0][:, None, :])
-    rng = np.random.default_rng(seed)
-    while len(out) < restarts:
-        out.append(rng.standard_normal((nf, 1, ni)) + 1j * rng.standard_normal((nf, 1, ni)))
-    return out
-
-
-def _unit(v):
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), _EPS)
-
-
-def _unit_safe(v):
-    """Unit vectors robust to overflow (RQI solves near an eigenvalue)."""
-    m = np.abs(v).max(axis=-1, keepdims=True)
-    m = np.where(np.isfinite(m) & (m > _EPS), m, 1.0)
-    v = v / m
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), _EPS)
-
-
-def _align(bs, a, w):
-    """Structured Q (B, ni, no) aligning a (B, no) with w (B, ni) per block."""
-    B = a.shape[0]
-    no, ni = bs.m_shape
-    Q = np.zeros((B, ni, no), complex)
-    for blk, rs, cs in zip(bs.blocks, bs.m_row_slices, bs.m_col_slices):
-        ai, wi = a[:, rs], w[:, cs]
-        if blk.kind == "complex_full":
-            Q[:, cs, rs] = _unit(wi)[:, :, None] * np.conj(_unit(ai))[:, None, :]
-        else:
-            ip = np.einsum("fi,fi->f", np.conj(ai), wi)
-            q = np.where(np.abs(ip) > _EPS, ip / np.maximum(np.abs(ip), _EPS), 1.0)
-            if blk.is_real:
-                q = np.clip(q.real, -1.0, 1.0)
-            Q[:, cs, rs] = q[:, None, None] * np.eye(blk.rows)
-    return Q
-
-
-def _qnorm(bs, Q):
-    """||Q|| for the block-diagonal Q of this module (max over block norms)."""
-    out = np.zeros(Q.shape[0])
-    for blk, rs, cs in zip(bs.blocks, bs.m_row_slices, bs.m_col_slices):
-        Qi = Q[:, cs, rs]
-        # full blocks of Q are rank one (built by _align): spectral = Frobenius
-        n = np.sqrt(np.sum(np.abs(Qi) ** 2, axis=(1, 2))) if blk.kind == "complex_full" \
-            else np.abs(Qi[:, 0, 0])
-        out = np.maximum(out, n)
-    return out
-
-
-def _triplet(MQ, target=None):
-    """Eigenvalue (largest modulus, or nearest ``target``), right vector, left row."""
-    MQ = np.where(np.isfinite(MQ), MQ, 0.0)
-    lam, V = np.linalg.eig(MQ)
-    if target is None:
-        k = np.argmax(np.abs(lam), axis=1)
-    else:
-        k = np.argmin(np.abs(lam - target[:, None]), axis=1)
-    r = np.arange(MQ.shape[0])
-    try:
-        Vi = np.linalg.inv(V)
-    except np.linalg.LinAlgError:
-        Vi = np.linalg.pinv(V)
-    return lam[r, k], V[r, :, k], Vi[r, k, :]
-
-
-def _track(MQ, lam, a, zH, steps: int = 2):
-    """Two-sided Rayleigh quotient iteration from an eigen-triplet estimate."""
+def _exact(bs, Mb, Qs, lams):
+    """Eigenvalue of ``M_b Q`` nearest each guess (real for real blocks) and ``Q / lambda``."""
+    nf, C = lams.shape
+    ok = np.isfinite(lams)
+    Q = np.where(ok[..., None, None], Qs, 0.0)
     with np.errstate(all="ignore"):
-        lam, a, zH = _rqi(MQ, lam, a, zH, steps)
-    ok = np.all(np.isfinite(a), axis=1) & np.all(np.isfinite(zH), axis=1) & np.isfinite(lam)
-    if not ok.all():
-        bad = np.flatnonzero(~ok)
-        l2, a2, z2 = _triplet(MQ[bad])
-        lam, a, zH = lam.copy(), a.copy(), zH.copy()
-        lam[bad], a[bad], zH[bad] = l2, a2, z2
-    return lam, a, zH
+        ev = np.linalg.eigvals(Mb[:, None] @ Q)                    # (nf, C, no)
+    ev = np.where(np.isfinite(ev), ev, np.nan)
+    g = np.where(ok, lams, 0.0)
+    if bs.has_real:
+        real = np.abs(ev.imag) <= _REAL_IMAG * np.abs(ev)
+        ev = np.where(real, ev.real + 0j, np.nan)
+    dist = np.abs(ev - g[..., None])
+    dist = np.where(np.isfinite(dist), dist, np.inf)
+    k = np.argmin(dist, axis=2)
+    lam = np.take_along_axis(ev, k[..., None], 2)[..., 0]
+    lam = np.where(ok & np.isfinite(lam) & (np.abs(lam) > 0), lam, np.nan)
+    with np.errstate(all="ignore"):
+        D = Q / np.where(np.isfinite(lam), lam, 1.0)[..., None, None]
+    return lam, np.where(np.isfinite(lam)[..., None, None], D, 0.0)
 
 
-def _rqi(MQ, lam, a, zH, steps):
-    I = np.eye(MQ.shape[1])
-    for _ in range(steps):
-        lam = np.where(np.isfinite(lam), lam, 0.0)
-        sig = lam + 1e-13 * np.maximum(np.abs(lam), 1e-300) * (1 + 1j)
-        A = MQ - sig[:, None, None] * I
-        try:
-            a = _unit_safe(np.linalg.solve(A, a[..., None])[..., 0])
-            z = np.linalg.solve(np.conj(np.swapaxes(A, 1, 2)), np.conj(zH)[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            return np.full_like(lam, np.nan), a, zH
-        zH = np.conj(_unit_safe(z))
-        za = np.einsum("fi,fi->f", zH, a)
-        zH = zH / np.where(np.abs(za) > _EPS, za, 1.0)[:, None]
-        lam = np.einsum("fi,fij,fj->f", zH, MQ, a)
-    return lam, a, zH
-
-
-def _mixed(bs, Mr, Q0, R, outer: int = 12, newton: int = 4):
-    """Real-eigenvalue search for mixed structures; returns (value, Q, lambda).
-
-    Alternates Newton steps that make the tracked eigenvalue of ``M Q`` real
-    (minimum-norm steps in v = (phase of the complex blocks, q_real)) with a
-    trust-region ascent step of ``|lambda|`` tangent to the realness manifold;
-    a step that does not improve the verified value is undone and the trust
-    radius halved. Every third round re-aligns the complex blocks (power step).
-    """
-    B = Mr.shape[0]
-    real = [i for i, b in enumerate(bs.blocks) if b.is_real]
-    cplx = [i for i, b in enumerate(bs.blocks) if not b.is_real]
-    rs, cs = bs.m_row_slices, bs.m_col_slices
-    Q = Q0.copy()
-    for i in real:     # start the real q_i at the real part of the complex phase
-        Q[:, cs[i], rs[i]] = np.clip(Q[:, cs[i], rs[i]].real, -1, 1)
-    best = np.zeros(B)
-    bestQ = Q.copy()
-    bestlam = np.ones(B, complex)
-    rho = np.full(B, 0.2)
-
-    def jac(Q, a, zH):
-        cols = []
-        if cplx:
-            Qc = np.zeros_like(Q)
-            for i in cplx:
-                Qc[:, cs[i], rs[i]] = Q[:, cs[i], rs[i]]
-            Ma = (Mr @ (Qc @ a[..., None]))[..., 0]
-            cols.append(1j * np.einsum("fi,fi->f", zH, Ma))
-        zM = (zH[:, None, :] @ Mr)[:, 0, :]                # z^H M
-        for i in real:
-            cols.append(np.einsum("fi,fi->f", zM[:, cs[i]], a[:, rs[i]]))
-        return np.stack(cols, 1)
-
-    def apply(Q, dv):
-        Q = Q.copy()
-        dv = np.where(np.isfinite(dv), dv, 0.0)
-        k = 0
-        if cplx:
-            rot = np.exp(1j * dv[:, 0])
-            for i in cplx:
-                Q[:, cs[i], rs[i]] *= rot[:, None, None]
-            k = 1
-        q = np.stack([Q[:, cs[i], rs[i]][:, 0, 0].real for i in real], 1) + dv[:, k:]
-        if cplx:
-            q = np.clip(q, -1.0, 1.0)
-        else:   # pure real: lambda is homogeneous in q, keep max |q_i| = 1
-            m = np.abs(q).max(axis=1, keepdims=True)
-            q = np.where(m > 1e-12, q / np.maximum(m, _EPS), 1.0)
-        for j, i in enumerate(real):
-            Q[:, cs[i], rs[i]] = q[:, j, None, None] * np.eye(bs.blocks[i].rows)
-        return Q
-
-    # restart r tracks the eigenvalue of rank r (by modulus) of M Q at first
-    lam0 = np.linalg.eigvals(Mr @ Q)
-    order = np.argsort(-np.abs(lam0), axis=1)
-    rank = np.arange(B) % R % lam0.shape[1]
-    lam, a, zH = _triplet(Mr @ Q, lam0[np.arange(B), order[np.arange(B), rank]])
-    for rnd in range(outer):
-        if rnd % 3 == 2 and cplx:          # power step on the complex blocks
-            w = _unit(np.einsum("fji,fj->fi", np.conj(Mr), np.conj(zH)))
-            Qa = _align(bs, _unit(a), w)
-            for i in cplx:
-                Q[:, cs[i], rs[i]] = Qa[:, cs[i], rs[i]]
-            lam, a, zH = _triplet(Mr @ Q)
-        for _ in range(newton):             # make the eigenvalue real
-            J = jac(Q, a, zH)
-            Ji = J.imag
-            nrm2 = np.maximum(np.sum(Ji ** 2, 1), _EPS)
-            step = -(lam.imag / nrm2)[:, None] * Ji
-            sn = np.linalg.norm(step, axis=1, keepdims=True)
-            Q = apply(Q, step * np.minimum(1.0, 0.5 / np.maximum(sn, _EPS)))
-            lam, a, zH = _track(Mr @ Q, lam, a, zH)
-        realok = np.abs(lam.imag) <= 1e-10 * np.maximum(np.abs(lam), _EPS)
-        val = np.where(realok, np.abs(lam.real) / np.maximum(_qnorm(bs, Q), _EPS), 0.0)
-        take = val > best
-        best = np.where(take, val, best)
-        bestQ = np.where(take[:, None, None], Q, bestQ)
-        bestlam = np.where(take, lam.real + 0j, bestlam)
-        rho = np.where(take, np.minimum(rho * 1.5, 1.0), rho * 0.5)
-        back = np.flatnonzero(~take & (best > 0))
-        if back.size:
-            Q[back] = bestQ[back]
-            lam[back], a[back], zH[back] = _triplet(Mr[back] @ Q[back], bestlam[back])
-        # ascent of |lambda| tangent to the realness manifold
-        J = jac(Q, a, zH)
-        Ji, Jr = J.imag, J.real
-        nrm2 = np.maximum(np.sum(Ji ** 2, 1), _EPS)
-        g = np.sign(lam.real)[:, None] * Jr
-        g = g - (np.sum(g * Ji, 1) / nrm2)[:, None] * Ji
-        gn = np.linalg.norm(g, axis=1, keepdims=True)
-        Q = apply(Q, g / np.maximum(gn, _EPS) * rho[:, None])
-        lam, a, zH = _track(Mr @ Q, lam, a, zH)
-    # real eigenvalues of M Q at Q = I, at the rounded best q and, for pure
-    # real structures with few parameters, at every vertex q in {-1, 1}^r
-    cands = [(np.arange(B), _with_real(bs, bestQ, None)),
-             (np.arange(B), _with_real(bs, bestQ, np.sign))]
-    rows0 = np.arange(0, B, R)
-    for i in real:                               # one real block alone: eig of M_ii
-        Qv = np.zeros((rows0.size,) + Q.shape[1:], complex)
-        Qv[:, cs[i], rs[i]] = np.eye(bs.blocks[i].rows)
-        cands.append((rows0, Qv))
-    if not cplx and len(real) <= _VERTEX_MAX:
-        rows = rows0
-        for bits in range(2 ** (len(real) - 1)):     # lambda(-Q) = -lambda(Q)
-            sgn = [1.0] + [(-1.0) ** ((bits >> j) & 1) for j in range(len(real) - 1)]
-            Qv = np.zeros((rows.size,) + Q.shape[1:], complex)
-            for sj, i in zip(sgn, real):
-                Qv[:, cs[i], rs[i]] = sj * np.eye(bs.blocks[i].rows)
-            cands.append((rows, Qv))
-    for rows, Qv in cands:
-        lam_all = np.linalg.eigvals(Mr[rows] @ Qv)
-        isreal = np.abs(lam_all.imag) <= 1e-11 * np.maximum(np.abs(lam_all), _EPS)
-        mag = np.where(isreal, np.abs(lam_all.real), 0.0)
-        k = np.argmax(mag, axis=1)
-        r = np.arange(rows.size)
-        val = mag[r, k] / np.maximum(_qnorm(bs, Qv), _EPS)
-        take = val > best[rows]
-        tr = rows[take]
-        best[tr] = val[take]
-        bestQ[tr] = Qv[take]
-        bestlam[tr] = lam_all[r, k][take].real + 0j
-    return best, bestQ, bestlam
-
-
-def _with_real(bs, Q, fn):
-    """Q with its real blocks set to I (fn None) or to fn(q) (e.g. sign)."""
-    Q = Q.copy()
-    for blk, rs, cs in zip(bs.blocks, bs.m_row_slices, bs.m_col_slices):
-        if blk.is_real:
-            q = np.ones(Q.shape[0]) if fn is None else fn(Q[:, cs, rs][:, 0, 0].real)
-            q = np.where(q == 0, 1.0, q)
-            Q[:, cs, rs] = q[:, None, None] * np.eye(blk.rows)
-    return Q
-
-
-def _check(bs, M, delta, ok, tol):
-    """(passed, sigma_min(I - M delta)): structure, singularity, finite size."""
-    no = M.shape[1]
-    resid = np.linalg.svd(np.eye(no) - M @ delta, compute_uv=False)[:, -1]
-    dn = np.linalg.norm(delta, ord=2, axis=(1, 2))
-    mn = np.linalg.norm(M, ord=2, axis=(1, 2))
-    good = (ok & (dn > 0) & (dn * mn < 1e12) & (resid <= tol * (1.0 + mn * dn))
-            & (bs.structure_error(delta) <= 1e-9 * np.maximum(dn, _EPS)))
-    return good, resid
+def _certificate(Mb, D, mn):
+    """``sigma_min(I - M_b D) / (||M_b|| ||D x||)`` (x: its right singular vector)."""
+    no = Mb.shape[1]
+    with np.errstate(all="ignore"):
+        _, s, Vh = np.linalg.svd(np.eye(no) - Mb @ D)
+        x = np.conj(Vh[:, -1, :])
+        dx = np.linalg.norm(np.einsum("fij,fj->fi", D, x), axis=1)
+        eps = s[:, -1] / (mn * dx)
+    return np.where(np.isfinite(eps), eps, np.inf)

@@ -29,7 +29,7 @@ import numpy as np
 from auvctl.analysis.blocks import BlockStructure, MuError
 from auvctl.analysis import mu_scaling as sc
 
-__all__ = ["MuUpperBound", "mu_upper_bound"]
+__all__ = ["MuUpperBound", "mu_upper_bound", "pow2_scale"]
 
 
 @dataclass(frozen=True)
@@ -112,9 +112,13 @@ def mu_upper_bound(M, blocks, *, tol: float = 1e-7, max_iter: int = 300,
         if d_init.shape != (nf, bs.n_blocks) or not np.all(d_init > 0):
             raise MuError(f"d_init must be positive with shape {(nf, bs.n_blocks)}, "
                           f"got shape {d_init.shape}")
+    # Extreme scales: mu(c M) = c mu(M); solve for c M with c a power of two
+    # (exact) that brings the largest entry to [1, 2), unscale at the end.
+    c = pow2_scale(Mf)
+    Mc = Mf * c[:, None, None]
     # Complex structures: mu(M) = mu(M^H) for Delta^H; solve on the smaller side.
     flip = (not bs.has_real) and Mf.shape[1] < Mf.shape[2]
-    Mw = np.conj(np.swapaxes(Mf, 1, 2)) if flip else Mf
+    Mw = np.conj(np.swapaxes(Mc, 1, 2)) if flip else Mc
     bw = bs.transposed() if flip else bs
     if d_init is not None and flip:
         d_init = 1.0 / d_init
@@ -123,7 +127,7 @@ def mu_upper_bound(M, blocks, *, tol: float = 1e-7, max_iter: int = 300,
     e = sc.balance(Mw, bw, d_init)
     Mb = sc.scale(Mw, bw, e)
     s = np.linalg.norm(Mb, ord=2, axis=(1, 2))
-    zero = s <= 1e-300 * max(1.0, float(np.abs(Mw).max(initial=0.0)))
+    zero = ~(np.abs(Mf).max(axis=(1, 2)) > 0)          # M = 0: mu = 0 exactly
     Mb = Mb / np.where(zero, 1.0, s)[:, None, None]
 
     par = sc.Param(bw)
@@ -141,8 +145,9 @@ def mu_upper_bound(M, blocks, *, tol: float = 1e-7, max_iter: int = 300,
 
     Dl2, Dr2 = sc.assemble_d(bs, pblocks)
     Gm = sc.assemble_g(bs, gblocks, nf)
-    upper = sc.certified_bound(Mf, Dl2, Dr2, Gm, bs.has_real)
+    upper = sc.certified_bound(Mc, Dl2, Dr2, Gm, bs.has_real) / c
     upper[zero] = 0.0
+    Gm = Gm / c[:, None, None]          # the G of M (the LMI is homogeneous of degree 2)
     d_scalars = np.full((nf, bs.n_blocks), np.nan)
     for i, b in enumerate(bs.blocks):
         if b.scalar_scaling:
@@ -151,6 +156,22 @@ def mu_upper_bound(M, blocks, *, tol: float = 1e-7, max_iter: int = 300,
     return MuUpperBound(
         upper=upper, d_scalars=d_scalars, D_left=Dl, D_right=Dr, G=Gm,
         iterations=iters, converged=conv, blocks=bs)
+
+
+def pow2_scale(M) -> np.ndarray:
+    """Powers of two ``c`` (nf,) with ``max |c M[k]|`` in [1, 2) (1 where ``M[k] = 0``).
+
+    Subnormal matrices (largest entry below 2^-1022) are brought to [2^-52, 2).
+
+    Multiplying by a power of two is exact, so ``mu(M) = mu(c M) / c`` holds in
+    floating point; it keeps ``M^H M`` and the LMI of (*) clear of overflow
+    and underflow for matrices from about 1e-300 to 1e300.
+    """
+    amax = np.abs(M).max(axis=(1, 2))
+    pos = amax > 0
+    e = np.zeros(amax.shape)
+    e[pos] = np.floor(np.log2(amax[pos]))
+    return np.ldexp(1.0, np.clip(-e, -1022, 1022).astype(int))   # subnormals: [2^-52, 2)
 
 
 # --------------------------------------------------------------------------
