@@ -31,6 +31,8 @@ def check_perturbation(M, lb, bs, tol=1e-8):
         assert sv[-1] <= tol * (1 + np.linalg.norm(M[k], 2) * np.linalg.norm(D, 2))
         assert np.linalg.norm(D, 2) == pytest.approx(1 / lb.lower[k], rel=1e-9)
         assert bs.structure_error(D) <= 1e-9 * np.linalg.norm(D, 2)
+        # scale-free certificate on the D-balanced matrix (tests/test_mu_lower.py)
+        assert lb.residual[k] <= 1e-8 and lb.status[k] == "verified"
 
 
 def lmi_residual(M, ub):

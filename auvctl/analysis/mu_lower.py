@@ -42,7 +42,7 @@ from auvctl.analysis.mu_power import power_search, starts as power_starts
 from auvctl.analysis.mu_real import N_CANDIDATES, real_scalar_search
 from auvctl.analysis.mu_upper import pow2_scale
 
-__all__ = ["MuLowerBound", "mu_lower_bound", "ORDER_RTOL"]
+__all__ = ["MuLowerBound", "mu_lower_bound", "perturbation_certificate", "ORDER_RTOL"]
 
 ORDER_RTOL = 1e-9     # lower may exceed upper by this relative rounding, no more
 _REAL_IMAG = 1e-8     # |Im lambda| / |lambda| accepted as a real eigenvalue (rounded off)
@@ -106,9 +106,10 @@ def mu_lower_bound(M, blocks, *, restarts: int = 6, iterations: int = 40,
         Power iterations per start.
     seed : int
         Seed of the random starts.
-    upper : MuUpperBound, optional
-        Its scalings balance ``M`` and supply one start; candidates above its
-        bound (relative rounding ``ORDER_RTOL``) are rejected.
+    upper : MuUpperBound or array_like (nf,), optional
+        Candidates above its bound (relative rounding ``ORDER_RTOL``) are
+        rejected; a MuUpperBound's scalings also balance ``M`` and supply one
+        start.
     tol : float
         Largest accepted certificate ``eps`` (relative backward error of the
         singularity of ``I - M delta`` on the balanced matrix).
@@ -151,6 +152,25 @@ def mu_lower_bound(M, blocks, *, restarts: int = 6, iterations: int = 40,
     status[zero] = STATUS_ZERO
     return MuLowerBound(lower=lower, delta=delta, residual=resid, verified=lower > 0,
                         status=status, n_rejected=nrej, blocks=bs)
+
+
+def perturbation_certificate(M, delta, blocks, upper=None) -> np.ndarray:
+    """Certificate ``eps`` (nf,) that ``delta`` destabilises ``M`` (step 4 above).
+
+    ``delta`` makes ``I - M' delta`` singular for an ``M'`` within relative
+    distance ``eps`` of the D-balanced ``M`` (power-of-two scalings, so the
+    value does not depend on the scale of ``M``); ``mu_lower_bound`` accepts
+    ``eps <= tol``. ``delta`` (``(n_in, n_out)`` or ``(nf, n_in, n_out)``) must
+    have the block structure (not checked here).
+    """
+    bs = BlockStructure.coerce(blocks)
+    Mf = bs.validate(M)
+    D = np.asarray(delta, complex).reshape((-1,) + bs.delta_shape)
+    if D.shape[0] != Mf.shape[0]:
+        raise MuError(f"delta must hold {Mf.shape[0]} perturbations, got {D.shape[0]}")
+    Mb, c, _ = _balanced(Mf, bs, upper)
+    Db = D / c[:, None, None]
+    return _certificate(Mb, Db, np.linalg.norm(Mb, ord=2, axis=(1, 2)))
 
 
 # ------------------------------------------------------------------ set-up
