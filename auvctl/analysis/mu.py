@@ -2,8 +2,10 @@
 
 Public API of the mu toolkit: block structures (:mod:`auvctl.analysis.blocks`),
 the D,G-scaling upper bound (:mod:`auvctl.analysis.mu_upper`), the verified
-power-iteration lower bound (:mod:`auvctl.analysis.mu_lower`) and, here, their
-evaluation over a frequency grid with refinement of the peak.
+lower bound (:mod:`auvctl.analysis.mu_lower`: power iterations of
+:mod:`auvctl.analysis.mu_power`, exact real-parameter solves of
+:mod:`auvctl.analysis.mu_real`, a scale-free singularity certificate) and,
+here, their evaluation over a frequency grid with refinement of the peak.
 
 Method: docs/method.md section 4 (mu analysis of ``T_zw`` against a block
 structure; robust performance with a full complex performance block);

@@ -5,31 +5,40 @@ For ``k`` real scalar parameters (1x1 real blocks) the destabilising set is
 ``mu(M) = 1 / min{max_i |d_i| : d in S}``. ``f`` is multi-affine in ``d``
 (``d_i`` scales column ``i`` of ``M``; de Gaston & Safonov, "Exact calculation
 of the multiloop stability margin", IEEE TAC 33(2), 1988, use the same
-property). With all parameters but a pair ``(y, z)`` fixed,
+property). With all parameters but a pair ``(y, z)`` fixed at ``d_rest``,
+closing the rest (determinant lemma) gives
+``f = det(I - M diag(d_rest)) det(I_2 - diag(y, z) N)`` with the 2x2
+``N = E^T (I - M diag(d_rest))^-1 M E``, i.e.
 
-    f = alpha + beta y + gamma z + delta y z,   z = -(alpha + beta y) / (gamma + delta y),
+    f ~ 1 + beta y + gamma z + delta y z,   z = -(1 + beta y) / (gamma + delta y)
 
-and ``z`` is real exactly when ``Im[(alpha + beta y) conj(gamma + delta y)] = 0``,
-a real quadratic in ``y``: its real roots are all the real destabilising pairs,
-in closed form. The coefficients come from ``f`` at the four corners
-``(y, z) in {0, rho}^2`` (exact for a multi-affine function).
+(``beta = -N_11``, ``gamma = -N_22``, ``delta = det N``), and ``z`` is real exactly
+when ``Im[(1 + beta y) conj(gamma + delta y)] = 0``: a real quadratic in ``y``
+whose real roots are all the real destabilising pairs, in closed form.
 
 * ``k = 2``: the quadratic alone gives every point of ``S``: mu exactly.
-* ``k >= 3``: the other ``k - 2`` parameters are swept along rays
-  ``d_rest = t u`` (``u in {-1, 1}^(k-2)``; all of them for ``k <= 4``, the sign
-  pattern of the best point so far otherwise), ``t`` on a wide then a local
-  grid with zooming; for ``k = 3`` this is a one-dimensional search over all
-  of ``S`` (every point of ``S`` has ``d_rest = t u``). For ``k >= 4`` sweeps of
-  one parameter with the others held at the best point follow
-  (coordinate search). Every point found lies on ``S`` up to rounding;
-  :mod:`auvctl.analysis.mu_lower` verifies it on the matrix.
+* ``k = 3, 4``: the other ``k - 2`` parameters are swept along every ray
+  ``d_rest = t u`` (``u in {-1, 1}^(k-2)``), for every pair, ``t`` on a wide
+  (sinh-spaced) grid, then on ``[-r, r]`` around the best radius ``r`` found,
+  then zoomed. For ``k = 3`` this is a one-dimensional search over all of
+  ``S`` (every point of ``S`` has ``d_rest = t u``).
+* ``k >= 5``: every (pair, ray) combination (at most ``_COMBOS_MAX``; beyond,
+  the best point's signs and seeded random ones) is screened on a coarse
+  grid and the best ``_SWEEP_TOP`` of each frequency are swept in full.
+* ``k >= 4``: then two rounds of a ray sweep from the best point's signs and
+  of sweeps of one parameter with the others held at the best point, the pair
+  being its two smallest parameters (a coordinate search on ``S``).
+
+Every point found lies on ``S`` up to rounding; :mod:`auvctl.analysis.mu_lower`
+recomputes it as an eigenvalue problem and verifies it on the matrix. Optima
+with all parameters but at most two at ``+-r`` are found exactly (up to the
+grid); others only as well as the coordinate search gets.
 
 For real ``M`` (``f`` real) the quadratic vanishes identically; that case is
 exact by the vertex property (``f`` is multi-affine, so it takes its minimum
 over a box at a vertex: mu is the largest real eigenvalue of ``M diag(v)``
 over ``v in {-1, 1}^k``), which :mod:`auvctl.analysis.mu_power` enumerates.
 """
-
 from __future__ import annotations
 
 import itertools
