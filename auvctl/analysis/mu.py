@@ -2,8 +2,10 @@
 
 Public API of the mu toolkit: block structures (:mod:`auvctl.analysis.blocks`),
 the D,G-scaling upper bound (:mod:`auvctl.analysis.mu_upper`), the verified
-power-iteration lower bound (:mod:`auvctl.analysis.mu_lower`) and, here, their
-evaluation over a frequency grid with refinement of the peak.
+lower bound (:mod:`auvctl.analysis.mu_lower`: power iterations of
+:mod:`auvctl.analysis.mu_power`, exact real-parameter solves of
+:mod:`auvctl.analysis.mu_real`, a scale-free singularity certificate) and,
+here, their evaluation over a frequency grid with refinement of the peak.
 
 Method: docs/method.md section 4 (mu analysis of ``T_zw`` against a block
 structure; robust performance with a full complex performance block);
@@ -20,13 +22,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from auvctl.analysis.blocks import Block, BlockStructure, MuError
-from auvctl.analysis.mu_lower import MuLowerBound, mu_lower_bound
+from auvctl.analysis.mu_lower import ORDER_RTOL, MuLowerBound, mu_lower_bound
 from auvctl.analysis.mu_upper import MuUpperBound, mu_upper_bound
 
 __all__ = [
     "Block", "BlockStructure", "MuError",
     "MuUpperBound", "MuLowerBound", "MuResponse",
-    "mu_upper_bound", "mu_lower_bound", "mu_frequency_response",
+    "mu_upper_bound", "mu_lower_bound", "mu_frequency_response", "ORDER_RTOL",
 ]
 
 _ZOOM_LEVELS = 4
@@ -42,9 +44,12 @@ class MuResponse:
     omega : (nf,) ndarray
         Frequencies [rad/s], sorted, including refinement points.
     upper, lower : (nf,) ndarray
-        mu upper bound and verified lower bound at each frequency.
+        mu upper bound and verified lower bound at each frequency (the lower
+        bound is never clipped: ``lower <= upper (1 + ORDER_RTOL)`` because a
+        candidate above the upper bound is rejected, see ``lower_bound.status``).
     gap : (nf,) ndarray
-        Relative gap ``(upper - lower) / upper`` (0 where ``upper`` is 0).
+        Relative gap ``(upper - lower) / upper`` (0 where ``upper`` is 0; down
+        to ``-ORDER_RTOL`` where the bounds agree to rounding).
     peak_upper, peak_upper_omega : float
         Largest upper bound and its frequency.
     peak_lower, peak_lower_omega : float
@@ -132,8 +137,10 @@ def mu_frequency_response(sys_or_frd, omega=None, blocks=None, refine: bool = Tr
         n_ref = int(np.count_nonzero(~on_grid))
     upper = ub.upper
     if compute_lower:
+        # candidates above the upper bound are rejected inside (status recorded),
+        # so lower <= upper * (1 + ORDER_RTOL) holds without clipping
         lb = mu_lower_bound(M, bs, upper=ub, seed=seed)
-        lower = np.minimum(lb.lower, upper)
+        lower = lb.lower
     else:
         lb, lower = None, np.zeros_like(upper)
     gap = np.where(upper > 0, (upper - lower) / np.where(upper > 0, upper, 1.0), 0.0)
