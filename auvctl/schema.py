@@ -6,18 +6,30 @@ expected and what was received. Unknown keys are errors, so typos are never
 silently ignored. Every numeric field carries its unit and a description; the
 spec reference in ``docs/spec-reference.md`` is generated from these schemas
 (:func:`describe`).
+
+Every problem of a document is reported, not only the first: records, lists
+and mappings collect the errors of their items and raise one
+:class:`SpecErrors` (a :class:`SpecError` listing them all, in document
+order). Every number is bounded (a physical range, else
+``|x| <= DEFAULT_MAGNITUDE``), every list and text has a maximum length, and a
+boolean is never taken for a number (``true == 1`` in Python).
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from .errors import SpecError
 
 __all__ = [
+    "SpecErrors",
+    "DEFAULT_MAGNITUDE",
+    "MAX_ITEMS",
+    "MAX_TEXT",
     "Number",
     "Integer",
     "Text",
@@ -33,12 +45,69 @@ __all__ = [
     "describe",
     "positive",
     "non_negative",
+    "collect",
+    "raise_collected",
 ]
+
+#: bound on |x| of a number whose schema gives no range of its own (hydrodynamic
+#: coefficients in SI units stay far below it); keeps 1e300 out of the numerics
+DEFAULT_MAGNITUDE = 1e12
+#: most items a list or a mapping may hold unless its schema says otherwise
+MAX_ITEMS = 1000
+#: longest text string (characters) unless its schema says otherwise
+MAX_TEXT = 2000
+
+
+class SpecErrors(SpecError):
+    """Several spec errors at once (each a :class:`SpecError`, in document order).
+
+    With a single error its message is that error's message; with more, one
+    line per error. ``errors`` holds the individual errors; ``partial`` (records
+    only) the checked value with ``None`` for each field that failed.
+    """
+
+    def __init__(self, errors, partial=None):
+        self.partial = partial
+        flat = []
+        for e in errors:
+            flat.extend(e.errors if isinstance(e, SpecErrors) else [e])
+        self.errors = flat
+        first = flat[0]
+        self.path, self.key, self.expected, self.received = first.path, first.key, first.expected, first.received
+        if len(flat) == 1:
+            msg = str(first)
+        else:
+            msg = f"{len(flat)} errors in the spec:\n" + "\n".join(f"  {e}" for e in flat)
+        Exception.__init__(self, msg)
+
+
+def collect(errors: list, fn, *args):
+    """Call ``fn(*args)``; on SpecError append it to ``errors`` and return the partial value.
+
+    The partial value of a record or list has ``None`` where an item failed; of
+    anything else it is ``None``.
+    """
+    try:
+        return fn(*args)
+    except SpecError as exc:
+        errors.append(exc)
+        return getattr(exc, "partial", None)
+
+
+def raise_collected(errors: list, partial=None):
+    """Raise the collected errors (one SpecErrors), if any."""
+    if errors:
+        raise SpecErrors(errors, partial)
 
 
 def _show(value: Any) -> str:
-    """Short, unambiguous rendering of a received value for error messages."""
+    """Short, unambiguous rendering of a received value for error messages.
+
+    Long texts are cut (a message never echoes more than 60 characters of a value).
+    """
     if isinstance(value, str):
+        if len(value) > 60:
+            return repr(value[:60]) + f"... ({len(value)} characters)"
         return repr(value)
     if isinstance(value, bool):
         return f"{value} (boolean)"
@@ -48,7 +117,9 @@ def _show(value: Any) -> str:
         return "a mapping"
     if isinstance(value, list):
         return f"a list of {len(value)} items"
-    return repr(value)
+    if isinstance(value, (int, float)):
+        return repr(value)
+    return f"a value of type {type(value).__name__}"
 
 
 class Node:
@@ -64,9 +135,22 @@ class Node:
         raise NotImplementedError
 
 
+def _range_text(minimum, maximum, exclusive_minimum, fmt="g"):
+    lo = None if minimum is None else f"{'>' if exclusive_minimum else '>='} {minimum:{fmt}}"
+    hi = None if maximum is None else f"<= {maximum:{fmt}}"
+    if lo and hi:
+        return f" {lo} and {hi}"
+    return f" {lo or hi}" if (lo or hi) else ""
+
+
 @dataclass(frozen=True)
 class Number(Node):
-    """A finite real number with a unit, optionally constrained."""
+    """A finite real number with a unit, bounded.
+
+    Without ``minimum`` and ``maximum``, ``|x| <= DEFAULT_MAGNITUDE``. A bound
+    that is violated is the one the message states; a wrong type states the
+    whole range.
+    """
 
     unit: str = "-"
     doc: str = ""
@@ -75,76 +159,106 @@ class Number(Node):
     exclusive_minimum: bool = False
     default: Any = None
 
-    def expected(self):
-        s = "a finite number"
-        if self.minimum is not None:
-            s += f" {'>' if self.exclusive_minimum else '>='} {self.minimum:g}"
-        if self.maximum is not None:
-            s += f" <= {self.maximum:g}"
-        if self.unit not in ("-", ""):
-            s += f" [{self.unit}]"
-        return s
+    def _unit(self):
+        return f" [{self.unit}]" if self.unit not in ("-", "") else ""
+
+    def _bounds(self):
+        if self.minimum is None and self.maximum is None:
+            return -DEFAULT_MAGNITUDE, DEFAULT_MAGNITUDE
+        return self.minimum, self.maximum
+
+    def expected(self, side=None):
+        lo, hi = self._bounds()
+        if self.minimum is None and self.maximum is None:
+            rng = f", |x| <= {DEFAULT_MAGNITUDE:g}"
+        elif side == "low":
+            rng = _range_text(lo, None, self.exclusive_minimum)
+        elif side == "high":
+            rng = _range_text(None, hi, False)
+        else:
+            rng = _range_text(lo, hi, self.exclusive_minimum)
+        return "a finite number" + rng + self._unit()
 
     def check(self, value, path, file):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise SpecError(file, path, self.expected(), _show(value))
-        raw, value = value, float(value)
+        raw = value
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise SpecError(file, path, self.expected(), "an integer beyond the float range") from None
         if not math.isfinite(value):
             raise SpecError(file, path, self.expected(), _show(raw))
-        if self.minimum is not None:
-            bad = value <= self.minimum if self.exclusive_minimum else value < self.minimum
+        lo, hi = self._bounds()
+        if lo is not None:
+            bad = value <= lo if self.exclusive_minimum else value < lo
             if bad:
-                raise SpecError(file, path, self.expected(), _show(raw))
-        if self.maximum is not None and value > self.maximum:
-            raise SpecError(file, path, self.expected(), _show(raw))
+                raise SpecError(file, path, self.expected("low"), _show(raw))
+        if hi is not None and value > hi:
+            raise SpecError(file, path, self.expected("high"), _show(raw))
         return value
 
 
 def positive(unit="-", doc="", **kw) -> Number:
-    """A number > 0."""
+    """A number > 0 (give ``maximum`` for its physical range)."""
     return Number(unit=unit, doc=doc, minimum=0.0, exclusive_minimum=True, **kw)
 
 
 def non_negative(unit="-", doc="", **kw) -> Number:
-    """A number >= 0."""
+    """A number >= 0 (give ``maximum`` for its physical range)."""
     return Number(unit=unit, doc=doc, minimum=0.0, **kw)
+
+
+def _is_int(value):
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
 class Integer(Node):
+    """An integer (a boolean is not one), bounded."""
+
     doc: str = ""
     minimum: int | None = None
     maximum: int | None = None
     default: Any = None
 
-    def expected(self):
-        s = "an integer"
-        if self.minimum is not None:
-            s += f" >= {self.minimum}"
-        if self.maximum is not None:
-            s += f" <= {self.maximum}"
-        return s
+    def expected(self, side=None):
+        lo = self.minimum if side != "high" else None
+        hi = self.maximum if side != "low" else None
+        return "an integer" + _range_text(lo, hi, False, "d")
 
     def check(self, value, path, file):
-        if isinstance(value, bool) or not isinstance(value, int):
+        if not _is_int(value):
             raise SpecError(file, path, self.expected(), _show(value))
-        if (self.minimum is not None and value < self.minimum) or (
-            self.maximum is not None and value > self.maximum
-        ):
-            raise SpecError(file, path, self.expected(), _show(value))
+        if self.minimum is not None and value < self.minimum:
+            raise SpecError(file, path, self.expected("low"), _show(value))
+        if self.maximum is not None and value > self.maximum:
+            raise SpecError(file, path, self.expected("high"), _show(value))
         return value
 
 
 @dataclass(frozen=True)
 class Text(Node):
+    """A text string of at most ``max_length`` characters, optionally matching ``pattern``.
+
+    ``rule`` says in words what ``pattern`` (a regular expression, matched whole) allows.
+    """
+
     doc: str = ""
     default: Any = None
+    max_length: int = MAX_TEXT
+    pattern: str | None = None
+    rule: str = ""
 
     def expected(self):
-        return "a text string"
+        if self.pattern is not None:
+            return f"a text string of {self.rule or 'the form ' + self.pattern}"
+        return f"a text string (at most {self.max_length} characters)"
 
     def check(self, value, path, file):
-        if not isinstance(value, str):
+        if not isinstance(value, str) or len(value) > self.max_length:
+            raise SpecError(file, path, self.expected(), _show(value))
+        if self.pattern is not None and not re.fullmatch(self.pattern, value):
             raise SpecError(file, path, self.expected(), _show(value))
         return value
 
@@ -165,6 +279,8 @@ class Boolean(Node):
 
 @dataclass(frozen=True)
 class Choice(Node):
+    """One of ``options``, compared with its type (``true`` is not the option ``1``)."""
+
     options: tuple = ()
     doc: str = ""
     default: Any = None
@@ -173,54 +289,75 @@ class Choice(Node):
         return "one of " + ", ".join(repr(o) for o in self.options)
 
     def check(self, value, path, file):
-        if value not in self.options:
-            raise SpecError(file, path, self.expected(), _show(value))
-        return value
+        for o in self.options:
+            if type(value) is type(o) and value == o:
+                return value
+        raise SpecError(file, path, self.expected(), _show(value))
 
 
 @dataclass(frozen=True)
 class Vector(Node):
-    """A list of finite numbers of fixed (or free) length."""
+    """A list of bounded finite numbers of fixed length (or 1..``max_length`` items)."""
 
     length: int | None = None
     unit: str = "-"
     doc: str = ""
     default: Any = None
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_minimum: bool = False
+    max_length: int = MAX_ITEMS
+
+    def _item(self):
+        return Number(unit=self.unit, minimum=self.minimum, maximum=self.maximum,
+                      exclusive_minimum=self.exclusive_minimum)
 
     def expected(self):
         n = f"{self.length} " if self.length is not None else ""
-        u = f" [{self.unit}]" if self.unit not in ("-", "") else ""
-        return f"a list of {n}finite numbers{u}"
+        most = f" (at most {self.max_length})" if self.length is None else ""
+        item = self._item().expected()[len("a finite number"):]
+        return f"a list of {n}finite numbers{item}{most}"
 
     def check(self, value, path, file):
         if not isinstance(value, list) or (
             self.length is not None and len(value) != self.length
-        ):
+        ) or len(value) > self.max_length:
             raise SpecError(file, path, self.expected(), _show(value))
-        item = Number(unit=self.unit)
-        return [item.check(v, f"{path}[{i}]", file) for i, v in enumerate(value)]
+        item, errors = self._item(), []
+        out = [collect(errors, item.check, v, f"{path}[{i}]", file) for i, v in enumerate(value)]
+        raise_collected(errors, out)
+        return out
 
 
 @dataclass(frozen=True)
 class Matrix(Node):
-    """A list of equally long lists of finite numbers (rows)."""
+    """A list of equally long lists of bounded finite numbers (rows), at most ``max_size`` each way."""
 
     unit: str = "-"
     doc: str = ""
     default: Any = None
+    minimum: float | None = None
+    maximum: float | None = None
+    max_size: int = 100
 
     def expected(self):
-        return "a matrix (a list of rows, each a list of finite numbers of equal length)"
+        return (f"a matrix (a list of at most {self.max_size} rows, each a list of finite numbers of "
+                f"equal length)")
 
     def check(self, value, path, file):
-        if not isinstance(value, list) or not value or not all(isinstance(r, list) for r in value):
+        if (not isinstance(value, list) or not value or len(value) > self.max_size
+                or not all(isinstance(r, list) for r in value)):
             raise SpecError(file, path, self.expected(), _show(value))
         width = len(value[0])
-        rows = []
+        rows, errors = [], []
+        row_node = Vector(width, self.unit, minimum=self.minimum, maximum=self.maximum)
         for i, row in enumerate(value):
-            if len(row) != width or width == 0:
-                raise SpecError(file, f"{path}[{i}]", f"a row of {width} numbers", _show(row))
-            rows.append(Vector(width, self.unit).check(row, f"{path}[{i}]", file))
+            if len(row) != width or width == 0 or width > self.max_size:
+                errors.append(SpecError(file, f"{path}[{i}]", f"a row of {max(width, 1)} numbers "
+                                        f"(at most {self.max_size})", _show(row)))
+                continue
+            rows.append(collect(errors, row_node.check, row, f"{path}[{i}]", file))
+        raise_collected(errors)
         return rows
 
 
@@ -228,7 +365,7 @@ class Matrix(Node):
 class ListOf(Node):
     item: Node = None
     min_length: int = 0
-    max_length: int | None = None
+    max_length: int | None = MAX_ITEMS
     unique: bool = False
     doc: str = ""
     default: Any = None
@@ -238,7 +375,9 @@ class ListOf(Node):
         if self.min_length and self.max_length == self.min_length:
             s = f"a list of exactly {self.min_length} items, each {self.item.expected()}"
         elif self.min_length:
-            s += f" (at least {self.min_length})"
+            s += f" (at least {self.min_length}, at most {self.max_length})"
+        else:
+            s += f" (at most {self.max_length})"
         return s
 
     def check(self, value, path, file):
@@ -248,14 +387,16 @@ class ListOf(Node):
             self.max_length is not None and len(value) > self.max_length
         ):
             raise SpecError(file, path, self.expected(), _show(value))
-        out = [self.item.check(v, f"{path}[{i}]", file) for i, v in enumerate(value)]
+        errors = []
+        out = [collect(errors, self.item.check, v, f"{path}[{i}]", file) for i, v in enumerate(value)]
         if self.unique:
             seen = set()
             for i, v in enumerate(out):
                 key = repr(v)
-                if key in seen:
-                    raise SpecError(file, f"{path}[{i}]", "a value not listed before", _show(v))
+                if v is not None and key in seen:
+                    errors.append(SpecError(file, f"{path}[{i}]", "a value not listed before", _show(v)))
                 seen.add(key)
+        raise_collected(errors, out)
         return out
 
 
@@ -293,13 +434,13 @@ class Record(Node):
     def check(self, value, path, file):
         if not isinstance(value, dict):
             raise SpecError(file, path, self.expected(), _show(value))
+        errors = []
         for key in value:
             if key not in self.fields:
                 where = f"{path}.{key}" if path else str(key)
-                raise SpecError(
+                errors.append(SpecError(
                     file, where, "no such key (allowed: " + ", ".join(self.fields) + ")",
-                    None, detail="unknown key: typo?",
-                )
+                    None, detail="unknown key: typo?"))
         out = {}
         for key, node in self.fields.items():
             where = f"{path}.{key}" if path else key
@@ -307,8 +448,10 @@ class Record(Node):
                 if isinstance(node, Optional):
                     out[key] = copy.deepcopy(node.default)
                     continue
-                raise SpecError(file, where, node.expected(), "nothing (key missing)")
-            out[key] = node.check(value[key], where, file)
+                errors.append(SpecError(file, where, node.expected(), "nothing (key missing)"))
+                continue
+            out[key] = collect(errors, node.check, value[key], where, file)
+        raise_collected(errors, out)
         return out
 
 
@@ -320,23 +463,28 @@ class MapOf(Node):
     key_check: Callable[[str], str | None] | None = None
     doc: str = ""
     default: Any = None
+    max_items: int = MAX_ITEMS
 
     def expected(self):
-        return f"a mapping of names to {self.value.expected()}"
+        return f"a mapping of names to {self.value.expected()} (at most {self.max_items})"
 
     def check(self, value, path, file):
-        if not isinstance(value, dict):
+        if not isinstance(value, dict) or len(value) > self.max_items:
             raise SpecError(file, path, self.expected(), _show(value))
-        out = {}
+        out, errors = {}, []
         for key, item in value.items():
             where = f"{path}.{key}" if path else str(key)
-            if not isinstance(key, str):
-                raise SpecError(file, where, "a text key", _show(key))
+            if not isinstance(key, str) or len(key) > 100:
+                errors.append(SpecError(file, f"{path}.(key)" if path else "(key)",
+                                        "a text key of at most 100 characters", _show(key)))
+                continue
             if self.key_check is not None:
                 problem = self.key_check(key)
                 if problem:
-                    raise SpecError(file, where, problem, _show(key))
-            out[key] = self.value.check(item, where, file)
+                    errors.append(SpecError(file, where, problem, _show(key)))
+                    continue
+            out[key] = collect(errors, self.value.check, item, where, file)
+        raise_collected(errors, out)
         return out
 
 

@@ -15,12 +15,15 @@ plain, checked dictionaries. Built-in specs ship inside the package
 
 from __future__ import annotations
 
+import os
+import stat
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 import yaml
 
+from . import limits
 from . import schema as s
 from .artifacts import canonical_hash
 from .errors import SpecError
@@ -35,38 +38,60 @@ __all__ = [
     "read_yaml",
     "canonical_hash",
     "builtin_spec_path",
+    "builtin_spec_folder",
+    "resolve_vehicle",
+    "check_campaign_samples",
     "DEFAULT_STUDY",
+    "SLUG_PATTERN",
+    "SAMPLE_TIME_RANGE",
+    "MAX_TIME_S",
+    "MAX_CAMPAIGN_SAMPLES",
+    "MAX_SPEC_BYTES",
+    "MAX_YAML_DEPTH",
 ]
 
 DEFAULT_STUDY = "study"
 
 _SOURCE = s.Text(doc="where the numbers of this section come from (paper, table, or 'auvctl assumption: why')")
 
+#: rule for names that become file or folder names (the study name is the default output folder)
+SLUG_PATTERN = r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}"
+SLUG_RULE = ("1 to 64 characters: letters, digits, '_', '-', '.', starting with a letter or digit "
+             "(no '/', no '..', not absolute)")
+_NAME_PATTERN = r"[A-Za-z][A-Za-z0-9_]{0,31}"
+_NAME_RULE = "1 to 32 characters: letters, digits, '_', starting with a letter"
+
+_PI = 3.1416  # rad, just above pi: attitude and reference angles stay within +/- this
+
 _INERTIA = s.Record({
-    "Ixx": s.positive("kg m^2", "moment of inertia about body x through the origin"),
-    "Iyy": s.positive("kg m^2", "moment of inertia about body y"),
-    "Izz": s.positive("kg m^2", "moment of inertia about body z"),
-    "Ixy": s.Optional(s.Number("kg m^2", "product of inertia (Fossen sign convention)"), 0.0),
-    "Iyz": s.Optional(s.Number("kg m^2", "product of inertia"), 0.0),
-    "Ixz": s.Optional(s.Number("kg m^2", "product of inertia"), 0.0),
+    "Ixx": s.positive("kg m^2", "moment of inertia about body x through the origin", maximum=1e9),
+    "Iyy": s.positive("kg m^2", "moment of inertia about body y", maximum=1e9),
+    "Izz": s.positive("kg m^2", "moment of inertia about body z", maximum=1e9),
+    "Ixy": s.Optional(s.Number("kg m^2", "product of inertia (Fossen sign convention)", minimum=-1e9,
+                               maximum=1e9), 0.0),
+    "Iyz": s.Optional(s.Number("kg m^2", "product of inertia", minimum=-1e9, maximum=1e9), 0.0),
+    "Ixz": s.Optional(s.Number("kg m^2", "product of inertia", minimum=-1e9, maximum=1e9), 0.0),
 })
 
 _FIN = s.Record({
-    "name": s.Text(doc="fin name, e.g. stern_port; signals are called delta_<name>"),
-    "position": s.Vector(3, "m", "centre of pressure in the body frame (x fwd, y stbd, z down)"),
-    "normal": s.Vector(3, "-", "lift direction for a positive deflection (normalised)"),
-    "area": s.positive("m^2", "planform area"),
-    "lift_slope": s.positive("1/rad", "lift-curve slope dC_L/d(alpha)"),
-    "drag_factor": s.non_negative("1/rad^2", "induced-drag factor k, C_D = k alpha^2"),
+    "name": s.Text(doc="fin name, e.g. stern_port; signals are called delta_<name>", max_length=32,
+                   pattern=_NAME_PATTERN, rule=_NAME_RULE),
+    "position": s.Vector(3, "m", "centre of pressure in the body frame (x fwd, y stbd, z down)",
+                         minimum=-100.0, maximum=100.0),
+    "normal": s.Vector(3, "-", "lift direction for a positive deflection (normalised)", minimum=-1.0,
+                       maximum=1.0),
+    "area": s.positive("m^2", "planform area", maximum=100.0),
+    "lift_slope": s.positive("1/rad", "lift-curve slope dC_L/d(alpha)", maximum=20.0),
+    "drag_factor": s.non_negative("1/rad^2", "induced-drag factor k, C_D = k alpha^2", maximum=100.0),
     "max_angle_deg": s.Number("deg", "deflection limit |delta| <= max", minimum=0.0,
                               exclusive_minimum=True, maximum=90.0),
-    "max_rate_deg_s": s.positive("deg/s", "deflection rate limit"),
+    "max_rate_deg_s": s.positive("deg/s", "deflection rate limit", maximum=10000.0),
 })
 
 _CROSSFLOW = s.Record({
-    "drag_coefficient": s.positive("-", "cross-flow drag coefficient of the hull section"),
-    "stations": s.Vector(None, "m", "hull stations along body x (increasing)"),
-    "diameters": s.Vector(None, "m", "hull diameter at each station"),
+    "drag_coefficient": s.positive("-", "cross-flow drag coefficient of the hull section", maximum=10.0),
+    "stations": s.Vector(None, "m", "hull stations along body x (increasing)", minimum=-100.0, maximum=100.0),
+    "diameters": s.Vector(None, "m", "hull diameter at each station", minimum=0.0, maximum=100.0),
     "source": _SOURCE,
 })
 
@@ -81,19 +106,19 @@ def _coefficient_key(convention):
 VEHICLE_SCHEMA = s.Record({
     "kind": s.Choice(("vehicle",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="vehicle spec schema version"),
-    "name": s.Text(doc="vehicle name"),
+    "name": s.Text(doc="vehicle name", max_length=200),
     "description": s.Optional(s.Text(doc="free text"), ""),
     "environment": s.Record({
-        "water_density": s.positive("kg/m^3", "water density rho"),
-        "gravity": s.positive("m/s^2", "gravitational acceleration g"),
+        "water_density": s.Number("kg/m^3", "water density rho", minimum=500.0, maximum=2000.0),
+        "gravity": s.positive("m/s^2", "gravitational acceleration g", maximum=100.0),
         "source": _SOURCE,
     }),
     "body": s.Record({
-        "length": s.positive("m", "reference length L of the coefficients"),
-        "weight": s.positive("N", "weight W = m g"),
-        "buoyancy": s.positive("N", "buoyancy B"),
-        "center_of_gravity": s.Vector(3, "m", "r_G in the body frame"),
-        "center_of_buoyancy": s.Vector(3, "m", "r_B in the body frame"),
+        "length": s.positive("m", "reference length L of the coefficients", maximum=1000.0),
+        "weight": s.positive("N", "weight W = m g", maximum=1e10),
+        "buoyancy": s.positive("N", "buoyancy B", maximum=1e10),
+        "center_of_gravity": s.Vector(3, "m", "r_G in the body frame", minimum=-100.0, maximum=100.0),
+        "center_of_buoyancy": s.Vector(3, "m", "r_B in the body frame", minimum=-100.0, maximum=100.0),
         "inertia": _INERTIA,
         "source": _SOURCE,
     }),
@@ -105,20 +130,22 @@ VEHICLE_SCHEMA = s.Record({
         "fins_included_in_derivatives": s.Boolean(
             doc="true if the published hull derivatives describe the whole vehicle, fins included "
                 "(their share is then subtracted)"),
-        "derivatives_speed": s.positive("m/s", "speed at which the fins' share is evaluated"),
+        "derivatives_speed": s.positive("m/s", "speed at which the fins' share is evaluated", maximum=100.0),
         "coefficients": s.MapOf(s.Number("see convention", "hydrodynamic coefficient"),
                                 doc="hull coefficients by name"),
         "crossflow_drag": s.Optional(_CROSSFLOW, None),
         "source": _SOURCE,
     }),
-    "fins": s.ListOf(_FIN, min_length=1, doc="the individual fins"),
+    "fins": s.ListOf(_FIN, min_length=1, max_length=64, doc="the individual fins"),
     "fins_source": _SOURCE,
     "published_control_derivatives": s.Optional(s.ListOf(s.Record({
-        "name": s.Text(doc="what the published derivative describes, e.g. 'stern planes delta_s'"),
-        "fins": s.MapOf(s.Number("-", "weight of this fin in the paired deflection")),
+        "name": s.Text(doc="what the published derivative describes, e.g. 'stern planes delta_s'",
+                       max_length=200),
+        "fins": s.MapOf(s.Number("-", "weight of this fin in the paired deflection", minimum=-10.0,
+                                 maximum=10.0)),
         "derivatives": s.MapOf(s.Number("see convention", "published derivative")),
         "source": _SOURCE,
-    })), []),
+    }), max_length=64), []),
 })
 
 
@@ -126,72 +153,94 @@ def _stage_section(fields):
     return s.Optional(s.Record(fields), None)
 
 
+_STATE = s.Choice(("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"))
+
 _OPERATING_POINT = s.Record({
-    "speed": s.positive("m/s", "surge speed u of the straight-and-level operating point"),
-    "attitude": s.Optional(s.Vector(3, "rad", "phi, theta, psi at the operating point"), [0.0, 0.0, 0.0]),
-    "current": s.Optional(s.Vector(3, "m/s", "water current (uc, vc, wc) in the body frame"), [0.0, 0.0, 0.0]),
-    "fins": s.Optional(s.MapOf(s.Number("rad", "fixed fin deflection")), {}),
-    "free_tau": s.Optional(s.ListOf(s.Choice(("X", "Y", "Z", "K", "M", "N")), unique=True),
+    "speed": s.positive("m/s", "surge speed u of the straight-and-level operating point", maximum=50.0),
+    "attitude": s.Optional(s.Vector(3, "rad", "phi, theta, psi at the operating point", minimum=-_PI,
+                                    maximum=_PI), [0.0, 0.0, 0.0]),
+    "current": s.Optional(s.Vector(3, "m/s", "water current (uc, vc, wc) in the body frame", minimum=-10.0,
+                                   maximum=10.0), [0.0, 0.0, 0.0]),
+    "fins": s.Optional(s.MapOf(s.Number("rad", "fixed fin deflection", minimum=-1.5708, maximum=1.5708)), {}),
+    "free_tau": s.Optional(s.ListOf(s.Choice(("X", "Y", "Z", "K", "M", "N")), unique=True, max_length=6),
                            ["X"]),
-    "free_fins": s.Optional(s.ListOf(s.Text(), unique=True), []),
-    "trim_tolerance": s.Optional(s.positive("mixed (m/s^2, rad/s^2)", "max |nu'| accepted at trim"), 1e-9),
+    "free_fins": s.Optional(s.ListOf(s.Text(max_length=32), unique=True, max_length=64), []),
+    "trim_tolerance": s.Optional(s.positive("mixed (m/s^2, rad/s^2)", "max |nu'| accepted at trim",
+                                            maximum=1.0), 1e-9),
 })
 
 _LINEARIZE = s.Record({
-    "states": s.Optional(s.ListOf(s.Choice(("x", "y", "z", "phi", "theta", "psi", "u", "v", "w",
-                                            "p", "q", "r")), min_length=1, unique=True),
+    "states": s.Optional(s.ListOf(_STATE, min_length=1, max_length=12, unique=True),
                          ["phi", "theta", "psi", "u", "v", "w", "p", "q", "r"]),
-    "inputs": s.Optional(s.ListOf(s.Text(), min_length=1, unique=True), None),
-    "outputs": s.Optional(s.ListOf(s.Choice(("x", "y", "z", "phi", "theta", "psi", "u", "v", "w",
-                                             "p", "q", "r")), min_length=1, unique=True),
+    "inputs": s.Optional(s.ListOf(s.Text(max_length=40), min_length=1, max_length=70, unique=True), None),
+    "outputs": s.Optional(s.ListOf(_STATE, min_length=1, max_length=12, unique=True),
                           ["phi", "theta", "psi"]),
     "frequency": s.Optional(s.Record({
-        "min": s.positive("rad/s", "lowest frequency of the grid"),
-        "max": s.positive("rad/s", "highest frequency"),
+        "min": s.positive("rad/s", "lowest frequency of the grid", maximum=1e6),
+        "max": s.positive("rad/s", "highest frequency", maximum=1e6),
         "points": s.Integer(minimum=10, maximum=100000, doc="number of log-spaced points"),
     }), {"min": 1e-3, "max": 1e2, "points": 300}),
     "slow_modes": s.Optional(s.Integer(minimum=0, maximum=12, doc="how many slowest stable modes to detail"), 3),
 })
+
+#: controller sample times [s]: from 0.1 ms (10 kHz) to 1 s
+SAMPLE_TIME_RANGE = (1e-4, 1.0)
+
+
+def _sample_time(doc):
+    return s.Number("s", doc, minimum=SAMPLE_TIME_RANGE[0], maximum=SAMPLE_TIME_RANGE[1])
+
 
 _DESIGN_SMC = s.Record({
     "allocation": s.Optional(s.Choice(("svd", "fins", "matrix"),
                                       doc="fin allocation: svd (minimum-norm over the range of B), fins "
                                           "(none: B must have full column rank), matrix (allocation_matrix)"),
                              "svd"),
-    "allocation_matrix": s.Optional(s.Matrix(doc="fins x virtual inputs, u_fins = T v"), None),
-    "virtual_input_names": s.Optional(s.ListOf(s.Text(), unique=True), None),
-    "rank_tolerance": s.Optional(s.positive("-", "relative singular-value tolerance for rank(B)"), 1e-6),
+    "allocation_matrix": s.Optional(s.Matrix(doc="fins x virtual inputs, u_fins = T v", minimum=-1e6,
+                                             maximum=1e6), None),
+    "virtual_input_names": s.Optional(s.ListOf(s.Text(max_length=40), unique=True, max_length=70), None),
+    "rank_tolerance": s.Optional(s.positive("-", "relative singular-value tolerance for rank(B)", maximum=0.5),
+                                 1e-6),
     "surface": s.Optional(s.Choice(("lqr", "poles"), doc="quadratic minimisation or pole placement"), "lqr"),
     "Q_diagonal": s.Optional(s.Vector(None, "mixed", "diag of the surface weight Q (state order of the "
-                                                    "linear model)"),
+                                                    "linear model)", minimum=0.0, maximum=1e12),
                              [100.0, 100.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]),
-    "sliding_poles": s.Optional(s.Vector(None, "1/s", "real sliding poles for surface: poles"), None),
+    "sliding_poles": s.Optional(s.Vector(None, "1/s", "real sliding poles for surface: poles", minimum=-1e4,
+                                         maximum=1e4), None),
     "phi_lambda": s.Optional(s.positive("1/s", "range-space dynamics Phi = -phi_lambda I (default: the "
-                                               "largest |Re| of the sliding poles)"), None),
-    "rho": s.Optional(s.positive("rad", "unit vector gain (2-norm of the switched virtual input)"), 0.1),
-    "delta": s.Optional(s.non_negative("-", "boundary-layer smoothing of ||M e||"), 0.01),
+                                               "largest |Re| of the sliding poles)", maximum=1e4), None),
+    "rho": s.Optional(s.positive("rad", "unit vector gain (2-norm of the switched virtual input)",
+                                 maximum=100.0), 0.1),
+    "delta": s.Optional(s.non_negative("-", "boundary-layer smoothing of ||M e||", maximum=100.0), 0.01),
     "feedforward": s.Optional(s.Boolean(doc="add the reference feed-forward -pinv(B_v) A x_ref"), False),
-    "sample_time": s.Optional(s.positive("s", "controller and estimator sample time"), 0.01),
+    "sample_time": s.Optional(_sample_time("controller and estimator sample time"), 0.01),
     "estimator": s.Optional(s.Record({
-        "W_diagonal": s.Optional(s.Vector(None, "mixed", "process-noise intensity diag (state order)"),
+        "W_diagonal": s.Optional(s.Vector(None, "mixed", "process-noise intensity diag (state order)",
+                                          minimum=0.0, maximum=1e12),
                                  [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]),
-        "V_diagonal": s.Optional(s.Vector(None, "rad^2 s", "measurement-noise intensity diag (output order)"),
+        "V_diagonal": s.Optional(s.Vector(None, "rad^2 s", "measurement-noise intensity diag (output order)",
+                                          minimum=0.0, exclusive_minimum=True, maximum=1e12),
                                  [0.1, 0.1, 0.1]),
         "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler")), "van_loan"),
     }), {"W_diagonal": [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
          "V_diagonal": [0.1, 0.1, 0.1], "noise_discretisation": "van_loan"}),
     "uncertainty": s.Optional(s.Record({
-        "k_u": s.Optional(s.non_negative("-", "relative fin-effectiveness error bound ||D||"), 0.0),
-        "alpha": s.Optional(s.non_negative("-", "matched state-proportional error bound"), 0.0),
-        "beta": s.Optional(s.non_negative("rad", "matched bounded disturbance"), 0.0),
+        "k_u": s.Optional(s.non_negative("-", "relative fin-effectiveness error bound ||D|| (< 1)",
+                                         maximum=0.999), 0.0),
+        "alpha": s.Optional(s.non_negative("-", "matched state-proportional error bound", maximum=1e6), 0.0),
+        "beta": s.Optional(s.non_negative("rad", "matched bounded disturbance", maximum=100.0), 0.0),
     }), {"k_u": 0.2, "alpha": 0.0, "beta": 0.0}),
 })
 
 _BOUND = s.Record({
-    "log10_corner_freq": s.Number("log10(rad/s)", "corner frequency of the straight-line bound"),
-    "level_db": s.Number("dB", "flat level (above the corner if rising, below it if falling)"),
-    "slope_db_per_decade": s.Number("dB/decade", "+20 n rising up to the corner, -20 n falling above it"),
-    "floor_db": s.Number("dB", "where the sloped part levels off (keeps the weight proper and stable)"),
+    "log10_corner_freq": s.Number("log10(rad/s)", "corner frequency of the straight-line bound",
+                                  minimum=-6.0, maximum=6.0),
+    "level_db": s.Number("dB", "flat level (above the corner if rising, below it if falling)",
+                         minimum=-300.0, maximum=300.0),
+    "slope_db_per_decade": s.Number("dB/decade", "+20 n rising up to the corner, -20 n falling above it",
+                                    minimum=-160.0, maximum=160.0),
+    "floor_db": s.Number("dB", "where the sloped part levels off (keeps the weight proper and stable)",
+                         minimum=-300.0, maximum=300.0),
 })
 
 _DESIGN_MU = s.Record({
@@ -200,10 +249,10 @@ _DESIGN_MU = s.Record({
     "control_bound": s.Optional(_BOUND, {"log10_corner_freq": 1.3, "level_db": 50.0,
                                          "slope_db_per_decade": -20.0, "floor_db": -20.0}),
     "integrator_shift": s.Optional(s.positive("1/s", "poles on the imaginary axis (yaw integrator) are moved "
-                                                     "to -shift for synthesis only"), 1e-4),
+                                                     "to -shift for synthesis only", maximum=1.0), 1e-4),
     "frequency": s.Optional(s.Record({
-        "min": s.positive("rad/s", "lowest design frequency"),
-        "max": s.positive("rad/s", "highest design frequency"),
+        "min": s.positive("rad/s", "lowest design frequency", maximum=1e6),
+        "max": s.positive("rad/s", "highest design frequency", maximum=1e6),
         "points": s.Integer(minimum=8, maximum=5000, doc="log-spaced design points"),
     }), {"min": 1e-3, "max": 1e3, "points": 80}),
     "verification_points": s.Optional(s.Integer(minimum=20, maximum=20000,
@@ -211,69 +260,81 @@ _DESIGN_MU = s.Record({
     "max_iterations": s.Optional(s.Integer(minimum=1, maximum=50, doc="K steps at most"), 8),
     "d_order": s.Optional(s.Choice(("auto", 0, 1, 2, 3, 4), doc="order of the D-scale fits"), "auto"),
     "d_max_order": s.Optional(s.Integer(minimum=0, maximum=4, doc="highest D fit order tried by auto"), 4),
-    "tolerance": s.Optional(s.non_negative("-", "relative mu-peak decrease that counts as progress"), 1e-3),
+    "tolerance": s.Optional(s.non_negative("-", "relative mu-peak decrease that counts as progress",
+                                           maximum=1.0), 1e-3),
     "patience": s.Optional(s.Integer(minimum=1, maximum=20, doc="iterations without progress before stop"), 2),
     "reduce_order": s.Optional(s.Integer(minimum=1, maximum=500, doc="balanced truncation of the controller "
                                                                     "(re-verified)"), None),
-    "sample_time": s.Optional(s.positive("s", "sample time of the discretised controller in simulation"), 0.01),
+    "sample_time": s.Optional(_sample_time("sample time of the discretised controller in simulation"), 0.01),
 })
+
+#: longest simulated time or latest reference time [s]
+MAX_TIME_S = 1e6
 
 _REFERENCE = s.Record({
     "kind": s.Choice(("ramp", "step", "table"), doc="reference shape"),
-    "start": s.Optional(s.non_negative("s", "ramp start time"), None),
-    "rate": s.Optional(s.positive("rad/s", "ramp rate"), None),
-    "amplitude": s.Optional(s.Number("rad", "ramp end value (relative to trim)"), None),
-    "time": s.Optional(s.non_negative("s", "step time"), None),
-    "value": s.Optional(s.Number("rad", "step value"), None),
-    "times": s.Optional(s.Vector(None, "s", "table times (increasing)"), None),
-    "values": s.Optional(s.Vector(None, "rad", "table values"), None),
+    "start": s.Optional(s.non_negative("s", "ramp start time", maximum=MAX_TIME_S), None),
+    "rate": s.Optional(s.positive("rad/s", "ramp rate", maximum=10.0), None),
+    "amplitude": s.Optional(s.Number("rad", "ramp end value (relative to trim)", minimum=-_PI, maximum=_PI),
+                            None),
+    "time": s.Optional(s.non_negative("s", "step time", maximum=MAX_TIME_S), None),
+    "value": s.Optional(s.Number("rad", "step value", minimum=-_PI, maximum=_PI), None),
+    "times": s.Optional(s.Vector(None, "s", "table times (increasing)", minimum=0.0, maximum=MAX_TIME_S), None),
+    "values": s.Optional(s.Vector(None, "rad", "table values", minimum=-_PI, maximum=_PI), None),
 })
 
 _PERTURBATION = s.Record({
-    "scale": s.Optional(s.Number("-", "factor on the (fins-removed) hull coefficient"), 1.0),
+    "scale": s.Optional(s.Number("-", "factor on the (fins-removed) hull coefficient", minimum=-1000.0,
+                                 maximum=1000.0), 1.0),
     "offset": s.Optional(s.Number("SI", "added to the dimensional hull coefficient"), 0.0),
 })
 
 _SCENARIO = s.Record({
-    "name": s.Text(doc="scenario name"),
+    "name": s.Text(doc="scenario name", max_length=64, pattern=SLUG_PATTERN, rule=SLUG_RULE),
     "description": s.Optional(s.Text(), ""),
-    "duration": s.positive("s", "simulated time"),
-    "references": s.MapOf(_REFERENCE, doc="per channel phi, theta, psi"),
+    "duration": s.positive("s", "simulated time", maximum=MAX_TIME_S),
+    "references": s.MapOf(_REFERENCE, doc="per channel phi, theta, psi", max_items=3),
     "noise_power": s.Optional(s.non_negative("rad^2 s", "PSD of white noise on each measured angle "
-                                                        "(variance = power / sample time)"), 0.0),
-    "seed": s.Optional(s.Integer(minimum=0, doc="noise seed"), 0),
-    "output_uncertainty": s.Optional(s.Matrix(doc="Delta_o in y_m = (I + Delta_o) y (3x3)"),
+                                                        "(variance = power / sample time)", maximum=1.0), 0.0),
+    "seed": s.Optional(s.Integer(minimum=0, maximum=2**63 - 1, doc="noise seed"), 0),
+    "output_uncertainty": s.Optional(s.Matrix(doc="Delta_o in y_m = (I + Delta_o) y (3x3)", minimum=-10.0,
+                                              maximum=10.0),
                                      [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
-    "current": s.Optional(s.Vector(3, "m/s", "constant water current"), [0.0, 0.0, 0.0]),
+    "current": s.Optional(s.Vector(3, "m/s", "constant water current", minimum=-10.0, maximum=10.0),
+                          [0.0, 0.0, 0.0]),
     "current_frame": s.Optional(s.Choice(("body", "earth"), doc="frame of the current vector"), "body"),
     "perturbations": s.Optional(s.MapOf(_PERTURBATION, doc="hull coefficient perturbations by name"), {}),
 })
 
 _SIMULATE = s.Record({
-    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, unique=True), ["smc", "mu"]),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, max_length=2, unique=True),
+                              ["smc", "mu"]),
     "substeps": s.Optional(s.Integer(minimum=1, maximum=1000, doc="RK4 sub-steps per controller sample"), 2),
     "actuator_time_constant": s.Optional(s.non_negative("s", "fin servo time constant (0: ideal "
-                                                              "rate-limited servo)"), 0.05),
-    "speed_bound": s.Optional(s.positive("m/s", "|u - u_trim| beyond which a run is diverged"), 2.0),
+                                                              "rate-limited servo)", maximum=10.0), 0.05),
+    "speed_bound": s.Optional(s.positive("m/s", "|u - u_trim| beyond which a run is diverged", maximum=100.0),
+                              2.0),
     "reference_rates": s.Optional(s.Boolean(doc="SMC reference state carries the commanded rates"), False),
-    "settling_band": s.Optional(s.positive("-", "settling band as a fraction of the amplitude"), 0.05),
-    "final_window": s.Optional(s.positive("s", "window of the steady-state error"), 2.0),
-    "scenarios": s.ListOf(_SCENARIO, min_length=1, doc="cases to simulate"),
+    "settling_band": s.Optional(s.positive("-", "settling band as a fraction of the amplitude", maximum=1.0),
+                                0.05),
+    "final_window": s.Optional(s.positive("s", "window of the steady-state error", maximum=MAX_TIME_S), 2.0),
+    "scenarios": s.ListOf(_SCENARIO, min_length=1, max_length=100, doc="cases to simulate"),
     "range_search": s.Optional(s.Record({
-        "scenario": s.Text(doc="name of the scenario whose ramps are scaled"),
-        "amplitude_min": s.positive("rad", "smallest amplitude tried"),
-        "amplitude_max": s.positive("rad", "largest amplitude tried"),
+        "scenario": s.Text(doc="name of the scenario whose ramps are scaled", max_length=64),
+        "amplitude_min": s.positive("rad", "smallest amplitude tried", maximum=_PI),
+        "amplitude_max": s.positive("rad", "largest amplitude tried", maximum=_PI),
         "iterations": s.Optional(s.Integer(minimum=0, maximum=30, doc="bisection steps"), 6),
-        "tolerance": s.Optional(s.positive("-", "final error / amplitude accepted"), 0.1),
+        "tolerance": s.Optional(s.positive("-", "final error / amplitude accepted", maximum=10.0), 0.1),
         "saturation_limit": s.Optional(s.Number("-", "max fraction of the final window with a fin "
                                                      "at its limit", minimum=0.0, maximum=1.0), 0.2),
-        "settle_time": s.Optional(s.positive("s", "time after the last ramp ends"), 10.0),
-        "final_window": s.Optional(s.positive("s", "window of the final error"), 3.0),
+        "settle_time": s.Optional(s.positive("s", "time after the last ramp ends", maximum=MAX_TIME_S), 10.0),
+        "final_window": s.Optional(s.positive("s", "window of the final error", maximum=MAX_TIME_S), 3.0),
     }), None),
 })
 
 _UNCERTAIN = s.Record({
-    "name": s.Text(doc="hull.<coef>, fins.<attr>, fin.<name>.<attr>, body.<key>, current.<key>, initial.<state>"),
+    "name": s.Text(doc="hull.<coef>, fins.<attr>, fin.<name>.<attr>, body.<key>, current.<key>, initial.<state>",
+                   max_length=100),
     "distribution": s.Choice(("uniform", "normal", "truncated_normal"), doc="sampling distribution"),
     "mode": s.Optional(s.Choice(("relative", "absolute"), doc="relative: factor on the nominal value; "
                                                               "absolute: offset (or value, for current)"),
@@ -281,28 +342,39 @@ _UNCERTAIN = s.Record({
     "low": s.Optional(s.Number("as the parameter", "lower bound (uniform, truncated_normal)"), None),
     "high": s.Optional(s.Number("as the parameter", "upper bound (uniform, truncated_normal)"), None),
     "mean": s.Optional(s.Number("as the parameter", "mean (normal, truncated_normal)"), None),
-    "std": s.Optional(s.positive("as the parameter", "standard deviation (normal, truncated_normal)"), None),
+    "std": s.Optional(s.positive("as the parameter", "standard deviation (normal, truncated_normal)",
+                                 maximum=1e12), None),
 })
 
+#: most Monte Carlo samples of a campaign (the spec's and the command line's -n)
+MAX_CAMPAIGN_SAMPLES = 10_000_000
+
 _CAMPAIGN = s.Record({
-    "samples": s.Integer(minimum=1, maximum=10_000_000, doc="number of Monte Carlo samples"),
-    "seed": s.Optional(s.Integer(minimum=0, doc="campaign seed (each sample's streams derive from it)"), 0),
+    "samples": s.Integer(minimum=1, maximum=MAX_CAMPAIGN_SAMPLES, doc="number of Monte Carlo samples"),
+    "seed": s.Optional(s.Integer(minimum=0, maximum=2**63 - 1,
+                                 doc="campaign seed (each sample's streams derive from it)"), 0),
     "chunk_size": s.Optional(s.Integer(minimum=1, maximum=100000, doc="samples per task"), 25),
-    "scenarios": s.ListOf(s.Text(), min_length=1, unique=True, doc="names of simulate.scenarios to run"),
-    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, unique=True), ["smc", "mu"]),
+    "scenarios": s.ListOf(s.Text(max_length=64), min_length=1, max_length=100, unique=True,
+                          doc="names of simulate.scenarios to run"),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, max_length=2, unique=True),
+                              ["smc", "mu"]),
     "pass_criteria": s.Record({
-        "steady_state_error_max": s.positive("rad", "largest accepted steady-state error, every channel"),
-        "peak_error_max": s.positive("rad", "largest accepted peak tracking error, every channel"),
+        "steady_state_error_max": s.positive("rad", "largest accepted steady-state error, every channel",
+                                             maximum=100.0),
+        "peak_error_max": s.positive("rad", "largest accepted peak tracking error, every channel",
+                                     maximum=100.0),
     }),
-    "parameters": s.ListOf(_UNCERTAIN, min_length=1, unique=False, doc="uncertain parameters"),
+    "parameters": s.ListOf(_UNCERTAIN, min_length=1, max_length=200, unique=False, doc="uncertain parameters"),
 })
 
 STUDY_SCHEMA = s.Record({
     "kind": s.Choice(("study",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="study spec schema version"),
-    "name": s.Text(doc="study name (used for the output folder)"),
+    "name": s.Text(doc="study name (the default output folder is runs/<name>)", max_length=64,
+                   pattern=SLUG_PATTERN, rule=SLUG_RULE),
     "description": s.Optional(s.Text(), ""),
-    "vehicle": s.Text(doc="vehicle spec: path relative to this file, or a built-in name"),
+    "vehicle": s.Text(doc="vehicle spec: path relative to this file (inside its folder), or a built-in name",
+                      max_length=1000),
     "operating_point": _OPERATING_POINT,
     "linearize": s.Optional(_LINEARIZE, None),
     "design_smc": s.Optional(_DESIGN_SMC, None),
@@ -313,159 +385,403 @@ STUDY_SCHEMA = s.Record({
 
 
 # ----------------------------------------------------------------------------------
+# Reading spec files: only regular files, at most MAX_SPEC_BYTES, nesting and size of the
+# parsed document bounded; messages never echo the file's content (only the offending
+# key and value of a YAML document that parsed, cut to 60 characters).
+
+#: largest spec file read [bytes] (1 MiB; the built-in NPS AUV II vehicle spec is 13 kB)
+MAX_SPEC_BYTES = 1 << 20
+#: deepest nesting of YAML collections in a spec (the schemas need 6)
+MAX_YAML_DEPTH = 32
+#: most YAML nodes (scalars and collections, aliases counted at each use) in a spec
+MAX_YAML_NODES = 200_000
 
 
 def builtin_spec_path(name: str) -> Path | None:
     """Path of a built-in spec (``study``, ``nps_auv2``, ...) or None."""
     stem = name[:-5] if name.endswith(".yaml") else name
-    if "/" in stem or "\\" in stem:
+    if "/" in stem or "\\" in stem or stem in ("", ".", ".."):
         return None
     ref = resources.files("auvctl.specs").joinpath(stem + ".yaml")
     return Path(str(ref)) if ref.is_file() else None
 
 
-def read_yaml(path: Path):
-    """Read a YAML file safely; malformed YAML is a SpecError naming file and line."""
+def builtin_spec_folder() -> Path:
+    """The folder of the built-in specs (resolved)."""
+    return Path(str(resources.files("auvctl.specs"))).resolve()
+
+
+def _file_kind(mode) -> str:
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a fifo (named pipe)"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def _read_bounded(path: Path) -> bytes:
+    """The bytes of a regular file of at most MAX_SPEC_BYTES (checked on the open descriptor)."""
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except FileNotFoundError:
         raise SpecError(path, "(file)", "an existing YAML file", "no such file") from None
     except OSError as exc:
-        raise SpecError(path, "(file)", "a readable YAML file", str(exc)) from exc
+        raise SpecError(path, "(file)", "a readable YAML file", exc.strerror or type(exc).__name__) from None
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(document)"
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SpecError(path, where, "well-formed YAML", f"a syntax error: {problem}") from None
-    if not isinstance(data, dict):
-        raise SpecError(path, "(document)", "a YAML mapping at the top level", s._show(data))
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise SpecError(path, "(file)", "a regular file", _file_kind(st.st_mode))
+        if st.st_size > MAX_SPEC_BYTES:
+            raise SpecError(path, "(file)", f"a spec file of at most {MAX_SPEC_BYTES} bytes (1 MiB)",
+                            f"{st.st_size} bytes")
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            data = fh.read(MAX_SPEC_BYTES + 1)
+    finally:
+        os.close(fd)
+    if len(data) > MAX_SPEC_BYTES:
+        raise SpecError(path, "(file)", f"a spec file of at most {MAX_SPEC_BYTES} bytes (1 MiB)",
+                        "a file that grew while it was read")
     return data
 
 
-def _resolve(name_or_path: str, base: Path | None) -> Path:
+def _check_shape(data, path):
+    """Nesting depth and node count of a parsed document (iterative: no recursion)."""
+    stack, nodes = [(data, 1)], 0
+    while stack:
+        node, depth = stack.pop()
+        nodes += 1
+        if nodes > MAX_YAML_NODES:
+            raise SpecError(path, "(document)", f"at most {MAX_YAML_NODES} YAML nodes", "more")
+        if isinstance(node, (dict, list)):
+            if depth > MAX_YAML_DEPTH:
+                raise SpecError(path, "(document)", f"YAML collections nested at most {MAX_YAML_DEPTH} deep",
+                                "deeper nesting")
+            items = node.values() if isinstance(node, dict) else node
+            stack.extend((v, depth + 1) for v in items)
+
+
+def _kind_of(data) -> str:
+    """What a value is, without its content (for documents that are not a mapping)."""
+    if isinstance(data, str):
+        return f"a text string ({len(data)} characters)"
+    if isinstance(data, list):
+        return f"a list of {len(data)} items"
+    if data is None:
+        return "an empty document"
+    return f"a {type(data).__name__}"
+
+
+def read_yaml(path: Path):
+    """Read a YAML spec file safely (``yaml.safe_load``); every problem is a SpecError.
+
+    Only a regular file of at most :data:`MAX_SPEC_BYTES` is read (no device, fifo
+    or directory); the document must be a mapping nested at most
+    :data:`MAX_YAML_DEPTH` deep. Messages name the file, the line of a syntax
+    error and the kind of a wrong document, never its content.
+    """
+    path = Path(path)
+    raw = _read_bounded(path)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError(path, "(file)", "UTF-8 text", f"undecodable bytes at offset {exc.start}") from None
+    try:
+        data = yaml.safe_load(text)
+    except RecursionError:
+        raise SpecError(path, "(document)", f"YAML collections nested at most {MAX_YAML_DEPTH} deep",
+                        "deeper nesting") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(document)"
+        problem = getattr(exc, "problem", None) or "malformed YAML"
+        raise SpecError(path, where, "well-formed YAML", f"a syntax error: {problem[:80]}") from None
+    _check_shape(data, path)
+    if not isinstance(data, dict):
+        raise SpecError(path, "(document)", "a YAML mapping at the top level", _kind_of(data))
+    return data
+
+
+def _resolve(name_or_path: str) -> Path:
+    """A spec given on the command line: an existing path, else a built-in name."""
     p = Path(name_or_path)
-    if base is not None and not p.is_absolute():
-        candidate = base / p
-        if candidate.exists():
-            return candidate
-    if p.exists():
+    if p.exists() or p.is_symlink():
         return p
     builtin = builtin_spec_path(name_or_path)
+    return builtin if builtin is not None else p
+
+
+def resolve_vehicle(name: str, study_path: Path, allow_external: bool = False) -> Path:
+    """The vehicle spec a study names: a file relative to the study, or a built-in name.
+
+    Symbolic links are resolved; the target must lie inside the study's folder or
+    the built-in specs' folder unless ``allow_external`` (the command line's
+    ``--allow-external-vehicle``). Returns the resolved path.
+    """
+    study_path = Path(study_path)
+    base = study_path.parent
+    p = Path(name)
+    candidate = p if p.is_absolute() else base / p
+    if candidate.exists() or candidate.is_symlink():
+        target = candidate.resolve()
+        roots = (base.resolve(), builtin_spec_folder())
+        if not allow_external and not any(target.is_relative_to(r) for r in roots):
+            via = f", which resolves to {target}" if target != candidate.absolute() else ""
+            raise SpecError(study_path, "vehicle",
+                            f"a vehicle spec inside the study's folder ({base.resolve()}) or a built-in "
+                            f"spec (pass --allow-external-vehicle to use a file elsewhere)",
+                            f"{s._show(name)}{via}")
+        return target
+    builtin = builtin_spec_path(name)
     if builtin is not None:
-        return builtin
-    return (base / p) if base is not None else p
+        return builtin.resolve()
+    raise SpecError(study_path, "vehicle", "a vehicle spec file or built-in name", s._show(name),
+                    detail="not found")
 
 
-def _check_vehicle_semantics(spec: dict, path):
+# ----------------------------------------------------------------------------------
+# Cross-field checks: everything a stage would refuse that the spec alone decides.
+# Each appends SpecErrors to ``errors`` (all are reported at once).
+
+
+def _velocity_terms(vehicle: dict) -> list[str]:
+    """Hull coefficients that are velocity terms (the ones perturbations and campaigns address)."""
+    conv = vehicle["hydrodynamics"]["convention"]
+    out = []
+    for name in vehicle["hydrodynamics"]["coefficients"]:
+        term = parse_term(name, conv)
+        if not isinstance(term, str) and term.acceleration is None:
+            out.append(name)
+    return out
+
+
+def _check_vehicle_semantics(spec: dict, path, errors: list):
+    E = lambda *a: errors.append(SpecError(path, *a))
     conv = spec["hydrodynamics"]["convention"]
     for name in spec["hydrodynamics"]["coefficients"]:
         problem = parse_term(name, conv)
         if isinstance(problem, str):
-            raise SpecError(path, f"hydrodynamics.coefficients.{name}", problem, repr(name))
+            E(f"hydrodynamics.coefficients.{name}", problem, s._show(name))
     names = [f["name"] for f in spec["fins"]]
     for i, fin in enumerate(spec["fins"]):
         if names.index(fin["name"]) != i:
-            raise SpecError(path, f"fins[{i}].name", "a fin name not used before", repr(fin["name"]))
+            E(f"fins[{i}].name", "a fin name not used before", s._show(fin["name"]))
         if sum(c * c for c in fin["normal"]) < 1e-12:
-            raise SpecError(path, f"fins[{i}].normal", "a non-zero vector", fin["normal"])
+            E(f"fins[{i}].normal", "a non-zero vector", fin["normal"])
     cf = spec["hydrodynamics"]["crossflow_drag"]
     if cf is not None:
         st, d = cf["stations"], cf["diameters"]
         if len(st) < 2 or len(st) != len(d):
-            raise SpecError(path, "hydrodynamics.crossflow_drag.diameters",
-                            f"as many diameters as stations ({len(st)}, at least 2)", f"{len(d)}")
+            E("hydrodynamics.crossflow_drag.diameters", f"as many diameters as stations ({len(st)}, at least 2)",
+              f"{len(d)}")
         if any(b <= a for a, b in zip(st, st[1:])):
-            raise SpecError(path, "hydrodynamics.crossflow_drag.stations", "increasing stations", st)
+            E("hydrodynamics.crossflow_drag.stations", "increasing stations", st)
     for i, pcd in enumerate(spec["published_control_derivatives"]):
         for fin in pcd["fins"]:
             if fin not in names:
-                raise SpecError(path, f"published_control_derivatives[{i}].fins.{fin}",
-                                "one of the fins: " + ", ".join(names), repr(fin))
+                E(f"published_control_derivatives[{i}].fins.{fin}", "one of the fins: " + ", ".join(names),
+                  s._show(fin))
         for key in pcd["derivatives"]:
             if key not in "XYZKMN" or len(key) != 1:
-                raise SpecError(path, f"published_control_derivatives[{i}].derivatives.{key}",
-                                "one of X Y Z K M N", repr(key))
+                E(f"published_control_derivatives[{i}].derivatives.{key}", "one of X Y Z K M N", s._show(key))
 
 
 _REF_KEYS = {"ramp": ("start", "rate", "amplitude"), "step": ("time", "value"), "table": ("times", "values")}
 
 
-def _check_simulate(sim: dict, vehicle: dict, path):
-    hull = set(vehicle["hydrodynamics"]["coefficients"])
+def _check_operating_point(spec: dict, vehicle: dict, path, errors: list):
+    E = lambda *a: errors.append(SpecError(path, *a))
+    fins = [f["name"] for f in vehicle["fins"]]
+    op = spec["operating_point"]
+    for key in ("fins", "free_fins"):
+        for name in op[key]:
+            if name not in fins:
+                E(f"operating_point.{key}", "fin names of the vehicle: " + ", ".join(fins), s._show(name))
+
+
+def _check_linearize(spec: dict, vehicle: dict, path, errors: list):
+    E = lambda *a: errors.append(SpecError(path, *a))
+    fins = [f["name"] for f in vehicle["fins"]]
+    lin = spec["linearize"]
+    allowed_inputs = [f"delta_{n}" for n in fins] + ["tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N"]
+    if lin["inputs"] is None:
+        lin["inputs"] = [f"delta_{n}" for n in fins]
+    for i, name in enumerate(lin["inputs"]):
+        if name not in allowed_inputs:
+            E(f"linearize.inputs[{i}]", "one of " + ", ".join(allowed_inputs), s._show(name))
+    for i, name in enumerate(lin["outputs"]):
+        if name not in lin["states"]:
+            E(f"linearize.outputs[{i}]", "one of linearize.states: " + ", ".join(lin["states"]), s._show(name))
+    if lin["frequency"]["max"] <= lin["frequency"]["min"]:
+        E("linearize.frequency.max", f"> linearize.frequency.min = {lin['frequency']['min']}",
+          lin["frequency"]["max"])
+
+
+def _check_design_smc(spec: dict, vehicle: dict, path, errors: list):
+    """What ``design smc`` would refuse: sizes against the linear model's states, outputs, inputs."""
+    E = lambda *a: errors.append(SpecError(path, *a))
+    lin, smc = spec["linearize"], spec["design_smc"]
+    inputs = lin["inputs"] or [f"delta_{f['name']}" for f in vehicle["fins"]]
+    n, p, m = len(lin["states"]), len(lin["outputs"]), len(inputs)
+    for key, values, want, what in (
+            ("design_smc.Q_diagonal", smc["Q_diagonal"], n, "one per state of linearize.states"),
+            ("design_smc.estimator.W_diagonal", smc["estimator"]["W_diagonal"], n,
+             "one per state of linearize.states"),
+            ("design_smc.estimator.V_diagonal", smc["estimator"]["V_diagonal"], p,
+             "one per output of linearize.outputs")):
+        if values is not None and len(values) != want:
+            E(key, f"{want} values ({what}: {', '.join(lin['states'] if want == n else lin['outputs'])})",
+              f"{len(values)} values")
+    if smc["allocation"] == "matrix":
+        T = smc["allocation_matrix"]
+        if T is None:
+            E("design_smc.allocation_matrix", "a fins x virtual-inputs matrix (allocation: matrix)",
+              "nothing (key missing)")
+        else:
+            if len(T) != m:
+                E("design_smc.allocation_matrix", f"{m} rows (one per input of linearize.inputs)", f"{len(T)} rows")
+            names = smc["virtual_input_names"]
+            if names is not None and len(names) != len(T[0]):
+                E("design_smc.virtual_input_names", f"{len(T[0])} names (one per column of allocation_matrix)",
+                  f"{len(names)} names")
+    if smc["surface"] == "poles":
+        poles = smc["sliding_poles"]
+        if not poles:
+            E("design_smc.sliding_poles", "real sliding poles (surface: poles)", "nothing (key missing)")
+        elif any(v >= 0 for v in poles):
+            E("design_smc.sliding_poles", "negative real poles (a stable sliding motion)", poles)
+
+
+def _check_design_mu(spec: dict, vehicle: dict, path, errors: list):
+    """What ``design mu`` would refuse: the frequency grid and the bounds (design.weights.AsymptoteBound)."""
+    E = lambda *a: errors.append(SpecError(path, *a))
+    mu = spec["design_mu"]
+    if mu["frequency"]["max"] <= mu["frequency"]["min"]:
+        E("design_mu.frequency.max", f"> design_mu.frequency.min = {mu['frequency']['min']}", mu["frequency"]["max"])
+    for key in ("performance_bound", "control_bound"):
+        b = mu[key]
+        n20 = abs(b["slope_db_per_decade"]) / 20.0
+        if n20 < 1 or abs(n20 - round(n20)) > 1e-9:
+            E(f"design_mu.{key}.slope_db_per_decade", "a nonzero multiple of 20 dB/decade (one pole-zero pair "
+              "per 20 dB)", b["slope_db_per_decade"])
+        if b["floor_db"] >= b["level_db"]:
+            E(f"design_mu.{key}.floor_db", f"< level_db = {b['level_db']}", b["floor_db"])
+
+
+def _check_simulate(spec: dict, vehicle: dict, path, errors: list):
+    """Scenarios against the vehicle and the controllers' sample times; the range search."""
+    E = lambda *a: errors.append(SpecError(path, *a))
+    sim = spec["simulate"]
+    hull = _velocity_terms(vehicle)
     names = [sc["name"] for sc in sim["scenarios"]]
+    dts = {c: spec[f"design_{c}"]["sample_time"] for c in sim["controllers"]}
     for i, sc in enumerate(sim["scenarios"]):
         where = f"simulate.scenarios[{i}]"
         if names.index(sc["name"]) != i:
-            raise SpecError(path, f"{where}.name", "a scenario name not used before", repr(sc["name"]))
+            E(f"{where}.name", "a scenario name not used before", s._show(sc["name"]))
+        for c, dt in dts.items():
+            if sc["duration"] < dt:
+                E(f"{where}.duration", f">= design_{c}.sample_time = {dt:g} s (at least one controller sample)",
+                  sc["duration"])
         for ch, ref in sc["references"].items():
             if ch not in ("phi", "theta", "psi"):
-                raise SpecError(path, f"{where}.references.{ch}", "one of phi, theta, psi", repr(ch))
-            for key in _REF_KEYS[ref["kind"]]:
-                if ref[key] is None:
-                    raise SpecError(path, f"{where}.references.{ch}.{key}",
-                                    f"a value (required by kind: {ref['kind']})", "nothing (key missing)")
+                E(f"{where}.references.{ch}", "one of phi, theta, psi", s._show(ch))
+                continue
+            missing = [k for k in _REF_KEYS[ref["kind"]] if ref[k] is None]
+            for key in missing:
+                E(f"{where}.references.{ch}.{key}", f"a value (required by kind: {ref['kind']})",
+                  "nothing (key missing)")
+            if missing:
+                continue
+            if ref["kind"] == "ramp" and ref["start"] + abs(ref["amplitude"]) / ref["rate"] > MAX_TIME_S:
+                E(f"{where}.references.{ch}.rate", f"a ramp that ends by {MAX_TIME_S:g} s "
+                  f"(start + |amplitude| / rate)", ref["rate"])
             if ref["kind"] == "table":
                 tt, vv = ref["times"], ref["values"]
                 if len(tt) < 2 or len(tt) != len(vv) or any(b <= a for a, b in zip(tt, tt[1:])):
-                    raise SpecError(path, f"{where}.references.{ch}.times",
-                                    "at least 2 increasing times, as many as values", tt)
+                    E(f"{where}.references.{ch}.times", "at least 2 increasing times, as many as values", tt)
         du = sc["output_uncertainty"]
         if len(du) != 3 or len(du[0]) != 3:
-            raise SpecError(path, f"{where}.output_uncertainty", "a 3x3 matrix", f"{len(du)}x{len(du[0])}")
+            E(f"{where}.output_uncertainty", "a 3x3 matrix", f"{len(du)}x{len(du[0])}")
         for name in sc["perturbations"]:
             if name not in hull:
-                raise SpecError(path, f"{where}.perturbations.{name}",
-                                "a hull coefficient of the vehicle spec", repr(name))
+                E(f"{where}.perturbations.{name}", "a hull velocity-term coefficient of the vehicle spec (not an "
+                  "added-mass term)", s._show(name))
     rs = sim["range_search"]
     if rs is not None:
         if rs["scenario"] not in names:
-            raise SpecError(path, "simulate.range_search.scenario", "one of " + ", ".join(names),
-                            repr(rs["scenario"]))
+            E("simulate.range_search.scenario", "one of " + ", ".join(names), s._show(rs["scenario"]))
         if rs["amplitude_max"] <= rs["amplitude_min"]:
-            raise SpecError(path, "simulate.range_search.amplitude_max",
-                            f"> amplitude_min = {rs['amplitude_min']}", rs["amplitude_max"])
+            E("simulate.range_search.amplitude_max", f"> amplitude_min = {rs['amplitude_min']}", rs["amplitude_max"])
 
 
 _DIST_KEYS = {"uniform": ("low", "high"), "normal": ("mean", "std"),
               "truncated_normal": ("mean", "std", "low", "high")}
 
 
-def _check_campaign(spec: dict, vehicle: dict, path):
+def _check_campaign(spec: dict, vehicle: dict, path, errors: list):
     from .campaign.sampling import check_parameter_name
+    E = lambda *a: errors.append(SpecError(path, *a))
     camp = spec["campaign"]
     sim = spec.get("simulate")
     names = [sc["name"] for sc in sim["scenarios"]] if sim else []
     for i, name in enumerate(camp["scenarios"]):
         if name not in names:
-            raise SpecError(path, f"campaign.scenarios[{i}]", "a scenario name of simulate.scenarios: "
-                            + (", ".join(names) or "(none: add a simulate section)"), repr(name))
-    hull = list(vehicle["hydrodynamics"]["coefficients"])
+            E(f"campaign.scenarios[{i}]", "a scenario name of simulate.scenarios: "
+              + (", ".join(names) or "(none: add a simulate section)"), s._show(name))
+    hull = _velocity_terms(vehicle)
     fins = [f["name"] for f in vehicle["fins"]]
     seen = set()
     for i, p in enumerate(camp["parameters"]):
         where = f"campaign.parameters[{i}]"
         problem = check_parameter_name(p["name"], hull, fins)
         if problem:
-            raise SpecError(path, f"{where}.name", problem, repr(p["name"]))
+            E(f"{where}.name", problem, s._show(p["name"]))
         if p["name"] in seen:
-            raise SpecError(path, f"{where}.name", "a parameter not listed before", repr(p["name"]))
+            E(f"{where}.name", "a parameter not listed before", s._show(p["name"]))
         seen.add(p["name"])
         for key in _DIST_KEYS[p["distribution"]]:
             if p[key] is None:
-                raise SpecError(path, f"{where}.{key}", f"a value (required by distribution: {p['distribution']})",
-                                "nothing (key missing)")
+                E(f"{where}.{key}", f"a value (required by distribution: {p['distribution']})", "nothing (key missing)")
         if p["low"] is not None and p["high"] is not None and p["high"] <= p["low"]:
-            raise SpecError(path, f"{where}.high", f"> low = {p['low']}", p["high"])
+            E(f"{where}.high", f"> low = {p['low']}", p["high"])
+
+
+def _inside(key, reported):
+    """Whether ``key`` is, or lies inside, one of the ``reported`` key paths."""
+    return any(key == k or key.startswith((k + ".", k + "[")) for k in reported)
+
+
+def _flat(errors):
+    for e in errors:
+        yield from (e.errors if isinstance(e, s.SpecErrors) else [e])
+
+
+def _vehicle(raw, path, errors: list):
+    """The validated vehicle (partial, with None where a value failed, if it has schema errors)."""
+    n = len(errors)
+    spec = s.collect(errors, s.validate, VEHICLE_SCHEMA, raw, path)
+    if not isinstance(spec, dict):
+        return spec
+    if len(errors) == n:
+        _check_vehicle_semantics(spec, path, errors)
+        return spec
+    cross = []
+    try:
+        _check_vehicle_semantics(spec, path, cross)
+    except (TypeError, KeyError, AttributeError, IndexError, ValueError):
+        pass
+    reported = [e.key for e in _flat(errors[n:])]
+    errors += [e for e in cross if not _inside(e.key, reported)]
+    return spec
 
 
 def load_vehicle(path) -> tuple[dict, Path]:
-    """Load and validate a vehicle spec; return (spec, resolved path)."""
-    path = _resolve(str(path), None)
-    raw = read_yaml(path)
-    spec = s.validate(VEHICLE_SCHEMA, raw, path)
-    _check_vehicle_semantics(spec, path)
+    """Load and validate a vehicle spec; return (spec, resolved path). Every error at once."""
+    path = _resolve(str(path))
+    errors = []
+    spec = _vehicle(read_yaml(path), path, errors)
+    s.raise_collected(errors)
     return spec, path
 
 
@@ -496,41 +812,76 @@ class Study:
                                **{n: self.spec.get(n) for n in names}})
 
 
-def load_study(path=DEFAULT_STUDY) -> Study:
-    """Load and validate a study spec and the vehicle it names."""
-    path = _resolve(str(path), None)
+def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> Study:
+    """Load and validate a study spec and the vehicle it names.
+
+    Every problem is reported at once (one :class:`auvctl.schema.SpecErrors`): the
+    schema errors of the study and of its vehicle, then the cross-field checks the
+    stages would otherwise make later (sizes against ``linearize.states``/``outputs``
+    /``inputs`` and the vehicle's fins, sample times against durations, names) and
+    the resource limits of :mod:`auvctl.limits`.
+
+    ``allow_external_vehicle``: accept a vehicle spec outside the study's folder and
+    the built-in specs (see :func:`resolve_vehicle`).
+    """
+    path = _resolve(str(path))
     raw = read_yaml(path)
-    spec = s.validate(STUDY_SCHEMA, raw, path)
-    vehicle_path = _resolve(spec["vehicle"], path.parent)
-    if not vehicle_path.exists():
-        raise SpecError(path, "vehicle", "a vehicle spec file or built-in name",
-                        repr(spec["vehicle"]), detail="not found")
-    vehicle, vehicle_path = load_vehicle(vehicle_path)
-    fins = [f["name"] for f in vehicle["fins"]]
-    op = spec["operating_point"]
-    for name in list(op["fins"]) + list(op["free_fins"]):
-        if name not in fins:
-            key = "operating_point.fins" if name in op["fins"] else "operating_point.free_fins"
-            raise SpecError(path, f"{key}", "fin names of the vehicle: " + ", ".join(fins), repr(name))
-    lin = spec.get("linearize")
-    if lin is None:
-        lin = s.validate(STUDY_SCHEMA.fields["linearize"].node, {}, path, "linearize")
-        spec["linearize"] = lin
-    allowed_inputs = [f"delta_{n}" for n in fins] + ["tau_X", "tau_Y", "tau_Z", "tau_K", "tau_M", "tau_N"]
-    if lin["inputs"] is None:
-        lin["inputs"] = [f"delta_{n}" for n in fins]
-    for i, name in enumerate(lin["inputs"]):
-        if name not in allowed_inputs:
-            raise SpecError(path, f"linearize.inputs[{i}]", "one of " + ", ".join(allowed_inputs), repr(name))
-    if lin["frequency"]["max"] <= lin["frequency"]["min"]:
-        raise SpecError(path, "linearize.frequency.max", f"> linearize.frequency.min = {lin['frequency']['min']}",
-                        lin["frequency"]["max"])
-    for section, node in (("design_smc", _DESIGN_SMC), ("design_mu", _DESIGN_MU)):
-        if spec.get(section) is None:
+    errors = []
+    spec = s.collect(errors, s.validate, STUDY_SCHEMA, raw, path)
+    name = raw.get("vehicle")
+    vehicle = vehicle_path = None
+    if isinstance(name, str) and len(name) <= 1000:
+        vehicle_path = s.collect(errors, resolve_vehicle, name, path, allow_external_vehicle)
+        if vehicle_path is not None:
+            vraw = s.collect(errors, read_yaml, vehicle_path)
+            if vraw is not None:
+                vehicle = _vehicle(vraw, vehicle_path, errors)
+    if not isinstance(spec, dict) or not isinstance(vehicle, dict):
+        s.raise_collected(errors)
+    schema_errors = list(_flat(errors))
+    dirty = {e.key.split(".")[0].split("[")[0] for e in schema_errors if e.path == str(path)}
+    if any(e.path != str(path) for e in schema_errors):
+        dirty.add("(vehicle)")
+    for section, node in (("linearize", _LINEARIZE), ("design_smc", _DESIGN_SMC), ("design_mu", _DESIGN_MU)):
+        if spec.get(section) is None and section not in dirty:
             spec[section] = s.validate(node, {}, path, section)
-    if spec.get("simulate") is not None:
-        _check_simulate(spec["simulate"], vehicle, path)
-    if spec.get("campaign") is not None:
-        _check_campaign(spec, vehicle, path)
+    cross = []
+    for fn, needs in ((_check_operating_point, ("operating_point", "(vehicle)")),
+                      (_check_linearize, ("linearize", "(vehicle)")),
+                      (_check_design_smc, ("design_smc", "linearize", "(vehicle)")),
+                      (_check_design_mu, ("design_mu",)),
+                      (_check_simulate, ("simulate", "design_smc", "design_mu", "(vehicle)")),
+                      (_check_campaign, ("campaign", "simulate", "(vehicle)"))):
+        if spec.get(needs[0]) is None:
+            continue
+        if not dirty.intersection(needs):
+            fn(spec, vehicle, path, cross)
+            continue
+        # a section with schema errors holds None where a value failed: check what can be
+        # checked, and drop what a failed value stops or what repeats a reported key
+        try:
+            fn(spec, vehicle, path, cross)
+        except (TypeError, KeyError, AttributeError, IndexError, ValueError, ZeroDivisionError):
+            pass
+    reported = [e.key for e in schema_errors]
+    errors += [e for e in cross if not _inside(e.key, reported)]
+    if not errors:
+        limits.check_budget(spec, vehicle, path, errors)
+    s.raise_collected(errors)
     digest = canonical_hash({"study": spec, "vehicle": vehicle})
     return Study(path=path, spec=spec, vehicle_path=vehicle_path, vehicle=vehicle, sha256=digest)
+
+
+def check_campaign_samples(study: Study, samples: int, key: str = "--samples") -> None:
+    """Refuse a campaign of ``samples`` samples (e.g. the command line's ``-n``) beyond the limits.
+
+    The same bounds as ``campaign.samples``: at most :data:`MAX_CAMPAIGN_SAMPLES`,
+    and the estimated memory and CPU time of :mod:`auvctl.limits`.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_CAMPAIGN_SAMPLES:
+        raise SpecError(study.path, key, f"an integer >= 1 and <= {MAX_CAMPAIGN_SAMPLES}", s._show(samples))
+    if study.spec.get("campaign") is None:
+        raise SpecError(study.path, "campaign", "a campaign section", "nothing")
+    errors = []
+    limits.check_campaign_samples(study.spec, study.vehicle, study.path, samples, key, errors)
+    s.raise_collected(errors)

@@ -80,13 +80,13 @@ def test_linearize_writes_artifacts(spec_dir):
 
 def test_wrong_type(spec_dir):
     _edit(spec_dir / "nps_auv2.yaml", lambda d: d["body"].__setitem__("length", "long"))
-    _assert_fails(spec_dir, f"{spec_dir / 'nps_auv2.yaml'}: body.length: expected a finite number > 0 [m], got 'long'")
+    _assert_fails(spec_dir, f"{spec_dir / 'nps_auv2.yaml'}: body.length: expected a finite number > 0 and <= 1000 [m], got 'long'")
 
 
 def test_missing_key(spec_dir):
     _edit(spec_dir / "study.yaml", lambda d: d["operating_point"].pop("speed"))
-    _assert_fails(spec_dir, f"{spec_dir / 'study.yaml'}: operating_point.speed: expected a finite number > 0 [m/s], "
-                            f"got nothing (key missing)")
+    _assert_fails(spec_dir, f"{spec_dir / 'study.yaml'}: operating_point.speed: expected a finite number > 0 and "
+                            f"<= 50 [m/s], got nothing (key missing)")
 
 
 def test_unknown_key(spec_dir):
@@ -108,8 +108,8 @@ def test_fin_key_path(spec_dir):
 def test_non_finite_number(spec_dir):
     text = (spec_dir / "nps_auv2.yaml").read_text().replace("water_density: 1025.0", "water_density: .nan")
     (spec_dir / "nps_auv2.yaml").write_text(text)
-    _assert_fails(spec_dir, f"{spec_dir / 'nps_auv2.yaml'}: environment.water_density: expected a finite number > 0 "
-                            f"[kg/m^3], got nan")
+    _assert_fails(spec_dir, f"{spec_dir / 'nps_auv2.yaml'}: environment.water_density: expected a finite number "
+                            f">= 500 and <= 2000 [kg/m^3], got nan")
 
 
 def test_malformed_yaml(spec_dir):
