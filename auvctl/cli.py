@@ -24,7 +24,7 @@ def _command_line() -> str:
     ctx = click.get_current_context()
     parts = ["auvctl"] + ctx.command_path.split()[1:]
     for param in ctx.command.params:
-        value = ctx.params.get(param.name)
+        value = ctx.params.get(param.name) if param.expose_value else ctx.meta.get(f"auvctl.{param.name}")
         if value is None or value is False or param.name == "help":
             continue
         if isinstance(param, click.Argument):
@@ -54,13 +54,70 @@ def _progress(msg: str) -> None:
     click.echo(f"  {msg}", err=True)
 
 
-spec_argument = click.argument("spec", required=False, default="study", metavar="[SPEC]")
+_ALLOW_EXTERNAL = "auvctl.allow_external_vehicle"
+
+
+def _remember(ctx, param, value):
+    ctx.meta[f"auvctl.{param.name}"] = value
+    return value
+
+
+def spec_argument(fn):
+    """SPEC (a study spec path or a built-in name) and --allow-external-vehicle."""
+    fn = click.option("--allow-external-vehicle", is_flag=True, expose_value=False, callback=_remember,
+                      help="Accept a vehicle spec outside the study's folder and the built-in specs "
+                           "(symbolic links are resolved before this check).")(fn)
+    return click.argument("spec", required=False, default="study", metavar="[SPEC]")(fn)
+
+
+def _load(spec):
+    """The validated study (every spec error at once), honouring --allow-external-vehicle."""
+    from .spec import load_study
+    ctx = click.get_current_context()
+    return load_study(spec, allow_external_vehicle=bool(ctx.meta.get(_ALLOW_EXTERNAL, False)))
+
+
+def _complex(p, fmt: str) -> str:
+    """A pole {'re', 'im'} as text (non-finite parts as nan/inf)."""
+    im = p["im"]
+    if isinstance(im, (int, float)) and im == 0:
+        return _num(p["re"], fmt)
+    return f"{_num(p['re'], fmt)}{_num(im, '+' + fmt)}j"
+
+
+def _num(value, fmt: str = "g") -> str:
+    """A summary number formatted with ``fmt``; non-finite ones print as nan, inf or -inf.
+
+    Artifact summaries store NaN and infinities as the strings 'nan', 'inf', '-inf'
+    (``artifacts.to_plain``); None prints as n/a.
+    """
+    if value is None:
+        return "n/a"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    if v != v:
+        return "nan"
+    if v in (float("inf"), float("-inf")):
+        return "inf" if v > 0 else "-inf"
+    return format(v, fmt)
 out_option = click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
                           default=None, help="Output folder (default: runs/<study name>).")
 
 
 def _out_dir(study, out_dir):
-    return Path(out_dir) if out_dir is not None else Path("runs") / study.spec["name"]
+    """-o DIR, else runs/<study name>, which must stay inside runs/ (symbolic links resolved)."""
+    if out_dir is not None:
+        return Path(out_dir)
+    from .errors import SpecError
+    runs = Path("runs")
+    out = runs / study.spec["name"]
+    inside = out.resolve()
+    if inside == runs.resolve() or not inside.is_relative_to(runs.resolve()):
+        raise SpecError(study.path, "name", f"a study name whose output folder stays inside {runs.resolve()} "
+                        f"(or pass -o DIR)", f"{study.spec['name']!r}, whose folder {out} resolves to {inside}")
+    return out
 
 
 @click.group(context_settings=CONTEXT)
@@ -79,8 +136,7 @@ def main():
 @domain_errors
 def check(spec):
     """Validate SPEC (and the vehicle it names) without running anything."""
-    from .spec import load_study
-    study = load_study(spec)
+    study = _load(spec)
     click.echo(f"{study.path}: valid study '{study.spec['name']}' "
                f"(vehicle {study.vehicle['name']} from {study.vehicle_path}), sha256 {study.sha256[:12]}")
 
@@ -95,9 +151,8 @@ def linearize(spec, out_dir):
     Writes linearize.yaml (summary, provenance) and linearize.npz (A, B, C, D with
     signal names, the full 12-state model, poles, mode shapes, singular values).
     """
-    from .spec import load_study
     from .stages import linearize as stage
-    study = load_study(spec)
+    study = _load(spec)
     path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
     _print_linearize_summary(path)
 
@@ -106,14 +161,13 @@ def _print_linearize_summary(path):
     from .artifacts import read_artifact
     s = read_artifact(path).summary
     for name, value in s["trim"]["free_inputs"].items():
-        click.echo(f"trim {name} = {value:.2f}   (residual {s['trim']['residual_max']:.1e})")
-    poles = ", ".join(
-        f"{p['re']:.4f}{p['im']:+.4f}j" if abs(p["im"]) > 0 else f"{p['re']:.4f}" for p in s["poles"])
+        click.echo(f"trim {name} = {_num(value, '.2f')}   (residual {_num(s['trim']['residual_max'], '.1e')})")
+    poles = ", ".join(_complex(p, ".4f") for p in s["poles"])
     click.echo(f"poles: {poles}")
     for ch in s["frequency"]["channels"]:
-        click.echo(f"{ch['output']:>6}: low-frequency gain {ch['low_frequency_gain']:.3g} at "
-                   f"{ch['at_rad_s']:g} rad/s, slope {ch['low_frequency_slope_db_per_decade']:.1f} dB/dec, "
-                   f"bandwidth {ch['bandwidth_rad_s']:.3g} rad/s ({ch['bandwidth_definition']})")
+        click.echo(f"{ch['output']:>6}: low-frequency gain {_num(ch['low_frequency_gain'], '.3g')} at "
+                   f"{_num(ch['at_rad_s'])} rad/s, slope {_num(ch['low_frequency_slope_db_per_decade'], '.1f')} "
+                   f"dB/dec, bandwidth {_num(ch['bandwidth_rad_s'], '.3g')} rad/s ({ch['bandwidth_definition']})")
     click.echo(f"wrote {path}")
 
 
@@ -132,17 +186,15 @@ def design_smc(spec, out_dir):
     Writes design_smc.yaml (poles, rho bound, verification) and design_smc.npz.
     """
     from .artifacts import read_artifact
-    from .spec import load_study
     from .stages import design_smc as stage
-    study = load_study(spec)
+    study = _load(spec)
     path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
     s = read_artifact(path).summary
-    fmt = lambda ps: ", ".join(f"{p[0]:.4g}{p[1]:+.4g}j" if p[1] else f"{p[0]:.4g}" for p in ps)
+    fmt = lambda ps: ", ".join(_complex({"re": p[0], "im": p[1]}, ".4g") for p in ps)
     click.echo(f"sliding poles: {fmt(s['sliding_poles'])}")
-    click.echo("estimator poles: " + ", ".join(
-        f"{p['re']:.4g}" + (f"{p['im']:+.4g}j" if p["im"] else "") for p in s["estimator"]["continuous_poles"]))
-    click.echo(f"rho = {s['rho']:g}, delta = {s['delta']:g}, Phi eigenvalues {fmt(s['phi_eigenvalues'])}; "
-               f"sliding region ||e|| < {s['reaching']['region_radius']:.4g}")
+    click.echo("estimator poles: " + ", ".join(_complex(p, ".4g") for p in s["estimator"]["continuous_poles"]))
+    click.echo(f"rho = {_num(s['rho'])}, delta = {_num(s['delta'])}, Phi eigenvalues {fmt(s['phi_eigenvalues'])}; "
+               f"sliding region ||e|| < {_num(s['reaching']['region_radius'], '.4g')}")
     click.echo(f"wrote {path}")
 
 
@@ -157,17 +209,17 @@ def design_mu(spec, out_dir):
     order, verification) and design_mu.npz (controller K_A..K_D, mu over frequency, D fits).
     """
     from .artifacts import read_artifact
-    from .spec import load_study
     from .stages import design_mu as stage
-    study = load_study(spec)
+    study = _load(spec)
     path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
     s = read_artifact(path).summary
     for it in s["iterations"]:
-        click.echo(f"iteration {it['iteration']}: gamma {it['gamma']:.4g}, mu upper bound peak "
-                   f"{it['mu_upper_bound_peak']:.4g}, D orders {it['d_orders']}, K order {it['controller_order']}")
+        click.echo(f"iteration {it['iteration']}: gamma {_num(it['gamma'], '.4g')}, mu upper bound peak "
+                   f"{_num(it['mu_upper_bound_peak'], '.4g')}, D orders {it['d_orders']}, "
+                   f"K order {it['controller_order']}")
     m = s["mu_true_plant"]
-    click.echo(f"final (best iteration {s['best_iteration']}): mu upper bound {m['mu_upper_bound_peak']:.4g}, "
-               f"lower bound {m['mu_lower_bound_peak']:.4g} at {m['peak_frequency_rad_s']:.3g} rad/s; "
+    click.echo(f"final (best iteration {s['best_iteration']}): mu upper bound {_num(m['mu_upper_bound_peak'], '.4g')}, "
+               f"lower bound {_num(m['mu_lower_bound_peak'], '.4g')} at {_num(m['peak_frequency_rad_s'], '.3g')} rad/s; "
                f"controller order {s['controller_order']}; robust performance "
                f"{'achieved' if s['robust_performance_achieved'] else 'NOT achieved (mu >= 1)'}")
     click.echo(f"wrote {path}")
@@ -184,9 +236,8 @@ def analyze(spec, out_dir):
     stability, robust performance mu (upper and lower bounds), classical and disk margins.
     """
     from .artifacts import read_artifact
-    from .spec import load_study
     from .stages import analyze as stage
-    study = load_study(spec)
+    study = _load(spec)
     path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
     _print_analysis_summary(read_artifact(path).summary)
     click.echo(f"wrote {path}")
@@ -195,25 +246,126 @@ def analyze(spec, out_dir):
 def _print_analysis_summary(s):
     for name, c in s["controllers"].items():
         rp = c["robust_performance"]
-        rp_txt = (f"RP mu upper bound {rp['mu_upper_bound_peak']:.3g} / lower bound {rp['mu_lower_bound_peak']:.3g}"
-                  if rp else "RP not evaluated (unstable loop)")
+        rp_txt = (f"RP mu upper bound {_num(rp['mu_upper_bound_peak'], '.3g')} / lower bound "
+                  f"{_num(rp['mu_lower_bound_peak'], '.3g')}" if rp else "RP not evaluated (unstable loop)")
         click.echo(f"{name}: order {c['order']}, {'stable' if c['closed_loop_stable'] else 'UNSTABLE'}; "
-                   f"NP {c['nominal_performance']['value']:.3g}, RS {c['robust_stability']['value']:.3g}, {rp_txt}")
+                   f"NP {_num(c['nominal_performance']['value'], '.3g')}, "
+                   f"RS {_num(c['robust_stability']['value'], '.3g')}, {rp_txt}")
         for m in c["loop_margins"]:
-            gm = f"{m['gain_margin_db']:.1f} dB" if m["gain_margin_db"] is not None else "inf"
-            click.echo(f"   {m['output']:>5}: GM {gm}, PM {m['phase_margin_deg']:.1f} deg, disk margin "
-                       f"{m['disk_margin']:.3g} (gain x[{m['disk_gain_range'][0]:.2f}, {m['disk_gain_range'][1]:.2f}], "
-                       f"phase +/-{m['disk_phase_margin_deg']:.1f} deg)")
+            gm = f"{_num(m['gain_margin_db'], '.1f')} dB" if m["gain_margin_db"] is not None else "inf"
+            lo, hi = m["disk_gain_range"]
+            click.echo(f"   {m['output']:>5}: GM {gm}, PM {_num(m['phase_margin_deg'], '.1f')} deg, disk margin "
+                       f"{_num(m['disk_margin'], '.3g')} (gain x[{_num(lo, '.2f')}, {_num(hi, '.2f')}], "
+                       f"phase +/-{_num(m['disk_phase_margin_deg'], '.1f')} deg)")
         md = c["multivariable_disk_margin"]
-        click.echo(f"   all outputs at once: disk margin >= {md['alpha_guaranteed_from_mu_upper_bound']:.3g} "
-                   f"(mu upper bound), <= {md['alpha_destabilising_from_mu_lower_bound']:.3g} (mu lower bound)")
+        click.echo(f"   all outputs at once: disk margin >= {_num(md['alpha_guaranteed_from_mu_upper_bound'], '.3g')} "
+                   f"(mu upper bound), <= {_num(md['alpha_destabilising_from_mu_lower_bound'], '.3g')} "
+                   f"(mu lower bound)")
+
+
+_MANIFEST_BYTES = 64 << 20  # largest manifest show reads (64 MiB)
+
+
+def _manifest_problem(path: Path) -> str | None:
+    """What makes ``path`` structurally not an artifact manifest (None if it is one).
+
+    Reads at most _MANIFEST_BYTES of YAML; checks the fields that reading an artifact
+    indexes (provenance.kind, .parents[].path/.sha256, files) so that a malformed
+    manifest gives one line instead of a traceback.
+    """
+    import yaml
+    try:
+        if not path.is_file():
+            return "not a file"
+        if path.stat().st_size > _MANIFEST_BYTES:
+            return f"larger than {_MANIFEST_BYTES >> 20} MiB"
+        doc = yaml.safe_load(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError):
+        return "not a readable YAML manifest"
+    if not isinstance(doc, dict) or not isinstance(doc.get("provenance"), dict):
+        return "no provenance record (not an auvctl artifact)"
+    prov = doc["provenance"]
+    if not isinstance(prov.get("kind"), str):
+        return f"provenance.kind: expected a text string, got {type(prov.get('kind')).__name__}"
+    parents = prov.get("parents")
+    if parents is not None and not (isinstance(parents, list) and all(
+            isinstance(q, dict) and isinstance(q.get("path"), str) and isinstance(q.get("sha256"), str)
+            for q in parents)):
+        return "provenance.parents: expected a list of mappings with path and sha256 (text)"
+    files = doc.get("files")
+    if files is not None and not (isinstance(files, dict) and all(
+            isinstance(k, str) and isinstance(v, str) for k, v in files.items())):
+        return "files: expected a mapping of file names to sha256 (text)"
+    if "summary" in doc and not isinstance(doc["summary"], (dict, type(None))):
+        return "summary: expected a mapping"
+    return None
+
+
+def _check_manifest_tree(path: Path) -> None:
+    """ArtifactError (one line) if the manifest or any manifest it descends from is malformed."""
+    import yaml
+    from .errors import ArtifactError
+    todo, seen = [Path(path)], set()
+    while todo:
+        p = todo.pop()
+        key = str(p.resolve())
+        if key in seen or not p.exists():
+            continue  # a missing parent is reported when the chain is verified
+        seen.add(key)
+        problem = _manifest_problem(p)
+        if problem:
+            raise ArtifactError(f"{p}: malformed artifact manifest: {problem}")
+        prov = yaml.safe_load(p.read_text(encoding="utf-8"))["provenance"]
+        todo += [p.parent / q["path"] for q in prov.get("parents") or []]
+
+
+def _show_targets(target: Path) -> list[Path]:
+    """The manifests ``show`` prints for TARGET: a manifest, an artifact's data file, or a folder."""
+    from .errors import ArtifactError
+    if target.is_dir():
+        found = sorted(p for p in target.glob("*.yaml") if p.is_file() and _manifest_problem(p) is None)
+        if not found:
+            raise ArtifactError(f"{target}: a folder with no artifact manifest (*.yaml with a provenance record)")
+        return found
+    if target.suffix in (".yaml", ".yml") or not target.exists():
+        return [target]
+    manifest = target.with_suffix(".yaml")
+    if manifest.is_file() and _manifest_problem(manifest) is not None:
+        return [manifest]  # its problem is reported as for the manifest itself
+    if manifest.is_file():
+        import yaml
+        files = yaml.safe_load(manifest.read_text(encoding="utf-8")).get("files") or {}
+        if target.name in files or target.suffix == ".html":
+            return [manifest]
+    raise ArtifactError(f"{target}: not an artifact manifest, and no manifest {manifest.name} beside it lists it")
 
 
 @main.command(context_settings=CONTEXT)
 @click.argument("artifact", type=click.Path(path_type=Path))
 @domain_errors
 def show(artifact):
-    """Print an artifact's summary and its provenance chain (verified)."""
+    """Print an artifact's summary and its provenance chain (verified).
+
+    ARTIFACT is a manifest (.yaml), a data file of an artifact (.npz, .html: its
+    manifest is shown) or a run folder (every artifact in it).
+    """
+    targets = _show_targets(artifact)
+    if len(targets) == 1 and targets[0] != artifact:
+        return click.get_current_context().invoke(show, artifact=targets[0])
+    if targets != [artifact]:
+        failed = 0
+        for i, target in enumerate(targets):
+            if i:
+                click.echo("")
+            try:
+                click.get_current_context().invoke(show, artifact=target)
+            except click.ClickException as exc:
+                failed += 1
+                click.echo(f"Error: {exc.format_message()}", err=True)
+        if failed:
+            raise click.ClickException(f"{failed} of {len(targets)} artifacts failed verification (above)")
+        return
+    _check_manifest_tree(artifact)
     import yaml
     from .artifacts import provenance_chain, read_artifact
     art = read_artifact(artifact)
@@ -247,8 +399,7 @@ def run(spec, out_dir, force):
 
     from .artifacts import read_artifact
     from .pipeline import run_pipeline
-    from .spec import load_study
-    study = load_study(spec)
+    study = _load(spec)
     out = _out_dir(study, out_dir)
     t0 = _time.perf_counter()
     outcomes = run_pipeline(study, out, force=force, command=_command_line(),
@@ -259,13 +410,13 @@ def run(spec, out_dir, force):
                f"stages ran); artifacts in {out}")
     lin = read_artifact(by["linearize"].manifest).summary
     for name, value in lin["trim"]["free_inputs"].items():
-        click.echo(f"  trim {name} = {value:.2f}; open-loop poles: " + ", ".join(
-            f"{p['re']:.3g}{p['im']:+.3g}j" if p["im"] else f"{p['re']:.3g}" for p in lin["poles"]))
+        click.echo(f"  trim {name} = {_num(value, '.2f')}; open-loop poles: " + ", ".join(
+            _complex(p, ".3g") for p in lin["poles"]))
     if "design mu" in by:
         mu = read_artifact(by["design mu"].manifest).summary
         m = mu["mu_true_plant"]
-        click.echo(f"  mu controller: order {mu['controller_order']}, mu upper bound {m['mu_upper_bound_peak']:.3g}, "
-                   f"lower bound {m['mu_lower_bound_peak']:.3g}")
+        click.echo(f"  mu controller: order {mu['controller_order']}, mu upper bound "
+                   f"{_num(m['mu_upper_bound_peak'], '.3g')}, lower bound {_num(m['mu_lower_bound_peak'], '.3g')}")
     if "simulate" in by:
         _print_simulation_summary(read_artifact(by["simulate"].manifest).summary)
     if "report" in by:
@@ -285,9 +436,8 @@ def simulate(spec, out_dir, controllers):
     and simulate.npz (time series).
     """
     from .artifacts import read_artifact
-    from .spec import load_study
     from .stages import simulate as stage
-    study = load_study(spec)
+    study = _load(spec)
     path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress, list(controllers) or None)
     _print_simulation_summary(read_artifact(path).summary)
     click.echo(f"wrote {path}")
@@ -300,14 +450,14 @@ def _print_simulation_summary(s):
         for ctrl, m in per.items():
             row = f"{case:<5}{ctrl:<5}{m['status']:<10}"
             for ch in ("phi", "theta", "psi"):
-                row += f"{m['channels'][ch]['iae']:>11.4f}{m['channels'][ch]['peak_error']:>12.4f}"
-            click.echo(row + f"{m['fins']['time_saturated_fraction']:>9.0%}")
+                row += f"{_num(m['channels'][ch]['iae'], '.4f'):>11}{_num(m['channels'][ch]['peak_error'], '.4f'):>12}"
+            click.echo(row + f"{_num(m['fins']['time_saturated_fraction'], '.0%'):>9}")
     rs = s.get("range_search")
     if rs:
         for ctrl, r in rs["results"].items():
             lo, hi = r["largest_passing_amplitude_rad"], r["smallest_failing_amplitude_rad"]
-            click.echo(f"working range ({ctrl}): tracks {lo if lo is not None else 'nothing'} rad"
-                       + (f", fails at {hi:.3g} rad" if hi is not None else " (the maximum tried)"))
+            click.echo(f"working range ({ctrl}): tracks {_num(lo) if lo is not None else 'nothing'} rad"
+                       + (f", fails at {_num(hi, '.3g')} rad" if hi is not None else " (the maximum tried)"))
 
 
 @main.command(context_settings=CONTEXT)
@@ -322,9 +472,8 @@ def report(spec, out_dir):
     manifest report.yaml (parents: the artifacts used).
     """
     from .artifacts import read_artifact
-    from .spec import load_study
     from .stages import report as stage
-    study = load_study(spec)
+    study = _load(spec)
     path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress)
     s = read_artifact(path).summary
     click.echo(f"sections: {', '.join(s['sections'])}")
@@ -341,9 +490,22 @@ def report(spec, out_dir):
 @click.option("-j", "--workers", type=click.IntRange(min=1), default=None,
               help="Local worker processes (default: all cores).")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on an existing Dask distributed cluster, e.g. tcp://host:8786.")
+              help="Run on an existing Dask distributed cluster, e.g. tls://host:8786 (tcp:// only on "
+                   "this machine, or with --insecure-scheduler).")
+@click.option("--tls-ca-file", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="TLS: the CA certificate that signed the scheduler's certificate.")
+@click.option("--tls-cert", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="TLS: this client's certificate (the scheduler authenticates it).")
+@click.option("--tls-key", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="TLS: this client's private key (if not inside --tls-cert).")
+@click.option("--dask-config", type=click.Path(exists=True, dir_okay=False), default=None,
+              help="A Dask configuration file (YAML) with distributed.comm.tls settings.")
+@click.option("--insecure-scheduler", is_flag=True,
+              help="Accept an unencrypted, unauthenticated scheduler on another machine: only for a trusted "
+                   "cluster on a private network (the client unpickles what it returns).")
 @domain_errors
-def campaign(spec, out_dir, samples, workers, scheduler):
+def campaign(spec, out_dir, samples, workers, scheduler, tls_ca_file, tls_cert, tls_key, dask_config,
+             insecure_scheduler):
     """Monte Carlo robustness campaign over the spec's uncertain parameters.
 
     Deterministic (each sample's random streams derive from the campaign seed and its
@@ -351,20 +513,36 @@ def campaign(spec, out_dir, samples, workers, scheduler):
     (auvctl run first).
     """
     from .artifacts import read_artifact
-    from .spec import load_study
+    from .spec import check_campaign_samples
     from .stages import campaign as stage
-    study = load_study(spec)
-    path = stage.run(study, _out_dir(study, out_dir), _command_line(), _progress, workers=workers,
-                     scheduler=scheduler, samples=samples)
+    study = _load(spec)
+    if samples is not None:
+        check_campaign_samples(study, samples, "--samples")
+    tls = (tls_ca_file, tls_cert, tls_key, dask_config)
+    if scheduler is None and (any(tls) or insecure_scheduler):
+        raise click.UsageError("the TLS options and --insecure-scheduler apply to --scheduler only")
+    out = _out_dir(study, out_dir)
+    client = None
+    if scheduler is not None:
+        from .campaign.executor import connect_scheduler, security_from
+        client = connect_scheduler(scheduler, security_from(*tls), allow_insecure=insecure_scheduler)
+    try:
+        path = stage.run(study, out, _command_line(), _progress, workers=workers,
+                         scheduler=client, samples=samples)
+    finally:
+        if client is not None:
+            client.close()
     s = read_artifact(path).summary
     for sc, per in s["results"].items():
         for ctrl, r in per.items():
             lo, hi = r["success_rate_ci95"]
-            click.echo(f"case {sc}, {ctrl}: success {r['success_rate']:.1%} (95 % CI {lo:.1%}-{hi:.1%}), "
-                       f"{r['diverged']} diverged; IAE sum p50 {r['percentiles']['iae_sum']['p50']:.3g}, "
-                       f"p95 {r['percentiles']['iae_sum']['p95']:.3g}")
+            click.echo(f"case {sc}, {ctrl}: success {_num(r['success_rate'], '.1%')} (95 % CI {_num(lo, '.1%')}-"
+                       f"{_num(hi, '.1%')}), {r['diverged']} diverged; IAE sum p50 "
+                       f"{_num(r['percentiles']['iae_sum']['p50'], '.3g')}, "
+                       f"p95 {_num(r['percentiles']['iae_sum']['p95'], '.3g')}")
     tp = s["throughput_simulations_per_minute"]
-    click.echo(f"{s['simulations']} simulations in {s['wall_time_s']:.1f} s ({tp:.0f} per minute) on {s['executed_on']}")
+    click.echo(f"{s['simulations']} simulations in {_num(s['wall_time_s'], '.1f')} s ({_num(tp, '.0f')} per minute) "
+               f"on {s['executed_on']}")
     click.echo(f"wrote {path}")
 
 

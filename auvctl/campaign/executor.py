@@ -10,22 +10,41 @@ Dask: start a scheduler and workers on the cluster machines, e.g.
 ``dask scheduler`` (prints ``tcp://HOST:8786``) and ``dask worker tcp://HOST:8786
 --nworkers 2 --nthreads 1`` on each machine (auvctl installed there too), then
 ``auvctl campaign SPEC --scheduler tcp://HOST:8786``.
+
+Security: the client unpickles what the scheduler returns, so a hostile scheduler or
+worker can run code in the client's process. :func:`connect_scheduler` therefore
+refuses a scheduler that is not on this machine (loopback) unless the connection uses
+TLS (``tls://`` with distributed's :class:`~distributed.Security`: a CA and a client
+certificate, which the scheduler checks, i.e. mutual authentication) or the caller
+says explicitly that the network is trusted (``allow_insecure``, the command line's
+``--insecure-scheduler``). Chunk results are validated (type, shape, finite values)
+before use; this limits what a faulty worker can do to the results, not what a hostile
+one can do when it is unpickled.
+
+Worker lifetime: local workers exit when the campaign process dies (Linux
+``PR_SET_PDEATHSIG`` and a parent watchdog in each worker), so a killed campaign
+leaves no process behind.
 """
 
 from __future__ import annotations
 
 import io
+import ipaddress
 import os
+import socket
 import time
+import zipfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
 from ..artifacts import atomic_write_bytes
-from .worker import CampaignJob, run_chunk
+from ..errors import AuvctlError, SimulationError
+from .worker import METRIC_NAMES, CampaignJob, run_chunk, worker_init
 
-__all__ = ["chunk_plan", "run_chunks", "load_chunks"]
+__all__ = ["chunk_plan", "run_chunks", "load_chunks", "connect_scheduler", "security_from",
+           "is_loopback_address", "check_chunk_result"]
 
 
 def chunk_plan(samples: int, chunk_size: int):
@@ -42,18 +61,157 @@ def _save(folder: Path, result: dict):
     atomic_write_bytes(_chunk_path(folder, list(result["indices"])), buf.getvalue())
 
 
-def load_chunks(folder: Path, plan):
-    """(done results, pending index lists)."""
+def load_chunks(folder: Path, plan, job: CampaignJob | None = None, say=None):
+    """(done results, pending index lists).
+
+    A chunk file that cannot be read (truncated, not an NPZ) or does not hold the
+    chunk's results (checked with :func:`check_chunk_result` when ``job`` is given)
+    is pending again: it is recomputed and rewritten.
+    """
     done, pending = [], []
     for idx in plan:
         p = _chunk_path(folder, idx)
         if p.exists():
-            with np.load(p) as z:
-                if list(z["indices"]) == idx:
-                    done.append({k: z[k] for k in z.files})
+            try:
+                with np.load(p, allow_pickle=False) as z:
+                    res = {k: z[k] for k in z.files}
+                if job is not None:
+                    check_chunk_result(res, idx, job)
+                if list(res["indices"]) == idx:
+                    done.append(res)
                     continue
+            except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, SimulationError) as exc:
+                if say is not None:
+                    say(f"campaign: {p.name} is unreadable or invalid ({type(exc).__name__}): recomputing it")
         pending.append(idx)
     return done, pending
+
+
+def check_chunk_result(res, indices, job: CampaignJob) -> dict:
+    """Check one chunk's results before use: keys, types, shapes, finite values.
+
+    ``indices`` must come back unchanged; ``metrics`` is float
+    (samples, scenarios, controllers, len(METRIC_NAMES)) with 0/1 in passed and
+    diverged and finite values in every run that did not diverge (a diverged run may
+    hold NaN or inf); ``values`` float (samples, parameters), finite. Raises
+    SimulationError naming what is wrong.
+    """
+    def bad(what):
+        return SimulationError(f"campaign chunk {indices[0]}..{indices[-1]}: the worker returned {what}; "
+                               f"refusing the result")
+    if not isinstance(res, dict) or set(res) != {"indices", "metrics", "values"}:
+        raise bad(f"a {type(res).__name__}" + (f" with keys {sorted(map(str, res))}" if isinstance(res, dict) else "")
+                  + " instead of the keys indices, metrics, values")
+    if not all(isinstance(v, np.ndarray) for v in res.values()):
+        raise bad("something other than numpy arrays")
+    ind, met, val = res["indices"], res["metrics"], res["values"]
+    n = len(indices)
+    if ind.dtype.kind not in "iu" or ind.shape != (n,) or list(ind) != list(indices):
+        raise bad(f"indices {ind.dtype} {ind.shape} that are not the chunk's {n} sample indices")
+    shape = (n, len(job.scenarios), len(job.controllers), len(METRIC_NAMES))
+    if met.dtype.kind != "f" or met.shape != shape:
+        raise bad(f"metrics {met.dtype} {met.shape}, expected float {shape}")
+    if val.dtype.kind != "f" or val.shape != (n, len(job.parameters)) or not np.all(np.isfinite(val)):
+        raise bad(f"parameter values {val.dtype} {val.shape} (expected finite float {(n, len(job.parameters))})")
+    flags = met[..., :2]
+    if not np.all((flags == 0.0) | (flags == 1.0)):
+        raise bad("passed/diverged flags other than 0 and 1")
+    ok = met[..., 1] == 0.0
+    if not np.all(np.isfinite(met[ok])):
+        raise bad("non-finite metrics of a run that did not diverge")
+    return res
+
+
+def is_loopback_address(address: str) -> bool:
+    """Whether a Dask address (``tcp://host:port``, ``tls://...``, ``inproc://...``) is on this machine.
+
+    A host name counts only if every address it resolves to is a loopback address.
+    """
+    scheme, _, rest = address.rpartition("://")
+    if scheme == "inproc":
+        return True
+    host = rest
+    if host.startswith("["):
+        host = host[1:host.find("]")] if "]" in host else host[1:]
+    elif host.count(":") == 1:
+        host = host.split(":")[0]
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        pass
+    try:
+        infos = socket.getaddrinfo(host, None)
+    except (OSError, UnicodeError):
+        return False
+    return bool(infos) and all(ipaddress.ip_address(i[4][0].split("%")[0]).is_loopback for i in infos)
+
+
+def _flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, dict):
+            out.update(_flatten(v, key))
+        else:
+            out[key] = v
+    return out
+
+
+def security_from(tls_ca_file=None, tls_cert=None, tls_key=None, config_file=None):
+    """A distributed.Security from TLS file options and/or a Dask configuration file.
+
+    ``config_file``: YAML in Dask's configuration layout (``distributed.comm.tls.ca-file``,
+    ``distributed.comm.tls.client.cert`` / ``.key``, ``distributed.comm.require-encryption``);
+    explicit files override it. None when nothing is given (then the connection uses the
+    user's Dask configuration, if any).
+    """
+    if not any((tls_ca_file, tls_cert, tls_key, config_file)):
+        return None
+    try:
+        import dask
+        from distributed import Security
+    except ImportError as exc:
+        raise AuvctlError("TLS options need dask.distributed: pip install 'auvctl[cluster]'") from exc
+    settings = {}
+    if config_file is not None:
+        from ..spec import read_yaml
+        settings = _flatten(read_yaml(Path(config_file)))
+    explicit = {"tls_ca_file": tls_ca_file, "tls_client_cert": tls_cert, "tls_client_key": tls_key}
+    explicit = {k: str(v) for k, v in explicit.items() if v is not None}
+    for name in explicit.values():
+        if not Path(name).is_file():
+            raise AuvctlError(f"TLS file {name} does not exist")
+    try:
+        with dask.config.set(settings):
+            return Security(require_encryption=True, **explicit)
+    except (TypeError, ValueError, OSError) as exc:
+        raise AuvctlError(f"invalid Dask security settings{' in ' + str(config_file) if config_file else ''}: "
+                          f"{exc}") from None
+
+
+def connect_scheduler(address: str, security=None, allow_insecure: bool = False):
+    """A dask.distributed Client to ``address``, refused when it would be unsafe.
+
+    A scheduler that is not on a loopback address must be reached over TLS
+    (``tls://`` with ``security``, see :func:`security_from`) unless ``allow_insecure``
+    (only on a trusted, private network: the client unpickles the results).
+    """
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:
+        raise AuvctlError("--scheduler needs dask.distributed: pip install 'auvctl[cluster]'") from exc
+    scheme = address.partition("://")[0] if "://" in address else "tcp"
+    if scheme != "tls" and not allow_insecure and not is_loopback_address(address):
+        raise AuvctlError(
+            f"refusing the Dask scheduler {address}: it is not on this machine and the connection is not "
+            f"encrypted or authenticated (results are unpickled: a hostile scheduler or worker could run code "
+            f"here). Use tls://HOST:PORT with --tls-ca-file/--tls-cert/--tls-key or --dask-config FILE, or pass "
+            f"--insecure-scheduler if the cluster is trusted and on a private network")
+    try:
+        return Client(address, security=security, timeout="30s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise AuvctlError(f"cannot connect to the Dask scheduler {address}: {exc}") from None
+
 
 
 class _Progress:
@@ -83,7 +241,7 @@ def run_chunks(job: CampaignJob, samples: int, chunk_size: int, folder: Path, *,
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     plan = chunk_plan(samples, chunk_size)
-    done, pending = load_chunks(folder, plan)
+    done, pending = load_chunks(folder, plan, job, say)
     if done:
         say(f"campaign: resuming, {sum(len(d['indices']) for d in done)} samples already done")
     bar = _Progress(samples, sum(len(d["indices"]) for d in done), say)
@@ -91,17 +249,15 @@ def run_chunks(job: CampaignJob, samples: int, chunk_size: int, folder: Path, *,
         return done
     if scheduler is not None:
         try:
-            from dask.distributed import Client
             from dask.distributed import as_completed as dask_completed
         except ImportError as exc:
-            from ..errors import AuvctlError
             raise AuvctlError("--scheduler needs dask.distributed: pip install 'auvctl[cluster]'") from exc
-        client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
+        client = scheduler if not isinstance(scheduler, str) else connect_scheduler(scheduler)
         try:
             job_f = client.scatter(job, broadcast=True, hash=False)
-            futures = [client.submit(run_chunk, job_f, idx, pure=False) for idx in pending]
-            for fut in dask_completed(futures):
-                res = fut.result()
+            futures = {client.submit(run_chunk, job_f, idx, pure=False): idx for idx in pending}
+            for fut in dask_completed(list(futures)):
+                res = check_chunk_result(fut.result(), futures[fut], job)
                 _save(folder, res)
                 done.append(res)
                 bar.update(len(res["indices"]))
@@ -112,16 +268,17 @@ def run_chunks(job: CampaignJob, samples: int, chunk_size: int, folder: Path, *,
     n = workers or os.cpu_count() or 1
     if n == 1:
         for idx in pending:
-            res = run_chunk(job, idx)
+            res = check_chunk_result(run_chunk(job, idx), idx, job)
             _save(folder, res)
             done.append(res)
             bar.update(len(idx))
         return done
     _warm_up(job)
-    with ProcessPoolExecutor(max_workers=n) as pool:
-        futures = [pool.submit(run_chunk, job, idx) for idx in pending]
+    with ProcessPoolExecutor(max_workers=n, initializer=worker_init,
+                             initargs=(os.getpid(),)) as pool:
+        futures = {pool.submit(run_chunk, job, idx): idx for idx in pending}
         for fut in as_completed(futures):
-            res = fut.result()
+            res = check_chunk_result(fut.result(), futures[fut], job)
             _save(folder, res)
             done.append(res)
             bar.update(len(res["indices"]))

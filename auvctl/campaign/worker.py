@@ -2,12 +2,17 @@
 
 The worker receives a plain, picklable description of the campaign (:class:`CampaignJob`)
 and returns plain arrays, so the same function runs in a local process pool and on a
-Dask cluster. The nominal model is built once per process and cached.
+Dask cluster. The nominal model is built once per process and cached. A local pool
+worker started with :func:`worker_init` exits when the campaign process dies.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import sys
+import threading
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -20,7 +25,7 @@ from ..vehicle.compiled import pack
 from ..vehicle.model import STATE_NAMES, build_model, with_mass_properties
 from .sampling import draw, noise_seed
 
-__all__ = ["CampaignJob", "run_chunk", "simulate_sample", "METRIC_NAMES"]
+__all__ = ["CampaignJob", "run_chunk", "simulate_sample", "METRIC_NAMES", "worker_init", "parent_gone"]
 
 #: metrics recorded per (scenario, controller, sample)
 METRIC_NAMES = ("passed", "diverged", "iae_sum", "peak_error_max", "steady_state_error_max",
@@ -130,6 +135,42 @@ def _evaluate(res, sc, criteria, settling_band, final_window):
             m["fins"]["rate_rms_deg_s"])
 
 
+_PARENT = {"pid": None}
+
+
+def parent_gone() -> bool:
+    """True in a pool worker whose parent (the campaign process) has died."""
+    return _PARENT["pid"] is not None and os.getppid() != _PARENT["pid"]
+
+
+def worker_init(parent_pid: int | None = None):
+    """Pool initializer: this worker exits when the process that started it dies.
+
+    ``parent_pid``: the campaign process; a forked worker whose parent is already
+    another process (the campaign died while it started) exits at once.
+    """
+    import multiprocessing
+    forked = multiprocessing.get_start_method(allow_none=True) in (None, "fork")
+    _PARENT["pid"] = parent_pid if (forked and parent_pid is not None) else os.getppid()
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the watchdog remains
+            pass
+    if parent_gone():  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch():
+        while True:
+            time.sleep(0.5)
+            if parent_gone():
+                os._exit(1)
+    threading.Thread(target=watch, name="auvctl-parent-watchdog", daemon=True).start()
+
+
 def run_chunk(job: CampaignJob, indices) -> dict:
     """Simulate samples ``indices``; return arrays (n_samples, n_scenarios, n_controllers, n_metrics)."""
     indices = list(indices)
@@ -137,6 +178,8 @@ def run_chunk(job: CampaignJob, indices) -> dict:
     out = np.zeros((len(indices), ns, nc, len(METRIC_NAMES)))
     values = np.zeros((len(indices), len(job.parameters)))
     for k, idx in enumerate(indices):
+        if parent_gone():  # the campaign was killed: do not finish its work
+            os._exit(1)
         sample = draw(list(job.parameters), job.seed, idx)
         values[k] = [sample[p["name"]] for p in job.parameters]
         model, x0, current = _apply(job, sample)
