@@ -6,13 +6,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..errors import SimulationError
 from ..vehicle.compiled import pack
 from ..vehicle.model import VehicleModel
 from .closed_loop import STATUS, closed_loop
 from .controllers import LtiController, SmcController
 from .scenario import Scenario, noise_samples, reference
 
-__all__ = ["SimulationSettings", "SimulationResult", "simulate", "perturbed_model"]
+__all__ = ["SimulationSettings", "SimulationResult", "simulate", "perturbed_model", "check_simulation_inputs"]
 
 
 @dataclass(frozen=True)
@@ -86,15 +87,83 @@ def perturbed_model(model: VehicleModel, perturbations: dict) -> VehicleModel:
     return replace(model, hull=model.hull.with_coefficients(C))
 
 
+def _shape(name, a, want, errors):
+    a = np.asarray(a)
+    ok = a.ndim == len(want) and all(w is None or s == w for s, w in zip(a.shape, want))
+    if not ok:
+        shown = "x".join("any" if w is None else str(w) for w in want)
+        errors.append(f"{name} must be {shown}, got {'x'.join(map(str, a.shape)) or 'a scalar'}")
+    elif a.size and not np.all(np.isfinite(a)):
+        errors.append(f"{name} must be finite")
+
+
+def check_simulation_inputs(model: VehicleModel, x_trim, u_trim, controller, scenario: Scenario,
+                            settings: SimulationSettings, linear=None) -> None:
+    """Check sizes and sample time before the compiled loop, which does not check them.
+
+    The controller must command every fin of the model (an LTI controller: ``Ck``
+    and ``Dk`` with one row per fin, ``Bk`` and ``Dk`` with one column per attitude
+    error; an SMC law: ``G`` with more than ``2 n_fins`` rows on the 9 attitude-model
+    states, a 9-state estimator on 3 measurements); the sample time must be finite,
+    > 0 and at most the scenario's duration. Raises SimulationError listing every
+    mismatch.
+    """
+    n = model.n_fins
+    name = getattr(controller, "name", type(controller).__name__)
+    errors = []
+    dt = getattr(controller, "dt", None)
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) or not np.isfinite(dt) or dt <= 0:
+        errors.append(f"sample time dt must be a finite number > 0 [s], got {dt!r}")
+    elif not scenario.duration >= dt:
+        errors.append(f"sample time dt = {dt:g} s must not exceed the scenario duration {scenario.duration:g} s")
+    _shape("x_trim", x_trim, (12,), errors)
+    if np.asarray(u_trim).ndim != 1 or np.asarray(u_trim).shape[0] < n + 6:
+        errors.append(f"u_trim must hold the {n} fins and 6 generalised forces, got shape {np.shape(u_trim)}")
+    _shape("scenario output_uncertainty", scenario.output_uncertainty, (3, 3), errors)
+    if isinstance(controller, LtiController):
+        nc = np.asarray(controller.Ak).shape[0] if np.asarray(controller.Ak).ndim == 2 else -1
+        _shape("Ak", controller.Ak, (nc, nc), errors)
+        _shape("Bk", controller.Bk, (nc, 3), errors)
+        _shape(f"Ck (one row per fin of the model: {n})", controller.Ck, (n, nc), errors)
+        _shape(f"Dk (one row per fin of the model: {n}, one column per attitude error: 3)", controller.Dk,
+               (n, 3), errors)
+    elif isinstance(controller, SmcController):
+        G = np.asarray(controller.G)
+        _shape("G (the law's stacked gain on the 9 attitude-model states)", G, (None, 9), errors)
+        if G.ndim == 2 and G.shape[0] <= 2 * n:
+            errors.append(f"G must have more than 2 x {n} rows (linear part and N for each fin of the model, "
+                          f"then M), got {G.shape[0]}")
+        _shape("Ad", controller.Ad, (9, 9), errors)
+        _shape(f"Bd (one column per fin of the model: {n})", controller.Bd, (9, n), errors)
+        _shape("C", controller.C, (3, 9), errors)
+        _shape("M", controller.M, (9, 3), errors)
+        F = np.asarray(controller.F_ff)
+        if not (F.ndim == 2 and F.shape[1] == 9 and F.shape[0] in (0, n)):
+            errors.append(f"F_ff must be {n}x9 or 0x9, got {'x'.join(map(str, F.shape))}")
+    else:
+        errors.append(f"an SmcController or LtiController, got {type(controller).__name__}")
+    if settings.plant == "linear":
+        if linear is None:
+            errors.append("settings.plant 'linear' needs linear=(A, B)")
+        else:
+            _shape("linear A", linear[0], (9, 9), errors)
+            _shape(f"linear B (one column per fin: {n})", linear[1], (9, n), errors)
+    if errors:
+        raise SimulationError(f"controller {name!r} does not fit the model ({n} fins): " + "; ".join(errors))
+
+
 def simulate(model: VehicleModel, x_trim, u_trim, controller, scenario: Scenario,
              settings: SimulationSettings = SimulationSettings(), linear=None, noise_stream: int = 0,
              packed=None) -> SimulationResult:
     """Simulate ``scenario`` with ``controller`` (SmcController or LtiController).
 
+    Sizes and the sample time are checked first (:func:`check_simulation_inputs`).
+
     ``linear``: (A, B) of the attitude model, needed when settings.plant == 'linear'.
     ``packed``: a precomputed ``pack(model)`` of the unperturbed model (saves work in
     sweeps); the scenario's coefficient perturbations are applied here, in one place.
     """
+    check_simulation_inputs(model, x_trim, u_trim, controller, scenario, settings, linear)
     dt = controller.dt
     N = int(round(scenario.duration / dt))
     t = np.arange(N + 1) * dt
