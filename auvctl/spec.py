@@ -680,7 +680,7 @@ def _check_simulate(spec: dict, vehicle: dict, path, errors: list):
         if names.index(sc["name"]) != i:
             E(f"{where}.name", "a scenario name not used before", s._show(sc["name"]))
         for c, dt in dts.items():
-            if sc["duration"] < dt:
+            if dt is not None and sc["duration"] < dt:  # None: the sample time failed its schema check
                 E(f"{where}.duration", f">= design_{c}.sample_time = {dt:g} s (at least one controller sample)",
                   sc["duration"])
         for ch, ref in sc["references"].items():
