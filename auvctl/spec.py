@@ -397,6 +397,10 @@ MAX_YAML_DEPTH = 32
 MAX_YAML_NODES = 200_000
 
 
+#: libyaml's safe loader when PyYAML has it (8x faster, same documents), else the Python one
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def builtin_spec_path(name: str) -> Path | None:
     """Path of a built-in spec (``study``, ``nps_auv2``, ...) or None."""
     stem = name[:-5] if name.endswith(".yaml") else name
@@ -473,7 +477,7 @@ def _kind_of(data) -> str:
 
 
 def read_yaml(path: Path):
-    """Read a YAML spec file safely (``yaml.safe_load``); every problem is a SpecError.
+    """Read a YAML spec file safely (PyYAML's safe loader); every problem is a SpecError.
 
     Only a regular file of at most :data:`MAX_SPEC_BYTES` is read (no device, fifo
     or directory); the document must be a mapping nested at most
@@ -487,7 +491,7 @@ def read_yaml(path: Path):
     except UnicodeDecodeError as exc:
         raise SpecError(path, "(file)", "UTF-8 text", f"undecodable bytes at offset {exc.start}") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_LOADER)
     except RecursionError:
         raise SpecError(path, "(document)", f"YAML collections nested at most {MAX_YAML_DEPTH} deep",
                         "deeper nesting") from None

@@ -113,9 +113,13 @@ def test_non_finite_number(spec_dir):
 
 
 def test_malformed_yaml(spec_dir):
+    # the problem text is PyYAML's: libyaml's loader (used when present) words it differently
+    import yaml
     (spec_dir / "study.yaml").write_text("kind: study\noperating_point: [speed: 3\n")
+    problem = ("did not find expected ',' or ']'" if hasattr(yaml, "CSafeLoader")
+               else "expected ',' or ']', but got '<stream end>'")
     _assert_fails(spec_dir, f"{spec_dir / 'study.yaml'}: line 3, column 1: expected well-formed YAML, got a syntax "
-                            f"error: expected ',' or ']', but got '<stream end>'")
+                            f"error: {problem}")
 
 
 def test_unknown_coefficient_name(spec_dir):
