@@ -557,6 +557,32 @@ def spec_reference():
             key, expected, unit, doc = (c.replace("|", "\\|") for c in row)
             click.echo(f"| `{key}` | {expected} | {unit} | {doc} |")
         click.echo("")
+    from . import limits as L
+    from . import spec as S
+    from .schema import DEFAULT_MAGNITUDE, MAX_ITEMS, MAX_TEXT
+    click.echo("## Rules and limits\n")
+    for line in (
+            f"- Every error of a spec is reported at once, each with file, key path, expected and received.",
+            f"- `name` (the default output folder `runs/<name>`, which must resolve inside `runs/`): "
+            f"{S.SLUG_RULE}.",
+            f"- `vehicle`: a file inside the study's folder (symbolic links resolved) or a built-in spec; "
+            f"elsewhere only with `--allow-external-vehicle`.",
+            f"- Spec files: regular files only (no device, fifo or directory), at most {S.MAX_SPEC_BYTES} bytes, "
+            f"YAML collections nested at most {S.MAX_YAML_DEPTH} deep and at most {S.MAX_YAML_NODES} nodes; "
+            f"messages never echo a file's content beyond the offending key and value (cut to 60 characters).",
+            f"- A number without its own range: |x| <= {DEFAULT_MAGNITUDE:g}; a list or mapping: at most "
+            f"{MAX_ITEMS} items; a text: at most {MAX_TEXT} characters; a boolean is not a number.",
+            f"- Sample times: {S.SAMPLE_TIME_RANGE[0]:g} to {S.SAMPLE_TIME_RANGE[1]:g} s; times and durations "
+            f"at most {S.MAX_TIME_S:g} s; a scenario at least one sample of each controller long.",
+            f"- The simulate stage: at most {L.MAX_SIMULATION_MEMORY_BYTES / 2**30:g} GiB estimated memory and "
+            f"{L.MAX_SIMULATION_TIME_S / 3600:g} h estimated CPU time (auvctl.limits: "
+            f"8 (N + 1)(46 + 2 fins + controller states) bytes per run of N samples, twice for the artifact; "
+            f"{L.RK4_SUBSTEP_S * 1e6:g} us per RK4 sub-step; a mu controller counted with "
+            f"{L.MU_ORDER_ESTIMATE} states unless design_mu.reduce_order is set).",
+            f"- A campaign: at most {S.MAX_CAMPAIGN_SAMPLES} samples (spec and `-n`), "
+            f"{L.MAX_CAMPAIGN_MEMORY_BYTES / 2**30:g} GiB estimated memory and "
+            f"{L.MAX_CAMPAIGN_CPU_TIME_S / 86400:g} days estimated CPU time."):
+        click.echo(line)
 
 
 if __name__ == "__main__":  # pragma: no cover

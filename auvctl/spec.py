@@ -48,6 +48,8 @@ __all__ = [
     "MAX_CAMPAIGN_SAMPLES",
     "MAX_SPEC_BYTES",
     "MAX_YAML_DEPTH",
+    "MAX_YAML_NODES",
+    "SLUG_RULE",
 ]
 
 DEFAULT_STUDY = "study"
