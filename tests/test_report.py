@@ -213,13 +213,13 @@ def test_no_external_resource_and_no_script(html):
 # --- templating rules ------------------------------------------------------------------------
 
 def test_autoescape_and_subset_of_stages(tmp_path):
-    # a study whose name is markup: it must appear escaped; only linearize has run, so the
+    # a study whose description is markup: it must appear escaped; only linearize has run, so the
     # design smc chapter is left out (no placeholder) and the summary says it is missing
     for name in ("study", "nps_auv2"):
         shutil.copy(builtin_spec_path(name), tmp_path / f"{name}.yaml")
     data = yaml.safe_load((tmp_path / "study.yaml").read_text())
     evil = '<script>alert("x")</script> & <b>bold</b>'
-    data["name"] = evil
+    data["description"] = evil
     (tmp_path / "study.yaml").write_text(yaml.safe_dump(data))
     study = load_study(tmp_path / "study.yaml")
     out = tmp_path / "out"
