@@ -65,6 +65,8 @@ __all__ = [
     "write_artifact",
     "read_artifact",
     "load_manifest",
+    "manifest_problem",
+    "MANIFEST_MAX_BYTES",
     "manifest_hash",
     "verify_manifest",
     "Artifact",
@@ -285,17 +287,53 @@ def load_manifest(path) -> dict:
     return _load_manifest(Path(path))
 
 
+#: manifests larger than this are refused before they are parsed [bytes]
+MANIFEST_MAX_BYTES = 64 << 20
+
+
+def manifest_problem(doc) -> str | None:
+    """What makes a parsed document structurally not an artifact manifest (None if it is one).
+
+    Checks the fields that reading an artifact indexes (provenance.kind, provenance.parents[].path
+    and .sha256, files, summary), so a malformed manifest gives one line instead of a traceback.
+    """
+    if not isinstance(doc, dict) or not isinstance(doc.get("provenance"), dict):
+        return "no provenance record (not an auvctl artifact)"
+    prov = doc["provenance"]
+    if not isinstance(prov.get("kind"), str):
+        return f"provenance.kind: expected a text string, got {type(prov.get('kind')).__name__}"
+    parents = prov.get("parents")
+    if parents is not None and not (isinstance(parents, list) and all(
+            isinstance(q, dict) and isinstance(q.get("path"), str) and isinstance(q.get("sha256"), str)
+            for q in parents)):
+        return "provenance.parents: expected a list of mappings with path and sha256 (text)"
+    files = doc.get("files")
+    if files is not None and not (isinstance(files, dict) and all(
+            isinstance(k, str) and isinstance(v, str) for k, v in files.items())):
+        return "files: expected a mapping of file names to sha256 (text)"
+    if "summary" in doc and not isinstance(doc["summary"], (dict, type(None))):
+        return f"summary: expected a mapping, got {type(doc['summary']).__name__}"
+    return None
+
+
 def _load_manifest(path: Path) -> dict:
     if not path.exists():
         raise ArtifactError(f"{path}: no such artifact (run the stage that makes it first)")
     try:
+        if not path.is_file():
+            raise ArtifactError(f"{path}: not an artifact manifest (not a regular file)")
+        if path.stat().st_size > MANIFEST_MAX_BYTES:
+            raise ArtifactError(f"{path}: not an artifact manifest (larger than {MANIFEST_MAX_BYTES >> 20} MiB)")
         doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+    except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
         raise ArtifactError(f"{path}: not a readable artifact manifest (malformed YAML)") from exc
     except OSError as exc:
         raise ArtifactError(f"{path}: cannot read the artifact manifest ({exc.strerror or exc})") from exc
-    if not isinstance(doc, dict) or "provenance" not in doc or "kind" not in (doc.get("provenance") or {}):
-        raise ArtifactError(f"{path}: not an auvctl artifact (no provenance record)")
+    problem = manifest_problem(doc)
+    if problem is not None:
+        if problem.startswith("no provenance"):
+            raise ArtifactError(f"{path}: not an auvctl artifact (no provenance record)")
+        raise ArtifactError(f"{path}: malformed artifact manifest: {problem}")
     return doc
 
 

@@ -275,42 +275,22 @@ def _print_analysis_summary(s):
                    f"(mu lower bound)")
 
 
-_MANIFEST_BYTES = 64 << 20  # largest manifest show reads (64 MiB)
 
 
 def _manifest_problem(path: Path) -> str | None:
-    """What makes ``path`` structurally not an artifact manifest (None if it is one).
-
-    Reads at most _MANIFEST_BYTES of YAML; checks the fields that reading an artifact
-    indexes (provenance.kind, .parents[].path/.sha256, files) so that a malformed
-    manifest gives one line instead of a traceback.
-    """
+    """What makes ``path`` structurally not an artifact manifest (None if it is one); see
+    :func:`auvctl.artifacts.manifest_problem`."""
     import yaml
+    from .artifacts import MANIFEST_MAX_BYTES, manifest_problem
     try:
         if not path.is_file():
             return "not a file"
-        if path.stat().st_size > _MANIFEST_BYTES:
-            return f"larger than {_MANIFEST_BYTES >> 20} MiB"
+        if path.stat().st_size > MANIFEST_MAX_BYTES:
+            return f"larger than {MANIFEST_MAX_BYTES >> 20} MiB"
         doc = yaml.safe_load(path.read_bytes().decode("utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError):
         return "not a readable YAML manifest"
-    if not isinstance(doc, dict) or not isinstance(doc.get("provenance"), dict):
-        return "no provenance record (not an auvctl artifact)"
-    prov = doc["provenance"]
-    if not isinstance(prov.get("kind"), str):
-        return f"provenance.kind: expected a text string, got {type(prov.get('kind')).__name__}"
-    parents = prov.get("parents")
-    if parents is not None and not (isinstance(parents, list) and all(
-            isinstance(q, dict) and isinstance(q.get("path"), str) and isinstance(q.get("sha256"), str)
-            for q in parents)):
-        return "provenance.parents: expected a list of mappings with path and sha256 (text)"
-    files = doc.get("files")
-    if files is not None and not (isinstance(files, dict) and all(
-            isinstance(k, str) and isinstance(v, str) for k, v in files.items())):
-        return "files: expected a mapping of file names to sha256 (text)"
-    if "summary" in doc and not isinstance(doc["summary"], (dict, type(None))):
-        return "summary: expected a mapping"
-    return None
+    return manifest_problem(doc)
 
 
 def _check_manifest_tree(path: Path) -> None:

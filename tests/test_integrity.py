@@ -471,3 +471,18 @@ def test_write_artifact_records_kept_and_written_files(tmp_path):
     kept.write_bytes(b"\x00\x02")
     with pytest.raises(IntegrityError, match="part.bin changed after it was written"):
         read_artifact(path)
+
+
+def test_a_stage_refuses_a_malformed_parent_manifest_in_one_line(tmp_path):
+    # issue 11 finding 13: `parents: hello` in a manifest made a stage raise TypeError (a traceback);
+    # now reading it names the file and the field (auvctl.artifacts.manifest_problem)
+    from click.testing import CliRunner
+
+    from auvctl.cli import main
+    out = tmp_path / "out"
+    assert CliRunner().invoke(main, ["linearize", "-o", str(out)]).exit_code == 0
+    manifest = out / "linearize.yaml"
+    manifest.write_text(manifest.read_text().replace("  parents: []", "  parents: hello"))
+    res = CliRunner().invoke(main, ["design", "smc", "-o", str(out)])
+    assert res.exit_code == 1 and "Traceback" not in res.output
+    assert "linearize.yaml: malformed artifact manifest: provenance.parents" in res.output, res.output
