@@ -35,6 +35,7 @@ data next to an old manifest, which its hashes then refuse.
 from __future__ import annotations
 
 import contextvars
+import copy
 import datetime as _dt
 import hashlib
 import io
@@ -66,6 +67,7 @@ __all__ = [
     "read_artifact",
     "load_manifest",
     "manifest_problem",
+    "load_yaml",
     "MANIFEST_MAX_BYTES",
     "manifest_hash",
     "verify_manifest",
@@ -173,6 +175,16 @@ def make_provenance(kind: str, command: str, study, parameters: dict, parents=()
     return rec
 
 
+#: libyaml's parser when PyYAML was built with it (10-30x faster on manifests; same safe constructors)
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def load_yaml(text: str):
+    """Parse YAML text with the safe constructors (libyaml's parser where available)."""
+    return yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506 - a safe loader
+
+
 def canonical_hash(obj) -> str:
     """sha256 of canonical JSON (sorted keys, no whitespace) of a plain object."""
     text = json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
@@ -181,7 +193,7 @@ def canonical_hash(obj) -> str:
 
 def _manifest_kind(path) -> str | None:
     try:
-        return yaml.safe_load(Path(path).read_text())["provenance"]["kind"]
+        return load_yaml(Path(path).read_text())["provenance"]["kind"]
     except Exception:  # noqa: BLE001 - a parent that cannot be read is reported on read
         return None
 
@@ -193,10 +205,10 @@ def manifest_hash(doc: dict) -> str:
 
 def _manifest_bytes(doc: dict) -> bytes:
     """The manifest's YAML text, its self-hash (of the content as read back) appended."""
-    dump = lambda d: yaml.safe_dump(d, sort_keys=False, default_flow_style=None, width=100)
+    dump = lambda d: yaml.dump(d, Dumper=_YAML_DUMPER, sort_keys=False, default_flow_style=None, width=100)
     doc = dict(doc)
     doc.pop(MANIFEST_HASH_KEY, None)
-    doc[MANIFEST_HASH_KEY] = manifest_hash(yaml.safe_load(dump(doc)))
+    doc[MANIFEST_HASH_KEY] = manifest_hash(load_yaml(dump(doc)))
     return dump(doc).encode("utf-8")
 
 
@@ -316,6 +328,21 @@ def manifest_problem(doc) -> str | None:
     return None
 
 
+_PARSED: dict = {}
+
+
+def _parsed_manifest(path: Path):
+    """The parsed manifest, cached per process by the sha256 of its bytes (so any edit is seen): a
+    pipeline check parses each manifest once instead of once per descendant. A copy is returned."""
+    data = path.read_bytes()
+    key = hashlib.sha256(data).digest()
+    if key not in _PARSED:
+        if len(_PARSED) > 256:
+            _PARSED.clear()
+        _PARSED[key] = load_yaml(data.decode("utf-8"))
+    return copy.deepcopy(_PARSED[key])
+
+
 def _load_manifest(path: Path) -> dict:
     if not path.exists():
         raise ArtifactError(f"{path}: no such artifact (run the stage that makes it first)")
@@ -324,7 +351,7 @@ def _load_manifest(path: Path) -> dict:
             raise ArtifactError(f"{path}: not an artifact manifest (not a regular file)")
         if path.stat().st_size > MANIFEST_MAX_BYTES:
             raise ArtifactError(f"{path}: not an artifact manifest (larger than {MANIFEST_MAX_BYTES >> 20} MiB)")
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc = _parsed_manifest(path)
     except (yaml.YAMLError, UnicodeDecodeError, RecursionError) as exc:
         raise ArtifactError(f"{path}: not a readable artifact manifest (malformed YAML)") from exc
     except OSError as exc:

@@ -36,6 +36,7 @@ killed run is released by the kernel and its temporaries are removed, so the nex
 
 from __future__ import annotations
 
+import importlib
 import time
 from dataclasses import dataclass
 from graphlib import TopologicalSorter
@@ -46,7 +47,6 @@ from .artifacts import PIPELINE_RECORD, file_sha256, load_manifest, read_artifac
 from .atomic import run_folder_lock
 from .errors import ArtifactError, IntegrityError, ParentMismatchError
 from .spec import Study, canonical_hash
-from .stages import analyze, campaign, compare, design_mu, design_smc, linearize, report, simulate
 
 __all__ = ["Stage", "STAGES", "CAMPAIGN", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
            "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
@@ -54,10 +54,16 @@ __all__ = ["Stage", "STAGES", "CAMPAIGN", "stage", "stage_order", "ancestors", "
 
 @dataclass(frozen=True)
 class Stage:
-    """A pipeline stage: its name, function module, spec sections, vehicle use and parents."""
+    """A pipeline stage: its name, function module, spec sections, vehicle use and parents.
+
+    ``module_name`` names the stage module in :mod:`auvctl.stages`; it is imported only
+    when the stage runs, so checking what is up to date imports no numerical library
+    (python-control, scipy.signal, matplotlib, numba). The stage's manifest is
+    ``<module_name>.yaml`` (each stage module's ``MANIFEST``; a test checks they agree).
+    """
 
     name: str
-    module: object
+    module_name: str
     sections: tuple
     uses_vehicle: bool
     parents: tuple
@@ -67,7 +73,12 @@ class Stage:
 
     @property
     def manifest(self) -> str:
-        return self.module.MANIFEST
+        return f"{self.module_name}.yaml"
+
+    @property
+    def module(self):
+        """The stage module (imported on first use)."""
+        return importlib.import_module(f"auvctl.stages.{self.module_name}")
 
     @property
     def command(self) -> str:
@@ -76,18 +87,18 @@ class Stage:
 
 
 STAGES = (
-    Stage("linearize", linearize, ("operating_point", "linearize"), True, ()),
-    Stage("design smc", design_smc, ("design_smc",), False, ("linearize",)),
-    Stage("design mu", design_mu, ("design_mu",), False, ("linearize",)),
-    Stage("analyze", analyze, ("design_mu",), False, ("linearize",), ("design smc", "design mu")),
-    Stage("simulate", simulate, ("simulate",), True, ("linearize",), ("design smc", "design mu"),
+    Stage("linearize", "linearize", ("operating_point", "linearize"), True, ()),
+    Stage("design smc", "design_smc", ("design_smc",), False, ("linearize",)),
+    Stage("design mu", "design_mu", ("design_mu",), False, ("linearize",)),
+    Stage("analyze", "analyze", ("design_mu",), False, ("linearize",), ("design smc", "design mu")),
+    Stage("simulate", "simulate", ("simulate",), True, ("linearize",), ("design smc", "design mu"),
           options=("controllers",)),
-    Stage("compare", compare, (), False, ("design smc", "design mu"), ("analyze", "simulate")),
-    Stage("report", report, ("name", "description"), True, (),
+    Stage("compare", "compare", (), False, ("design smc", "design mu"), ("analyze", "simulate")),
+    Stage("report", "report", ("name", "description"), True, (),
           ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "campaign")),
 )
 #: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
-CAMPAIGN = Stage("campaign", campaign, ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
+CAMPAIGN = Stage("campaign", "campaign", ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
 _BY_NAME = {s.name: s for s in (*STAGES, CAMPAIGN)}
 
 

@@ -113,3 +113,22 @@ def test_run_command_reports_why(spec_dir):
     assert res.exit_code == 0, res.output
     assert res.output.count("up to date, skipped") == 7
     assert "report:" in res.output
+
+
+def test_pipeline_import_is_light():
+    # issue 13: deciding what is up to date must not pay for the numerical libraries; a fresh
+    # interpreter's sys.modules after `import auvctl.pipeline` is the reference
+    import subprocess
+    import sys
+    code = ("import sys, auvctl.pipeline; heavy = [m for m in ('control', 'matplotlib', 'numba', 'scipy.signal') "
+            "if m in sys.modules]; print(','.join(heavy))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == ""
+
+
+def test_stage_manifests_match_their_modules():
+    # Stage.manifest is derived from the module name; every stage module's own MANIFEST must agree
+    from auvctl.pipeline import CAMPAIGN, STAGES
+    for st in (*STAGES, CAMPAIGN):
+        assert st.module.MANIFEST == st.manifest, st.name
