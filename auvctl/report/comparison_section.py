@@ -57,7 +57,10 @@ def comparison_context(run: RunData) -> dict:
     conclusions = [{**c, "css": "verdict-" + c["verdict"].replace(" ", "-"),
                     "evidence": [evidence_html(e) for e in c["evidence"]]} for c in s["conclusions"]]
     saturation = [{**r, "controller": controller_label(r["controller"])} for r in s["saturation"]]
-    first = {"headlines": [c["headline"] for c in s["conclusions"]], "findings": list(s["findings"]),
+    first = {"headlines": [c["headline"] for c in s["conclusions"]],
+             "verdicts": [{"key": c["key"], "verdict": c["verdict"], "css": c["css"],
+                           "text": c["headline"].split(": ", 1)[-1]} for c in conclusions],
+             "findings": list(s["findings"]),
              "rule": s["rule"], "saturation": saturation}
     key = [("study's conclusions", "; ".join(f"({c['key']}) {c['verdict']}" for c in s["conclusions"]))]
     return {"groups": _groups(s["rows"]), "conclusions": conclusions, "missing": missing, "rule": s["rule"],
