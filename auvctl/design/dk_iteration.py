@@ -66,6 +66,9 @@ __all__ = [
 #: Exponents ``beta`` of the D-scale extrapolation tried in each iteration (a line
 #: search; ``(0.0,)`` is plain D-K iteration). See :func:`dk_iteration`.
 DEFAULT_EXTRAPOLATION = (0.0, 1.0, 3.0)
+#: The extrapolated candidates are evaluated only when the first one lowers the mu
+#: peak by less than this fraction (see :func:`dk_iteration`).
+DEFAULT_LINE_SEARCH_BELOW = float("inf")
 
 # ----------------------------------------------------------------------------
 # results
@@ -349,7 +352,8 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
                  d_order="auto", d_max_order=MAX_ORDER, d_tol=DEFAULT_TOL, tol=1e-3,
                  patience=2, fit_weight_power=2.0, progress=None, reduce_order=None,
                  final_omega=None, time_limit=None, gamma_margin=GAMMA_MARGIN,
-                 d_extrapolation=DEFAULT_EXTRAPOLATION) -> DkResult:
+                 d_extrapolation=DEFAULT_EXTRAPOLATION,
+                 line_search_below=DEFAULT_LINE_SEARCH_BELOW) -> DkResult:
     """D-K iteration (mu synthesis) for ``P`` with the given block structure.
 
     Parameters
@@ -479,14 +483,17 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
             d_cur = cur["d"]
             betas = tuple(d_extrapolation) if d_prev is not None else (0.0,)
             weights = _fit_weights(cur["upper"], fit_weight_power)
-            cands, errors = [], []
+            cands, errors, evaluated = [], [], 0
             for beta in betas:
+                if cands and (cur["peak"] - cands[0]["peak"]) >= line_search_below * cur["peak"]:
+                    break  # the first candidate made enough progress: no line search
+                evaluated += 1
                 target = d_cur * (d_cur / d_prev) ** beta if beta else d_cur
                 fits = _fit_all(w, target, d_order, weights, d_tol, d_max_order, cur_fits)
                 Pd = _scaled_plant(Pss, bs, fits, ncon, nmeas)
                 try:
                     res = _k_and_d_step(Pss, Pd, bs, w, nmeas, ncon, gamma_margin,
-                                        1.05 * cur["peak"], api)
+                                        1.05 * cur["peak"], api, fits)
                 except (SynthesisError, DesignError) as exc:
                     errors.append(f"extrapolation {beta:g}: {exc}")
                     continue
@@ -496,7 +503,7 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
                 stop = f"K step failed at iteration {it}: " + "; ".join(errors)
                 break
             new = min(cands, key=lambda c: c["peak"])
-            new["k_steps"] = len(betas)
+            new["k_steps"] = evaluated
             dfits.append(DScaleIteration(
                 it, w.copy(), d_cur.copy(), new["target"].copy(),
                 np.column_stack([f.fitted_magnitude for f in new["fits"]]),
@@ -575,14 +582,18 @@ def _fit_all(w, target, order, weights, tol, max_order, warm):
     return tuple(fits)
 
 
-def _k_and_d_step(P, Pd, bs, w, nmeas, ncon, gamma_margin, hint, api):
-    """K step on the scaled plant Pd, D step (mu upper bound) on F_l(P, K)."""
+def _k_and_d_step(P, Pd, bs, w, nmeas, ncon, gamma_margin, hint, api, fits=None):
+    """K step on the scaled plant Pd, D step (mu upper bound) on F_l(P, K); the mu
+    bound starts from the fitted D the K step used, where that beats its own start."""
     hres = hinf_synthesis(Pd, nmeas, ncon, gamma_margin=gamma_margin, gamma_hint=hint)
     K = hres.controller
     _, Nw, max_re = _closed_loop_response(P, K, ncon, nmeas, w)
     if not max_re < 0:
         raise SynthesisError(f"closed loop is unstable (max Re(pole) = {max_re:.3g})")
-    mub = api.mu_upper_bound(Nw, bs)
+    d_init = None
+    if fits is not None:
+        d_init = np.column_stack([f.fitted_magnitude for f in fits] + [np.ones(w.size)])
+    mub = api.mu_upper_bound(Nw, bs, d_init=d_init)
     upper = np.asarray(mub.upper, dtype=float)
     if not np.all(np.isfinite(upper)):
         raise SynthesisError("mu upper bound is not finite on the grid")

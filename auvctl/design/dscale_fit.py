@@ -58,6 +58,10 @@ ZETA_MAX = 100.0
 #: Default auto-order tolerance on the weighted RMS log-magnitude error (~3 %).
 DEFAULT_TOL = 0.03
 _EXTEND = 10.0  # corner frequencies may lie a decade outside the data grid
+#: MINPACK's relative tolerances on the cost decrease and the step (``ftol``, ``xtol``):
+#: the fit error is reported to 3 digits and 1e-8 still recovers exact rational data to
+#: 1e-8 (tests); the former 1e-12 spent half of the fit time on the last digits.
+_LM_TOL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -134,7 +138,9 @@ class _Layout:
 
 
 def _quad(w, lw, lz):
-    """ln|q(jw)| for q(s) = s^2/wn^2 + 2 z s/wn + 1 and its derivatives (ln wn, ln z)."""
+    """ln|q(jw)| for q(s) = s^2/wn^2 + 2 z s/wn + 1 and its derivatives (ln wn, ln z).
+
+    ``lw``, ``lz`` may be arrays of shape ``(k, 1)`` (k sections at once)."""
     x2 = (w * np.exp(-lw)) ** 2
     z2 = np.exp(2 * lz)
     R = (1 - x2) ** 2 + 4 * z2 * x2
@@ -152,26 +158,28 @@ def _real(w, la):
 
 
 def _model(lay, th, w, jac=False):
-    lg, zq, pq, zr, pr = lay.split(th)
-    val = np.full(w.shape, lg, dtype=float)
-    J = np.zeros((w.size, lay.size)) if jac else None
+    """ln|d(j w)| (and its Jacobian in the parameters), all sections at once."""
+    nq, nr = lay.nq, lay.nr
+    val = np.full(w.shape, th[0], dtype=float)
+    J = np.empty((w.size, lay.size)) if jac else None
     if jac:
         J[:, 0] = 1.0
-    col = 1
-    for sign, sections in ((1.0, zq), (-1.0, pq)):
-        for lw, lz in sections:
-            v, a, b = _quad(w, lw, lz)
-            val += sign * v
-            if jac:
-                J[:, col], J[:, col + 1] = sign * a, sign * b
-            col += 2
-    for sign, sections in ((1.0, zr), (-1.0, pr)):
-        for la in sections:
-            v, a = _real(w, la)
-            val += sign * v
-            if jac:
-                J[:, col] = sign * a
-            col += 1
+    if nq:
+        sec = th[1:1 + 4 * nq].reshape(2 * nq, 2)           # rows: num quads, den quads
+        sign = np.repeat([1.0, -1.0], nq)[:, None]
+        v, a, b = _quad(w[None, :], sec[:, :1], sec[:, 1:])
+        val += np.sum(sign * v, axis=0)
+        if jac:
+            J[:, 1:1 + 4 * nq:2] = (sign * a).T
+            J[:, 2:2 + 4 * nq:2] = (sign * b).T
+    if nr:
+        i = 1 + 4 * nq
+        sec = th[i:i + 2 * nr][:, None]                       # rows: num reals, den reals
+        sign = np.repeat([1.0, -1.0], nr)[:, None]
+        v, a = _real(w[None, :], sec)
+        val += np.sum(sign * v, axis=0)
+        if jac:
+            J[:, i:i + 2 * nr] = (sign * a).T
     return (val, J) if jac else val
 
 
@@ -243,22 +251,27 @@ def _solve(lay, th0, w, target, sv, lo, hi):
     def to_th(u):
         return np.where(free, u, mid + half * np.tanh(u))
 
-    def fun(u):
-        return sv * (_model(lay, to_th(u), w) - target)
+    cache = {}
 
-    def jac(u):
-        dth = np.where(free, 1.0, half * (1.0 - np.tanh(u) ** 2))
-        return sv[:, None] * _model(lay, to_th(u), w, jac=True)[1] * dth[None, :]
+    def evaluate(u):
+        """Residual and Jacobian at ``u`` in one pass (MINPACK asks for the Jacobian
+        at the point whose residual it has just evaluated)."""
+        if cache.get("u") is None or not np.array_equal(cache["u"], u):
+            val, J = _model(lay, to_th(u), w, jac=True)
+            dth = np.where(free, 1.0, half * (1.0 - np.tanh(u) ** 2))
+            cache.update(u=u.copy(), r=sv * (val - target), J=sv[:, None] * J * dth[None, :])
+        return cache
 
     try:
-        res = scipy.optimize.least_squares(fun, u0, jac=jac, method="lm", xtol=1e-10,
-                                           ftol=1e-12, gtol=1e-12,
-                                           max_nfev=100 * (lay.size + 1))
-    except (ValueError, np.linalg.LinAlgError):
+        x, _, _, _, ier = scipy.optimize.leastsq(
+            lambda u: evaluate(u)["r"], u0, Dfun=lambda u: evaluate(u)["J"], full_output=True,
+            ftol=_LM_TOL, xtol=_LM_TOL, gtol=0.0, maxfev=100 * (lay.size + 1))
+    except (ValueError, TypeError, np.linalg.LinAlgError):
         return None
-    if not np.all(np.isfinite(res.x)):
+    if ier not in (1, 2, 3, 4, 5) or not np.all(np.isfinite(x)):
         return None
-    return to_th(res.x), float(res.cost)
+    r = evaluate(x)["r"]
+    return to_th(x), 0.5 * float(r @ r)
 
 
 def _theta_from_roots(lay, lg, zeros, poles):
