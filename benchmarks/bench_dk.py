@@ -101,23 +101,26 @@ def aircraft_auvctl():
     def named(sys, inputs, outputs):
         return ss(sys.A, sys.B, sys.C, sys.D, inputs=inputs, outputs=outputs)
 
+    def gain(D):
+        return ss([], [], [], np.atleast_2d(np.asarray(D, dtype=float)))
+
     parts = [
         air, act,
         named(control.append(w_unc, w_unc), ["zeta_c", "xi_c"], ["y_del0", "y_del1"]),
         named(w_ref, ["ref_in"], ["phi_ref"]),
         named(control.append(w_angle, w_angle, w_rate, w_rate), ["e_phi", "beta", "p", "r"],
               [f"z_p{i}" for i in range(4)]),
-        named(ss(np.diag([1 / 20, 1 / 20, 1 / 60, 1 / 60])),
+        named(gain(np.diag([1 / 20, 1 / 20, 1 / 60, 1 / 60])),
               ["zeta_c", "xi_c", "zeta_rate", "xi_rate"], [f"z_u{i}" for i in range(4)]),
         named(control.append(w_noise, w_noise, w_noise, w_noise),
               [f"n_in{i}" for i in range(4)], [f"n{i}" for i in range(4)]),
-        named(ss(np.hstack([np.eye(4), np.eye(4)])),
+        named(gain(np.hstack([np.eye(4), np.eye(4)])),
               ["phi", "beta", "p", "r"] + [f"n{i}" for i in range(4)],
               ["phi_m", "beta_m", "p_m", "r_m"]),
-        named(ss([[1, 0, 1, 0], [0, 1, 0, 1]]), ["zeta_c", "xi_c", "u_del0", "u_del1"],
+        named(gain([[1, 0, 1, 0], [0, 1, 0, 1]]), ["zeta_c", "xi_c", "u_del0", "u_del1"],
               ["zeta_in", "xi_in"]),
-        named(ss([[-1, 1]]), ["phi", "phi_ref"], ["e_phi"]),
-        named(ss(np.eye(3)), ["ref_in", "beta_w_in", "p_w_in"], ["ref_meas", "beta_w", "p_w"]),
+        named(gain([[-1, 1]]), ["phi", "phi_ref"], ["e_phi"]),
+        named(gain(np.eye(3)), ["ref_in", "beta_w_in", "p_w_in"], ["ref_meas", "beta_w", "p_w"]),
     ]
     inputs = (["u_del0", "u_del1", "ref_in"] + [f"n_in{i}" for i in range(4)]
               + ["beta_w_in", "p_w_in", "zeta_c", "xi_c"])

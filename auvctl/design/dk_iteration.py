@@ -65,10 +65,10 @@ __all__ = [
 
 #: Exponents ``beta`` of the D-scale extrapolation tried in each iteration (a line
 #: search; ``(0.0,)`` is plain D-K iteration). See :func:`dk_iteration`.
-DEFAULT_EXTRAPOLATION = (0.0, 1.0, 3.0)
+DEFAULT_EXTRAPOLATION = (0.0, 3.0, 8.0)
 #: The extrapolated candidates are evaluated only when the first one lowers the mu
 #: peak by less than this fraction (see :func:`dk_iteration`).
-DEFAULT_LINE_SEARCH_BELOW = float("inf")
+DEFAULT_LINE_SEARCH_BELOW = 5e-3
 
 # ----------------------------------------------------------------------------
 # results
@@ -348,9 +348,9 @@ def _fit_weights(upper, power):
 # ----------------------------------------------------------------------------
 # D-K iteration
 # ----------------------------------------------------------------------------
-def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=12,
-                 d_order="auto", d_max_order=MAX_ORDER, d_tol=DEFAULT_TOL, tol=1e-3,
-                 patience=2, fit_weight_power=2.0, progress=None, reduce_order=None,
+def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=10,
+                 d_order=4, d_max_order=MAX_ORDER, d_tol=DEFAULT_TOL, tol=2e-3,
+                 patience=1, fit_weight_power=2.0, progress=None, reduce_order=None,
                  final_omega=None, time_limit=None, gamma_margin=GAMMA_MARGIN,
                  d_extrapolation=DEFAULT_EXTRAPOLATION,
                  line_search_below=DEFAULT_LINE_SEARCH_BELOW) -> DkResult:
