@@ -5,9 +5,10 @@ Problems:
 * ``distillation``: Skogestad & Postlethwaite, *Multivariable Feedback Control*, 2nd ed.,
   section 8.12.4 (G = 1/(75 s + 1) [[87.8, -86.4], [108.2, -109.6]],
   wI = (s + 0.2)/(0.5 s + 1), wP = (s/2 + 0.05)/(s + 1e-6), diagonal input uncertainty,
-  blocks [1 1; 1 1; 2 2], grid logspace(-3, 3, 61)). References: the book's D-K gives
-  1.1818, 1.0238, 1.0189 in its first three iterations; mu_opt = 0.974 with Lundstrom's
-  D scales.
+  blocks [1 1; 1 1; 2 2], grid logspace(-3, 3, 61)). References: the published
+  mu-Tools D-K run has 1.0189 after three K steps and 0.9977 after eleven; the book's
+  MATLAB file 1.1798, 1.0275, 1.0207 and 0.9975 after nine; mu_opt = 0.974 with
+  Lundstrom's D scales.
 * ``aircraft``: lateral dynamics of an aircraft with uncertain actuators (Mackenroth,
   *Robust Control Systems*, Springer 2004, section 14.1, p. 430; the data as dkpy's
   ``example_mackenroth2004_p430``), blocks [2 2; 7 8] (a full 2x2 input-uncertainty
@@ -134,8 +135,9 @@ def aircraft_auvctl():
 PROBLEMS = {
     "distillation": dict(auvctl=distillation_auvctl, dkpy="example_skogestad2006_p325",
                          omega=np.logspace(-3, 3, 61), blocks=np.array([[1, 1], [1, 1], [2, 2]]),
-                         reference="S&P 8.12.4: book D-K 1.1818, 1.0238, 1.0189 (3 K steps); "
-                                   "mu_opt 0.974 (Lundstrom's D scales)"),
+                         reference="S&P 8.12.4: published mu-Tools D-K 1.0189 after 3 K steps, "
+                                   "0.9977 after 11; book's MATLAB file 1.0207 after 3, 0.9975 "
+                                   "after 9; mu_opt 0.974 (Lundstrom's D scales)"),
     "aircraft": dict(auvctl=aircraft_auvctl, dkpy="example_mackenroth2004_p430",
                      omega=2 * np.pi * np.logspace(-2, 2, 100), blocks=np.array([[2, 2], [7, 8]]),
                      reference="Mackenroth 2004 sec. 14.1 (no published mu per iteration)"),

@@ -6,15 +6,21 @@ printed in its own MATLAB file for that section (Sec8_124.m, companion files of
 the book): wP = 0.5 (10 s + 1)/(10 s + 1e-5), wI = (s + 0.2)/(0.5 s + 1), grid
 logspace(-3, 3, 61), blocks [1 1; 1 1; 2 2]; manual DK-iteration with 4th-order D
 fits gives mu = 1.1798, 1.0275, 1.0207 (the book stops there: "K3"), and, iterated
-further, 0.9975 after nine iterations; Lundstrom's hand-tuned third-order D scales
-give mu_opt = 0.9740 ("about 0.974" in the book's text).
+further, 0.9975 after nine iterations (the published mu-Tools run: 1.0189 after three
+K steps, 0.9977 after eleven); Lundstrom's hand-tuned third-order D scales give
+mu_opt = 0.9740 ("about 0.974" in the book's text). mu < 1 is robust performance.
 """
 
 import control
 import numpy as np
 import pytest
 
-from auvctl.design.dk_iteration import DkIterationRecord, dk_iteration, frequency_response
+from auvctl.design.dk_iteration import (
+    DEFAULT_LINE_SEARCH_BELOW,
+    DkIterationRecord,
+    dk_iteration,
+    frequency_response,
+)
 from auvctl.design.generalized_plant import input_uncertainty_plant, mixed_sensitivity_plant
 from auvctl.design.weights import (
     diagonal_weight,
@@ -39,9 +45,10 @@ def distillation():
 
 @pytest.fixture(scope="module")
 def dk_result():
+    # the library's defaults on the book's grid (D order 4, line search when the plain
+    # step stalls, stop when the gains flatten)
     records = []
-    res = dk_iteration(distillation(), omega=np.logspace(-3, 3, 61), max_iter=12,
-                       d_order=3, progress=records.append)
+    res = dk_iteration(distillation(), omega=np.logspace(-3, 3, 61), progress=records.append)
     return res, records
 
 
@@ -50,8 +57,10 @@ def test_distillation_reaches_published_mu(dk_result):
     # S&P first K step (D = I): mu = 1.1798 (book's MATLAB file); ours builds the
     # central controller 0.1 % above the optimal gamma.
     assert res.iterations[0].mu_upper_peak == pytest.approx(1.1798, rel=2e-3)
-    # final mu upper bound (dense grid with peak refinement) within MARGIN of mu_opt,
-    # better than the book's plain DK after three (1.0207) and nine (0.9975) steps
+    # final mu upper bound (dense grid with peak refinement): robust performance
+    # (mu < 1), within MARGIN of mu_opt, better than the book's plain DK after three
+    # (1.0207; mu-Tools 1.0189) and nine (0.9975) steps
+    assert res.mu_upper_peak < 1.0
     assert res.mu_upper_peak <= MU_OPT * (1 + MARGIN)
     assert res.mu_upper_peak < 0.9975
     # mu_opt is the best value known for this problem: a much smaller upper bound
@@ -85,12 +94,49 @@ def test_best_controller_is_kept_and_progress_reported(dk_result):
     assert all(isinstance(r, DkIterationRecord) for r in records)
     assert [r.iteration for r in records] == list(range(len(records)))
     assert all(b.elapsed_s >= a.elapsed_s for a, b in zip(records, records[1:]))
-    assert records[0].d_orders == (0, 0) and records[1].d_orders == (3, 3)
+    assert records[0].d_orders == (0, 0) and records[1].d_orders == (4, 4)
     # one D-fit record per iteration after the first, samples and fits on the grid
     assert len(res.d_fits) == len(res.iterations) - 1
     d = res.d_fits[0]
     assert d.d_samples.shape == d.d_fitted.shape == (61, 2)
     assert all(e < 0.3 for e in d.errors)
+
+
+def test_stop_rule_and_line_search_follow_their_definitions(dk_result):
+    # patience=1, tol=2e-3 (defaults): every iteration but the last lowered the best
+    # peak by more than tol; the last did not (or max_iter was reached)
+    res, _ = dk_result
+    peaks = [r.mu_upper_peak for r in res.iterations]
+    best = np.minimum.accumulate(peaks)
+    for i in range(1, len(peaks) - 1):
+        assert peaks[i] < best[i - 1] * (1 - 2e-3)
+    if "tol" in res.stop_reason:
+        assert peaks[-1] >= best[-2] * (1 - 2e-3)
+    # one K step where the plain candidate gained at least line_search_below, the
+    # line search (3 K steps) otherwise; iteration 1 has no previous D to extrapolate
+    assert res.iterations[1].k_steps == 1
+    for prev, r in zip(res.iterations[1:], res.iterations[2:]):
+        assert r.k_steps in (1, 3)
+        if r.k_steps == 1:
+            assert r.d_extrapolation == 0.0
+            assert prev.mu_upper_peak - r.mu_upper_peak >= DEFAULT_LINE_SEARCH_BELOW * prev.mu_upper_peak
+    assert any(r.k_steps == 3 for r in res.iterations)  # the plain step stalls here
+
+
+def test_plain_dk_is_the_first_candidate_only():
+    # d_extrapolation=(0,): one K step per iteration; the first K step (D = I) is the
+    # H-infinity optimum at 1.001 gamma_opt, mu 1.1798 in the book's MATLAB file
+    res = dk_iteration(distillation(), omega=np.logspace(-3, 3, 61), max_iter=3,
+                       d_extrapolation=(0.0,), tol=0.0, patience=3)
+    assert [r.k_steps for r in res.iterations] == [1, 1, 1]
+    assert all(r.d_extrapolation == 0.0 for r in res.iterations)
+    assert res.iterations[0].mu_upper_peak == pytest.approx(1.1798, rel=2e-3)
+    # plain D-K decreases; after three K steps it is near the published values
+    # (mu-Tools 1.0189, the book's MATLAB file 1.0207; here 1.0301: plain D-K with these
+    # D fits is slower, see the module docstring of dk_iteration)
+    peaks = [r.mu_upper_peak for r in res.iterations]
+    assert peaks[0] > peaks[1] > peaks[2]
+    assert peaks[2] == pytest.approx(1.0207, abs=0.015)
 
 
 def test_to_arrays_and_summary(dk_result):
@@ -149,3 +195,5 @@ def test_dimensions_and_parameters_checked_up_front():
         dk_iteration(gp.system, omega=w)
     with pytest.raises(DesignError, match="max_iter"):
         dk_iteration(gp, omega=w, max_iter=0)
+    with pytest.raises(DesignError, match="line_search_below"):
+        dk_iteration(gp, omega=w, line_search_below=-0.1)

@@ -49,6 +49,24 @@ def test_recovers_known_rational_functions(order):
     np.testing.assert_allclose(f.magnitude_at(w2), mag(d, w2), rtol=1e-6)
 
 
+@pytest.mark.parametrize("order", [1, 2, 3, 4])
+def test_model_jacobian_matches_finite_differences(order):
+    # the analytic Jacobian of ln|d(jw)| in the parameters against central differences
+    from auvctl.design.dscale_fit import _Layout, _model
+    lay = _Layout(order)
+    th = np.random.default_rng(order).normal(scale=0.7, size=lay.size)
+    val, J = _model(lay, th, W, jac=True)
+    h = 1e-6
+    for k in range(lay.size):
+        e = np.zeros(lay.size)
+        e[k] = h
+        fd = (_model(lay, th + e, W) - _model(lay, th - e, W)) / (2 * h)
+        np.testing.assert_allclose(J[:, k], fd, rtol=1e-6, atol=1e-8)
+    # and the value is ln|d(jw)| of the state-space model built from the same parameters
+    from auvctl.design.dscale_fit import _sections_ss
+    np.testing.assert_allclose(val, np.log(mag(_sections_ss(lay, th), W)), rtol=1e-9, atol=1e-12)
+
+
 def test_auto_order_is_the_lowest_that_meets_tol():
     # exact order-2 data: order 1 cannot fit it to 1e-6, order 2 can (closed form)
     f = fit_magnitude(W, mag(KNOWN[2], W), "auto", tol=1e-6)

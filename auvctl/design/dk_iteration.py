@@ -21,14 +21,25 @@ Skogestad & Postlethwaite, *Multivariable Feedback Control*, 2nd ed., section 8.
    mu peak) is kept, not the last.
 
 Plain D-K iteration converges slowly when mu is flat over a wide band (the
-distillation example of S&P: 1.1798, 1.0275, 1.0207, ..., 0.9975 after nine
-iterations in the book's own MATLAB file, against 0.974 reachable with
-Lundstrom's D scales). Each iteration here therefore tries a few D targets
-along the last change of the optimal scalings, ``d_k (d_k / d_{k-1})^beta``
-for ``beta`` in ``d_extrapolation`` (default ``(0, 1, 3)``; ``beta = 0`` is the
-plain D-K step), and keeps the candidate whose closed loop has the lowest mu
-upper-bound peak (a line search; every candidate is a complete, verified K and
-D step). ``d_extrapolation=(0.0,)`` gives plain D-K iteration.
+distillation example of S&P: the published mu-Tools run has 1.0189 after three
+K steps and 0.9977 after eleven, the book's MATLAB file 1.1798, 1.0275, 1.0207
+and 0.9975 after nine, against 0.974 reachable with Lundstrom's D scales; plain
+D-K here: 1.1804, 1.0350, 1.0301, then about -0.4 % per iteration, 1.0110 after
+eleven). When the plain step (D
+target ``d_k``) lowers the peak by less than ``line_search_below`` (relative,
+default 0.5 %), the iteration also tries D targets along the last change of the
+optimal scalings, ``d_k (d_k / d_{k-1})^beta`` for the other ``beta`` in
+``d_extrapolation`` (default ``(0, 3, 8)``), and keeps the candidate whose closed
+loop has the lowest mu upper-bound peak (a line search; every candidate is a
+complete, verified K and D step). ``d_extrapolation=(0.0,)`` gives plain D-K
+iteration. The iteration stops when the best peak has not fallen by more than
+``tol`` (default 0.2 %) for ``patience`` (default 1) iterations: "stop when the
+gains flatten".
+
+Defaults (measured, ``benchmarks/bench_dk.py``): fourth-order D fits, at most 10
+iterations. On S&P's distillation column (61 frequencies) they reach a verified
+mu upper bound of 0.9887 in 21 K steps; on Mackenroth's aircraft (2004, sec.
+14.1; 100 frequencies) 0.9765 in 10 K steps.
 
 Final verification, on the returned controller: closed loop stable; mu upper
 *and* lower bounds of ``F_l(P, K)`` recomputed on a dense grid with peak
@@ -55,6 +66,7 @@ from auvctl.errors import AuvctlError, DesignError, SynthesisError
 
 __all__ = [
     "DEFAULT_EXTRAPOLATION",
+    "DEFAULT_LINE_SEARCH_BELOW",
     "DkIterationRecord",
     "DScaleIteration",
     "DkResult",
@@ -97,7 +109,8 @@ class DkIterationRecord:
         Exponent ``beta`` of the D scales this K step used (0: the optimal D of
         the previous loop; see :func:`dk_iteration`).
     k_steps : int
-        K steps evaluated in this iteration (one per extrapolation candidate).
+        K steps evaluated in this iteration (one, or one per extrapolation
+        candidate when the line search ran).
     """
 
     iteration: int
@@ -368,17 +381,19 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
     nmeas, ncon : int, optional
         Measurements and controls (default from ``P``).
     max_iter : int
-        Maximum number of iterations (>= 1), default 12; iteration 0 is the K
-        step with ``D = I``, later ones evaluate ``len(d_extrapolation)``
-        candidate K steps each.
+        Maximum number of iterations (>= 1), default 10; iteration 0 is the K
+        step with ``D = I``, later ones evaluate one candidate K step, or
+        ``len(d_extrapolation)`` when the line search runs.
     d_order : int or 'auto'
-        Order of every D fit (0..4), or the lowest order with fit error <= ``d_tol``.
+        Order of every D fit (0..4, default 4), or the lowest order with fit
+        error <= ``d_tol`` ('auto': about 2.7x slower on the distillation column).
     d_max_order, d_tol : int, float
         Highest order tried and tolerance for ``'auto'``.
     tol : float
-        Relative decrease of the mu upper-bound peak that counts as progress.
+        Relative decrease of the mu upper-bound peak that counts as progress
+        (default 2e-3).
     patience : int
-        Stop after this many consecutive iterations without progress.
+        Stop after this many consecutive iterations without progress (default 1).
     fit_weight_power : float
         D fits weight frequency ``w`` by ``(mu_upper(w) / peak)^power``
         (floor 1e-2 before the power); 0 for uniform weights.
@@ -397,7 +412,12 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
         optimal gamma (see :mod:`auvctl.design.hinf`).
     d_extrapolation : sequence of float, optional
         Extrapolation exponents tried per iteration (line search, see the
-        module docstring); ``(0.0,)`` for plain D-K iteration.
+        module docstring); ``(0.0,)`` for plain D-K iteration. The first one is
+        always evaluated.
+    line_search_below : float, optional
+        The other candidates are evaluated only when the first lowers the mu
+        peak by less than this fraction of it (default 5e-3; ``0``: only when it
+        does not lower it, ``inf``: always).
 
     Returns
     -------
@@ -466,6 +486,9 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
     if not d_extrapolation or not all(np.isfinite(b) and 0 <= b <= 10 for b in d_extrapolation):
         raise DesignError(f"d_extrapolation must be a non-empty sequence of numbers in "
                           f"[0, 10], got {d_extrapolation!r}")
+    if isinstance(line_search_below, bool) or not isinstance(line_search_below, (int, float)) \
+            or not line_search_below >= 0:
+        raise DesignError(f"line_search_below must be a number >= 0, got {line_search_below!r}")
     wf = (np.geomspace(w[0], w[-1], max(4 * w.size, 200)) if final_omega is None
           else _check_omega(final_omega, "final_omega"))
     api = _mu_api()
