@@ -23,9 +23,10 @@ Runs (rows):
 * ``auvctl defaults``: ``dk_iteration`` with its default settings (printed).
 * ``dkpy``: single process (``n_jobs=1``) and single-threaded BLAS, like auvctl.
 
-Each problem runs on dkpy's realization of the plant and on auvctl's own (same transfer
-function, different state coordinates; the difference of their frequency responses is
-printed). Every controller is verified the same way: closed-loop stability, then mu
+Each problem runs on dkpy's realization of the plant and on auvctl's own (different
+state coordinates; for the distillation column the performance signals also have
+opposite signs, which the performance block absorbs: the same mu problem; the
+differences of the frequency responses and of their magnitudes are printed). Every controller is verified the same way: closed-loop stability, then mu
 upper and lower bounds with ``auvctl.analysis.mu.mu_frequency_response`` on a grid 4x
 denser than the design grid with peak refinement. A loop that is not stable is shown
 as UNSTABLE with its largest closed-loop real part, and no mu is given for it.
@@ -151,10 +152,14 @@ def dkpy_plant(name):
 
 
 def response_difference(Pa, Pb, omega):
-    """max |Pa - Pb| / max |Pb| over the grid (same transfer function?)."""
+    """(max |Pa - Pb|, max ||Pa| - |Pb||) / max |Pb| over the grid: the same transfer
+    function, or the same up to signs of signals (which a full performance block and
+    the uncertainty blocks absorb: the same mu problem)?"""
     ra = dk_module.frequency_response(Pa, omega)
     rb = dk_module.frequency_response(Pb, omega)
-    return float(np.max(np.abs(ra - rb)) / np.max(np.abs(rb)))
+    scale = np.max(np.abs(rb))
+    return (float(np.max(np.abs(ra - rb)) / scale),
+            float(np.max(np.abs(np.abs(ra) - np.abs(rb))) / scale))
 
 
 # ----------------------------------------------------------------------------
@@ -221,13 +226,14 @@ def bench(problem, n_iter, repeat, use_dkpy):
             have_dkpy = True
         except ImportError:
             print("dkpy: not installed (pip install dkpy): dkpy rows skipped")
-    if have_dkpy:
-        plants = [("dkpy's P", theirs)] + plants
-        print(f"  dkpy's and auvctl's P: {theirs[0].nstates} and {ours[0].nstates} states, "
-              f"frequency responses differ by {response_difference(ours[0], theirs[0], omega):.1e} "
-              "(relative)")
     print(f"== {problem}: {omega.size} frequencies {omega[0]:.3g}..{omega[-1]:.3g} rad/s, blocks "
           f"{blocks.tolist()}; verification on {max(4 * omega.size, 200)} points + refinement")
+    if have_dkpy:
+        plants = [("dkpy's P", theirs)] + plants
+        diff, mag = response_difference(ours[0], theirs[0], omega)
+        print(f"  dkpy's and auvctl's P: {theirs[0].nstates} and {ours[0].nstates} states; relative "
+              f"difference of the frequency responses {diff:.1e}, of their magnitudes {mag:.1e}"
+              + (" (signals of opposite sign: the same mu problem)" if diff > 1e-6 > mag else ""))
     rows = []
     for pname, P in plants:
         rows.append((f"auvctl plain D-K, D order 4 [{pname}]",
