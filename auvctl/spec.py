@@ -259,12 +259,14 @@ _DESIGN_MU = s.Record({
     }), {"min": 1e-3, "max": 1e3, "points": 80}),
     "verification_points": s.Optional(s.Integer(minimum=20, maximum=20000,
                                                 doc="dense grid of the final mu check"), 320),
-    "max_iterations": s.Optional(s.Integer(minimum=1, maximum=50, doc="K steps at most"), 8),
+    "max_iterations": s.Optional(s.Integer(minimum=1, maximum=50, doc="K steps at most"), 10),
     "d_order": s.Optional(s.Choice(("auto", 0, 1, 2, 3, 4), doc="order of the D-scale fits"), "auto"),
     "d_max_order": s.Optional(s.Integer(minimum=0, maximum=4, doc="highest D fit order tried by auto"), 4),
     "tolerance": s.Optional(s.non_negative("-", "relative mu-peak decrease that counts as progress",
-                                           maximum=1.0), 1e-3),
-    "patience": s.Optional(s.Integer(minimum=1, maximum=20, doc="iterations without progress before stop"), 2),
+                                           maximum=1.0), 2e-3),
+    # stop after the first iteration that gains less than 0.2 % (measured, docs/benchmarks.md: the study's
+    # mu upper bound 2.5501 as before in 3.3 s of synthesis instead of 6-7 s)
+    "patience": s.Optional(s.Integer(minimum=1, maximum=20, doc="iterations without progress before stop"), 1),
     "reduce_order": s.Optional(s.Integer(minimum=1, maximum=500, doc="balanced truncation of the controller "
                                                                     "(re-verified)"), None),
     "sample_time": s.Optional(_sample_time("sample time of the discretised controller in simulation"), 0.01),
