@@ -226,6 +226,15 @@ _DESIGN_SMC = s.Record({
         "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler")), "van_loan"),
     }), {"W_diagonal": [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
          "V_diagonal": [0.1, 0.1, 0.1], "noise_discretisation": "van_loan"}),
+    "integral_action": s.Optional(s.Record({
+        "enabled": s.Optional(s.Boolean(doc="append integrators x_I' = r - y_m of the measured outputs to the "
+                                            "state the surface and the law are designed on"), False),
+        "Q_diagonal": s.Optional(s.Vector(None, "1/s^2 (per (rad s)^2, beside Q_diagonal per rad^2)",
+                                          "surface weight of each output's integrator (output order); "
+                                          "q_I = q omega_I^2 puts the integral poles near -omega_I",
+                                          minimum=0.0, exclusive_minimum=True, maximum=1e12),
+                                 [4.0, 4.0, 4.0]),
+    }), {"enabled": False, "Q_diagonal": [4.0, 4.0, 4.0]}),
     "uncertainty": s.Optional(s.Record({
         "k_u": s.Optional(s.non_negative("-", "relative fin-effectiveness error bound ||D|| (< 1)",
                                          maximum=0.999), 0.0),
@@ -634,7 +643,9 @@ def _check_design_smc(spec: dict, vehicle: dict, path, errors: list):
             ("design_smc.estimator.W_diagonal", smc["estimator"]["W_diagonal"], n,
              "one per state of linearize.states"),
             ("design_smc.estimator.V_diagonal", smc["estimator"]["V_diagonal"], p,
-             "one per output of linearize.outputs")):
+             "one per output of linearize.outputs"),
+            ("design_smc.integral_action.Q_diagonal", smc["integral_action"]["Q_diagonal"], p,
+             "one integrator per output of linearize.outputs")):
         if values is not None and len(values) != want:
             E(key, f"{want} values ({what}: {', '.join(lin['states'] if want == n else lin['outputs'])})",
               f"{len(values)} values")

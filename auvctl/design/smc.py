@@ -462,6 +462,10 @@ class SmcDesign:
     cond_B2 : float
     input_names : tuple of virtual input names.
     law : UnitVectorLaw, the callable controller (fins).
+    n_integrators : int
+        0 for the plain design; ``p`` with integral action
+        (:func:`auvctl.design.smc_integral.design_smc_integral`): the first ``p``
+        coordinates of every array are then the integrators of ``r - y``.
     """
 
     T_alloc: np.ndarray
@@ -489,6 +493,7 @@ class SmcDesign:
     cond_B2: float
     input_names: tuple
     law: UnitVectorLaw = field(repr=False)
+    n_integrators: int = 0
 
     @property
     def SB(self):
@@ -505,6 +510,7 @@ class SmcDesign:
         }
         out["rho"] = np.array(self.rho)
         out["delta"] = np.array(self.delta)
+        out["n_integrators"] = np.array(self.n_integrators)
         if self.Q is not None:
             out["Q"] = np.asarray(self.Q)
         return out
@@ -526,6 +532,7 @@ class SmcDesign:
             "sliding_poles": _poles_list(self.sliding_poles),
             "closed_loop_poles": _poles_list(self.closed_loop_poles),
             "feedforward": bool(np.any(self.F_ff)),
+            "n_integrators": int(self.n_integrators),
         }
 
 

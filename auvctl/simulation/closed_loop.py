@@ -13,6 +13,21 @@ samples the plant is integrated with ``n_sub`` classical RK4 sub-steps.
 - Controllers (``kind``): 0 = sliding mode law with the current-form discrete
   Kalman estimator (x_filt = x_pred + M (y - C x_pred); u = law(x_filt, x_ref);
   x_pred+ = Ad x_filt + Bd u), 1 = discrete LTI controller on e = r - y_m.
+  Kind 0 with integral action (``G`` has ``n_i = G.shape[1] - Ad.shape[0] > 0``
+  more columns than the estimator has states): the controller state is
+  [x_pred, x_I], the law acts on [x_I, x_filt - x_ref], and the integrators of
+  the measured error advance by forward Euler, x_I+ = x_I + dt (r - y_m), except on a
+  sample where (a) a fin command is at its angle limit, or (b) the law is outside its
+  boundary layer, ||M e|| >= delta (the switched part's gain rho/(||M e|| + delta)
+  has fallen below half its small-signal value rho/delta): there they hold.
+  Anti-windup by conditional integration (Astrom & Murray, Feedback Systems, 2008,
+  sec. 10.4): (a) keeps an integrator from growing while the fins cannot act on it;
+  (b) treats the unit vector's bounded switched part as the saturation it is, so
+  the tracking lag of a ramp (which puts ||M e|| far above delta) is not integrated
+  and returned as overshoot. The integrators thus act where the law is linear,
+  which is where the small-signal analysis of ``analyze`` describes them; a
+  constant disturbance that holds ||M e|| >= delta by itself (its matched part above
+  about rho/2) is left to the switched part, as in the plain law.
 - Plant (``plant_linear``): 0 = the nonlinear model, 1 = the linear model
   x' = A x + B (delta - delta_trim) on the 9 attitude-model states (for the
   linear-consistency checks).
@@ -135,6 +150,9 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
     f_mid = np.empty(nf); f_end = np.empty(nf)
     y = np.empty(3)
     cmd = np.empty(nf)
+    nx = Ad.shape[0]  # kind 0: estimator states
+    ni = G.shape[1] - nx if kind == 0 else 0  # kind 0: integrators of r - y_m (0: the plain law)
+    outside = False
     for k in range(N):
         # measurement
         for i in range(3):
@@ -147,8 +165,7 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
         xf = xc.copy()
         xc_next = xc.copy()
         if kind == 0:
-            # current-form Kalman: filtered estimate from the prediction xc
-            nx = xc.shape[0]
+            # current-form Kalman: filtered estimate from the prediction xc[:nx]
             innov = np.empty(3)
             for i in range(3):
                 acc = y[i]
@@ -158,11 +175,16 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             for i in range(nx):
                 for j in range(3):
                     xf[i] += Mk[i, j] * innov[j]
-            e = xf - x_ref[k]
+            e = np.empty(ni + nx)
+            for i in range(ni):
+                e[i] = xc[nx + i]
+            for i in range(nx):
+                e[ni + i] = xf[i] - x_ref[k, i]
             yv = _matvec(G, e)
             nm = 0.0
             for i in range(2 * nf, yv.shape[0]):
                 nm += yv[i] * yv[i]
+            outside = math.sqrt(nm) >= dls  # beyond the boundary layer: integrators hold
             den = math.sqrt(nm) + dls
             for i in range(nf):
                 c = yv[i]
@@ -189,7 +211,16 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
         CMD[k] = cmd
         if kind == 0:
             du = cmd - fin_trim
-            xc = _matvec(Ad, xf) + _matvec(Bd, du)
+            xp = _matvec(Ad, xf) + _matvec(Bd, du)
+            for i in range(nx):
+                xc[i] = xp[i]
+            clipped = False  # a command at its angle limit (clipped above)
+            for i in range(nf):
+                if abs(cmd[i]) >= max_angle[i]:
+                    clipped = True
+            if not clipped and not outside:
+                for i in range(ni):
+                    xc[nx + i] += dt * (att_ref[k, i] - y[i])
         else:
             xc = xc_next
         XC[k + 1] = xc

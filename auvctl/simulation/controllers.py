@@ -2,7 +2,9 @@
 
 - :class:`SmcController`: the unit vector law (stacked gain G, rho, delta,
   optional feed-forward) and the discrete Kalman estimator (Ad, Bd, C, M) of a
-  ``design smc`` artifact.
+  ``design smc`` artifact; with integral action (``n_integrators > 0``) ``G`` acts
+  on ``[x_I; x_hat - x_ref]`` and the controller state is ``[x_pred; x_I]``
+  (:mod:`auvctl.simulation.closed_loop`).
 - :class:`LtiController`: any LTI controller u = K(s) (r - y_m), e.g. the mu
   controller, discretised at the sample time with a zero-order hold on its
   input (``scipy.signal.cont2discrete``), which reproduces the continuous
@@ -21,7 +23,11 @@ __all__ = ["SmcController", "LtiController"]
 
 @dataclass(frozen=True, eq=False)
 class SmcController:
-    """Arrays of a sliding mode law + discrete Kalman estimator (deviation coordinates)."""
+    """Arrays of a sliding mode law + discrete Kalman estimator (deviation coordinates).
+
+    ``n_integrators``: integrators of the measured attitude error ``r - y_m`` (0: the
+    plain law; otherwise ``G`` has ``n_integrators`` leading columns for them).
+    """
 
     G: np.ndarray
     rho: float
@@ -34,21 +40,24 @@ class SmcController:
     dt: float
     name: str = "smc"
     kind: int = 0
+    n_integrators: int = 0
 
     @classmethod
     def from_arrays(cls, z, name="smc"):
         F = np.asarray(z["law_F"], float)
         if not np.any(F):
             F = np.zeros((0, F.shape[1]))
+        ni = int(z["law_n_integrators"]) if "law_n_integrators" in z else 0
         return cls(G=np.ascontiguousarray(z["law_G"], float), rho=float(z["law_rho"]),
                    delta=float(z["law_delta"]), F_ff=np.ascontiguousarray(F),
                    Ad=np.ascontiguousarray(z["estd_Ad"], float), Bd=np.ascontiguousarray(z["estd_Bd"], float),
                    C=np.ascontiguousarray(z["estd_C"], float), M=np.ascontiguousarray(z["estd_M"], float),
-                   dt=float(z["estd_dt"]), name=name)
+                   dt=float(z["estd_dt"]), name=name, n_integrators=ni)
 
     @property
     def n_states(self) -> int:
-        return self.Ad.shape[0]
+        """Estimator states plus integrators (the simulator's controller state)."""
+        return self.Ad.shape[0] + self.n_integrators
 
 
 @dataclass(frozen=True, eq=False)

@@ -147,7 +147,8 @@ def check_simulation_inputs(model: VehicleModel, x_trim, u_trim, controller, sce
     The controller must command every fin of the model (an LTI controller: ``Ck``
     and ``Dk`` with one row per fin, ``Bk`` and ``Dk`` with one column per attitude
     error; an SMC law: ``G`` with more than ``2 n_fins`` rows on the 9 attitude-model
-    states, a 9-state estimator on 3 measurements); the sample time must be finite,
+    states and its 0 to 3 integrators of the attitude error, a 9-state estimator on 3
+    measurements); the sample time must be finite,
     > 0 and at most the scenario's duration. Raises SimulationError listing every
     mismatch.
     """
@@ -172,7 +173,12 @@ def check_simulation_inputs(model: VehicleModel, x_trim, u_trim, controller, sce
                (n, 3), errors)
     elif isinstance(controller, SmcController):
         G = np.asarray(controller.G)
-        _shape("G (the law's stacked gain on the 9 attitude-model states)", G, (None, 9), errors)
+        ni = controller.n_integrators
+        if isinstance(ni, bool) or not isinstance(ni, (int, np.integer)) or not 0 <= ni <= 3:
+            errors.append(f"n_integrators must be an integer from 0 to 3 (one per attitude error), got {ni!r}")
+            ni = 0
+        _shape(f"G (the law's stacked gain on {ni} integrators and the 9 attitude-model states)", G,
+               (None, 9 + ni), errors)
         if G.ndim == 2 and G.shape[0] <= 2 * n:
             errors.append(f"G must have more than 2 x {n} rows (linear part and N for each fin of the model, "
                           f"then M), got {G.shape[0]}")

@@ -80,14 +80,29 @@ def current_input_matrix(lin_arrays, path="linearize.npz"):
 
 
 def smc_equivalent_controller(z) -> control.StateSpace:
-    """Small-signal LTI equivalent of the SMC + continuous Kalman estimator (u = K(s)(r - y))."""
+    """Small-signal LTI equivalent of the SMC + continuous Kalman estimator (u = K(s)(r - y)).
+
+    Inside the boundary layer the law is u = K_a [x_I; x_hat] with
+    K_a = T_alloc (L + (rho/delta) N) (regulation, x_ref = 0). Without integral action
+    (``n_integrators`` = 0) the controller state is z = -x_hat:
+    z' = (A + B K_x - L_k C) z + L_k e, u = -K_x z. With integral action the
+    integrators x_I' = r - y = e of the design join it, state [z; x_I]:
+    z' = (A + B K_x - L_k C) z - B K_i x_I + L_k e, x_I' = e, u = -K_x z + K_i x_I,
+    so the controller has p poles at s = 0 and the loop's S_o(0) = 0.
+    """
     A, B, C = z["A"], z["B"], z["C"]
     delta, rho = float(z["delta"]), float(z["rho"])
     T = z["T_alloc"]
     gain = z["L"] + (rho / delta) * z["N"] if delta > 0 else z["L"]
-    Kx = T @ gain
+    Ka = T @ gain
+    ni = int(z["n_integrators"]) if "n_integrators" in z else 0
+    Ki, Kx = Ka[:, :ni], Ka[:, ni:]
     Lk = z["est_L"]
-    return control.ss(A + B @ Kx - Lk @ C, Lk, -Kx, np.zeros((Kx.shape[0], C.shape[0])), name="K_smc")
+    n, p = A.shape[0], C.shape[0]
+    Ak = np.block([[A + B @ Kx - Lk @ C, -B @ Ki], [np.zeros((ni, n)), np.zeros((ni, ni))]])
+    Bk = np.vstack([Lk, np.eye(ni, p)])
+    Ck = np.hstack([-Kx, Ki])
+    return control.ss(Ak, Bk, Ck, np.zeros((Kx.shape[0], p)), name="K_smc")
 
 
 def _sv(M):

@@ -3,6 +3,14 @@
 Reads the linear model of ``linearize``; writes ``design_smc.yaml`` (summary,
 provenance) and ``design_smc.npz`` (every matrix of the design, the discrete
 estimator, and the stacked law gain ``G`` the simulator calls).
+
+With ``design_smc.integral_action.enabled`` the surface and the law are designed on
+the plant with one integrator of ``r - y_m`` per measured output
+(:func:`auvctl.design.smc_integral.design_smc_integral`); every law array is then
+in the augmented coordinates ``[x_I; x]`` and ``law_n_integrators`` says how many
+leading columns are integrators. The verification covers the augmented loop: the
+linear part ``eig(A_a + B_a L_a)``, the observer loop of plant, estimator and
+integrators, and the sampled small-signal loop the simulator runs.
 """
 
 from __future__ import annotations
@@ -12,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from ..artifacts import make_provenance, read_artifact, write_artifact
-from ..design.estimator import kalman_continuous, kalman_discrete, separation_check
+from ..design.estimator import SeparationCheck, kalman_continuous, kalman_discrete, separation_check
 from ..design.smc import MatchedUncertainty, design_smc, reaching_analysis
+from ..design.smc_integral import augmented_observer_loop, design_smc_integral, sampled_observer_loop
 from ..errors import DesignError, SpecError, SynthesisError
 from ..spec import Study
 from . import linearize as linearize_stage
@@ -32,6 +41,7 @@ smc_keys = {
     "W": "design_smc.estimator.W_diagonal", "V": "design_smc.estimator.V_diagonal",
     "k_u": "design_smc.uncertainty.k_u", "alpha": "design_smc.uncertainty.alpha",
     "beta": "design_smc.uncertainty.beta",
+    "Q_integral": "design_smc.integral_action.Q_diagonal", "integral": "design_smc.integral_action",
 }
 
 
@@ -42,6 +52,36 @@ def _check_length(study, key, values, n, what):
 
 def _poles(p):
     return [{"re": float(np.real(z)), "im": float(np.imag(z))} for z in np.asarray(p)]
+
+
+def _separation(p_all, p_sf, p_est) -> SeparationCheck:
+    """Greedy multiset match of the loop's poles against eig(A_a + B_a L_a) u eig(A - L C)."""
+    remaining = list(np.concatenate([p_sf, p_est]))
+    worst = 0.0
+    for z in sorted(p_all, key=lambda c: (c.real, c.imag)):
+        d = [abs(z - w) for w in remaining]
+        i = int(np.argmin(d))
+        worst = max(worst, d[i])
+        remaining.pop(i)
+    return SeparationCheck(np.asarray(p_sf), np.asarray(p_est), np.asarray(p_all), float(worst))
+
+
+def _integral_summary(cfg, design, states, outputs) -> dict:
+    ni = design.n_integrators
+    out = {"enabled": bool(ni), "n_integrators": int(ni)}
+    if ni:
+        out.update({
+            "integrated_outputs": outputs,
+            "Q_diagonal": [float(q) for q in cfg["Q_diagonal"]],
+            "augmented_states": [f"int_{o}" for o in outputs] + states,
+            "integrator": "x_I' = r - y_m (measured error); law on [x_I; x_hat - x_ref]",
+            "discretisation": "forward Euler at the sample time",
+            "anti_windup": "conditional integration: x_I holds on every sample where a fin command "
+                           "is at its angle limit or the law is outside its boundary layer "
+                           "(||M e|| >= delta)",
+            "integral_poles_rule": "q_I = q omega_I^2 puts the integral poles near -omega_I",
+        })
+    return out
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progress=None) -> Path:
@@ -58,6 +98,10 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
                   "one per state")
     _check_length(study, "design_smc.estimator.V_diagonal", cfg["estimator"]["V_diagonal"], p,
                   "one per measured output")
+    integral = cfg["integral_action"]
+    if integral["enabled"]:
+        _check_length(study, "design_smc.integral_action.Q_diagonal", integral["Q_diagonal"], p,
+                      "one integrator per measured output")
     if cfg["allocation"] == "matrix":
         if cfg["allocation_matrix"] is None:
             raise SpecError(study.path, "design_smc.allocation_matrix",
@@ -73,12 +117,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
     import time
     t0 = time.perf_counter()
     try:
-        design = design_smc(
-            A, B, Q=np.diag(cfg["Q_diagonal"]), allocation=allocation,
-            input_names=cfg["virtual_input_names"], surface=cfg["surface"],
-            poles=cfg["sliding_poles"], phi_lambda=cfg["phi_lambda"], rho=cfg["rho"],
-            delta=cfg["delta"], feedforward=cfg["feedforward"], tol=cfg["rank_tolerance"],
-            keys=smc_keys)
+        common = dict(allocation=allocation, input_names=cfg["virtual_input_names"], surface=cfg["surface"],
+                      poles=cfg["sliding_poles"], phi_lambda=cfg["phi_lambda"], rho=cfg["rho"],
+                      delta=cfg["delta"], feedforward=cfg["feedforward"], tol=cfg["rank_tolerance"],
+                      keys=smc_keys)
+        if integral["enabled"]:
+            design = design_smc_integral(A, B, C, Q_integral=integral["Q_diagonal"],
+                                         Q=np.diag(cfg["Q_diagonal"]), **common)
+        else:
+            design = design_smc(A, B, Q=np.diag(cfg["Q_diagonal"]), **common)
         unc = MatchedUncertainty(**cfg["uncertainty"])
         reach = reaching_analysis(design, unc, keys=smc_keys)
         W = np.diag(cfg["estimator"]["W_diagonal"])
@@ -92,15 +139,30 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
         raise DesignError(f"{study.path}: {exc}") from exc
 
     design_time = time.perf_counter() - t0
-    # verify: the linear part, the estimators and the observer-based loop are stable
-    K_fins = design.law.linear_gain()
-    sep = separation_check(A, B, K_fins, C, est.L)
+    # verify: the linear part, the estimators and the observer-based loop are stable; with
+    # integral action the linear part is the augmented loop eig(A_a + B_a L_a) and the
+    # observer loop holds plant, estimator and integrators (x_I' = -y, the measured output)
+    ni = design.n_integrators
+    K_aug = design.law.linear_gain()
+    K_fins, K_int = K_aug[:, ni:], K_aug[:, :ni]
+    if ni:
+        big = augmented_observer_loop(A, B, C, K_fins, K_int, est.L)
+        sep = _separation(np.linalg.eigvals(big), design.closed_loop_poles, est.poles)
+    else:
+        sep = separation_check(A, B, K_fins, C, est.L)
+    # the sampled loop the simulator runs, with the small-signal gain of the law inside the
+    # boundary layer (L + rho/delta N), the discrete estimator and the Euler integrators
+    K_small = design.T_alloc @ (design.L + (design.rho / design.delta) * design.N) if design.delta > 0 \
+        else K_aug
+    sampled = np.linalg.eigvals(sampled_observer_loop(est_d.Ad, est_d.Bd, C, est_d.M, K_small[:, ni:],
+                                                      K_small[:, :ni], dt))
     checks = {
         "linear_part_stable": bool(np.all(np.real(design.closed_loop_poles) < 0)),
         "estimator_stable": bool(np.all(np.real(est.poles) < 0)),
         "discrete_estimator_stable": bool(np.all(np.abs(est_d.poles) < 1)),
         "observer_loop_stable": bool(np.all(np.real(sep.observer_loop_poles) < 0)),
         "separation_mismatch": float(sep.max_mismatch),
+        "sampled_small_signal_loop_stable": bool(np.all(np.abs(sampled) < 1)),
     }
     failed = [k for k, v in checks.items() if v is False]
     if failed:
@@ -110,6 +172,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
     summary = {
         **design.summary(),
         "states": states,
+        "integral_action": _integral_summary(integral, design, states, [str(o) for o in lin.arrays["outputs"]]),
         "reaching": {
             "uncertainty": cfg["uncertainty"],
             "rho_bound": {"slope_c": reach.c, "offset_d": reach.d,
@@ -125,14 +188,17 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
             "noise_discretisation": cfg["estimator"]["noise_discretisation"],
         },
         "observer_loop_poles": _poles(sep.observer_loop_poles),
+        "sampled_loop_max_abs_eigenvalue": float(np.max(np.abs(sampled))),
         "verification": checks,
         "design_time_s": design_time,
     }
     arrays = {
         **design.to_arrays(),
         "law_G": design.law.G, "law_rho": np.array(design.rho), "law_delta": np.array(design.delta),
-        "law_F": design.law.F_fins if design.law.F_fins is not None else np.zeros((m, n)),
-        "K_fins": K_fins,
+        # the feed-forward acts on x_ref of the plant states (its integrator columns are zero)
+        "law_F": design.law.F_fins[:, ni:] if design.law.F_fins is not None else np.zeros((m, n)),
+        "law_n_integrators": np.array(ni),
+        "K_fins": K_fins, "K_integral": K_int,
         "est_L": est.L, "est_P": est.P, "est_poles": est.poles,
         "estd_Ad": est_d.Ad, "estd_Bd": est_d.Bd, "estd_C": est_d.C, "estd_L": est_d.L,
         "estd_M": est_d.M, "estd_dt": np.array(dt), "estd_poles": est_d.poles,
