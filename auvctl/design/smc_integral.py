@@ -43,10 +43,10 @@ stable roots are ``-sqrt(q)`` and ``-sqrt(q_I/q)`` when ``q_I << q^2``: the weig
 (:func:`integral_weight` and its test).
 
 Anti-windup (in the simulator, :mod:`auvctl.simulation.closed_loop`): the
-integrators hold on a sample where a fin command is at its angle limit or the law is
-outside its boundary layer (``||M e|| >= delta``), so they act only where the law is
-linear, which is the region the small-signal analysis describes; this needs
-``delta > 0``.
+integrators hold on a sample where a fin command is at its angle limit, and outside
+the boundary layer they integrate at the reduced rate ``min(1, delta/||M e||)``, the
+factor by which the switched part's gain has fallen there; inside the layer, where the
+small-signal analysis holds, at the full rate. This needs ``delta > 0``.
 
 What the integrator integrates in the simulator is the *measured* error
 ``r - y_m`` (not ``r - C x_hat``, which the estimator's bias under a disturbance
@@ -172,8 +172,8 @@ def design_smc_integral(A, B, C, *, Q_integral, Q, tol=DEFAULT_RANK_TOL, keys=No
     """
     delta = kwargs.get("delta", DEFAULT_DELTA)
     if isinstance(delta, (int, float)) and not isinstance(delta, bool) and delta == 0:
-        raise DesignError(f"{_name(keys, 'delta')} must be > 0 with integral action: the integrators "
-                          f"integrate inside the boundary layer ||M e|| < delta, got 0")
+        raise DesignError(f"{_name(keys, 'delta')} must be > 0 with integral action: the integration "
+                          f"rate min(1, delta/||M e||) needs a boundary layer, got 0")
     aug = integral_augmentation(A, B, C, tol=tol, keys=keys)
     p = aug.n_integrators
     n = aug.A_aug.shape[0] - p

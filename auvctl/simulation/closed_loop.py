@@ -16,18 +16,19 @@ samples the plant is integrated with ``n_sub`` classical RK4 sub-steps.
   Kind 0 with integral action (``G`` has ``n_i = G.shape[1] - Ad.shape[0] > 0``
   more columns than the estimator has states): the controller state is
   [x_pred, x_I], the law acts on [x_I, x_filt - x_ref], and the integrators of
-  the measured error advance by forward Euler, x_I+ = x_I + dt (r - y_m), except on a
-  sample where (a) a fin command is at its angle limit, or (b) the law is outside its
-  boundary layer, ||M e|| >= delta (the switched part's gain rho/(||M e|| + delta)
-  has fallen below half its small-signal value rho/delta): there they hold.
-  Anti-windup by conditional integration (Astrom & Murray, Feedback Systems, 2008,
-  sec. 10.4): (a) keeps an integrator from growing while the fins cannot act on it;
-  (b) treats the unit vector's bounded switched part as the saturation it is, so
-  the tracking lag of a ramp (which puts ||M e|| far above delta) is not integrated
-  and returned as overshoot. The integrators thus act where the law is linear,
-  which is where the small-signal analysis of ``analyze`` describes them; a
-  constant disturbance that holds ||M e|| >= delta by itself (its matched part above
-  about rho/2) is left to the switched part, as in the plain law.
+  the measured error advance by forward Euler,
+  x_I+ = x_I + kappa dt (r - y_m), kappa = min(1, delta / ||M e||), and hold on a
+  sample where a fin command is at its angle limit. Anti-windup by conditional
+  integration (Astrom & Murray, Feedback Systems, 2008, sec. 10.4) in two parts:
+  at the angle limit the fins cannot act on an integrator, so it must not grow;
+  outside the boundary layer (||M e|| > delta) the unit vector's switched part is
+  at its bound rho, a saturation of the virtual input, and the integration slows by
+  the factor its gain rho/(||M e|| + delta) has lost, so the tracking lag of a ramp
+  (||M e|| ~ 10 delta in the study's case A) is barely integrated and not returned
+  as overshoot. kappa never reaches 0, so a constant disturbance that itself holds
+  ||M e|| above delta (the estimator's bias under a fin bias does) is still
+  integrated away, only more slowly. Inside the layer kappa = 1: the integrators
+  are those of the small-signal analysis of ``analyze``.
 - Plant (``plant_linear``): 0 = the nonlinear model, 1 = the linear model
   x' = A x + B (delta - delta_trim) on the 9 attitude-model states (for the
   linear-consistency checks).
@@ -152,7 +153,7 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
     cmd = np.empty(nf)
     nx = Ad.shape[0]  # kind 0: estimator states
     ni = G.shape[1] - nx if kind == 0 else 0  # kind 0: integrators of r - y_m (0: the plain law)
-    outside = False
+    kappa = 1.0
     for k in range(N):
         # measurement
         for i in range(3):
@@ -184,7 +185,7 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             nm = 0.0
             for i in range(2 * nf, yv.shape[0]):
                 nm += yv[i] * yv[i]
-            outside = math.sqrt(nm) >= dls  # beyond the boundary layer: integrators hold
+            kappa = 1.0 if math.sqrt(nm) <= dls else dls / math.sqrt(nm)  # integration rate
             den = math.sqrt(nm) + dls
             for i in range(nf):
                 c = yv[i]
@@ -218,9 +219,9 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             for i in range(nf):
                 if abs(cmd[i]) >= max_angle[i]:
                     clipped = True
-            if not clipped and not outside:
+            if not clipped:
                 for i in range(ni):
-                    xc[nx + i] += dt * (att_ref[k, i] - y[i])
+                    xc[nx + i] += kappa * dt * (att_ref[k, i] - y[i])
         else:
             xc = xc_next
         XC[k + 1] = xc

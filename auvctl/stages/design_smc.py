@@ -77,8 +77,8 @@ def _integral_summary(cfg, design, states, outputs) -> dict:
             "integrator": "x_I' = r - y_m (measured error); law on [x_I; x_hat - x_ref]",
             "discretisation": "forward Euler at the sample time",
             "anti_windup": "conditional integration: x_I holds on every sample where a fin command "
-                           "is at its angle limit or the law is outside its boundary layer "
-                           "(||M e|| >= delta)",
+                           "is at its angle limit; outside the boundary layer it integrates at the rate "
+                           "min(1, delta/||M e||)",
             "integral_poles_rule": "q_I = q omega_I^2 puts the integral poles near -omega_I",
         })
     return out
