@@ -80,6 +80,45 @@ def test_rank_deficient_without_allocation(run_dir):
     assert "rank" in res.output and "design_smc.allocation" in res.output
 
 
+def test_integral_action_stage(run_dir):
+    # design_smc.integral_action on the default study: the augmented design (3 integrators of
+    # the attitude error) passes the stage's verification, augmented loop included
+    def enable(d):
+        d["integral_action"] = {"enabled": True, "Q_diagonal": [4.0, 4.0, 4.0]}
+    res = _edit_and_run(run_dir, enable)
+    assert res.exit_code == 0, res.output
+    s = yaml.safe_load((run_dir / "out" / "design_smc.yaml").read_text())["summary"]
+    assert all(v is True for k, v in s["verification"].items() if k != "separation_mismatch")
+    assert s["verification"]["separation_mismatch"] < 1e-5
+    assert s["n_integrators"] == 3 and s["integral_action"]["augmented_states"][:3] == [
+        "int_phi", "int_theta", "int_psi"]
+    # 12 augmented states minus 5 virtual inputs; q_I = 100 * 0.2^2 puts three at -0.2 (the
+    # rule of auvctl.design.smc_integral.integral_weight, scalar LQR closed form -sqrt(q_I/q))
+    sliding = sorted(p[0] for p in s["sliding_poles"])
+    assert len(sliding) == 7
+    assert sliding[3:6] == pytest.approx([-0.2] * 3, rel=1e-3)
+    z = np.load(run_dir / "out" / "design_smc.npz")
+    assert int(z["law_n_integrators"]) == 3 and z["law_G"].shape == (8 + 8 + 5, 12)
+    assert z["law_F"].shape == (8, 9) and z["K_integral"].shape == (8, 3)
+    # the sampled loop (discrete estimator, Euler integrators, small-signal law) is stable
+    assert s["sampled_loop_max_abs_eigenvalue"] < 1.0
+
+
+def test_integral_action_errors_name_the_key(run_dir):
+    res = _edit_and_run(run_dir, lambda d: d.__setitem__("integral_action", {"enabled": True,
+                                                                             "Q_diagonal": [1.0, 2.0]}))
+    assert res.exit_code == 1
+    assert res.output.strip().startswith(f"Error: {run_dir / 'bad.yaml'}: design_smc.integral_action.Q_diagonal: "
+                                         f"expected 3 values (one integrator per output of linearize.outputs")
+
+    def no_layer(d):
+        d["integral_action"] = {"enabled": True}
+        d["delta"] = 0.0
+    res = _edit_and_run(run_dir, no_layer)
+    assert res.exit_code == 1
+    assert "design_smc.delta must be > 0 with integral action" in res.output and "Traceback" not in res.output
+
+
 def test_spec_reference_is_current():
     # docs/spec-reference.md is generated from the schemas: regenerate it when they change
     from pathlib import Path

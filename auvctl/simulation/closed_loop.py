@@ -24,7 +24,7 @@ samples the plant is integrated with ``n_sub`` classical RK4 sub-steps.
   outside the boundary layer (||M e|| > delta) the unit vector's switched part is
   at its bound rho, a saturation of the virtual input, and the integration slows by
   the factor its gain rho/(||M e|| + delta) has lost, so the tracking lag of a ramp
-  (||M e|| ~ 10 delta in the study's case A) is barely integrated and not returned
+  (||M e|| up to 50 delta in the study's case A) is barely integrated and not returned
   as overshoot. kappa never reaches 0, so a constant disturbance that itself holds
   ||M e|| above delta (the estimator's bias under a fin bias does) is still
   integrated away, only more slowly. Inside the layer kappa = 1: the integrators
