@@ -90,6 +90,7 @@ def test_integral_action_stage(run_dir):
     s = yaml.safe_load((run_dir / "out" / "design_smc.yaml").read_text())["summary"]
     assert all(v is True for k, v in s["verification"].items() if k != "separation_mismatch")
     assert s["verification"]["separation_mismatch"] < 1e-5
+    assert s["n_states"] == 9  # the plant's (the estimator's) states; the law adds the integrators
     assert s["n_integrators"] == 3 and s["integral_action"]["augmented_states"][:3] == [
         "int_phi", "int_theta", "int_psi"]
     # 12 augmented states minus 5 virtual inputs; q_I = 100 * 0.2^2 puts three at -0.2 (the

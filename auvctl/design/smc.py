@@ -520,7 +520,8 @@ class SmcDesign:
         return {
             "surface_method": self.surface_method,
             "allocation_method": self.allocation_method,
-            "n_states": int(self.S.shape[1]),
+            # plant states (the estimator's); the law acts on n_integrators more
+            "n_states": int(self.S.shape[1] - self.n_integrators),
             "n_virtual_inputs": int(self.S.shape[0]),
             "input_names": list(self.input_names),
             "rank_B": int(self.rank_B),
