@@ -123,6 +123,18 @@ def test_vehicle_integral_poles_follow_the_rule(designs):
     assert integ.S.shape == (5, 12) and integ.law.G.shape == (21, 12)
 
 
+def test_feedforward_acts_on_the_plant_states_only(linear):
+    # F = -pinv(B_a) A_a on [0; x_ref]: pinv([0; B_v]) = [0, pinv(B_v)] (B_a has zero integrator
+    # rows), so its plant columns are the plain design's -pinv(B_v) A and its integrator columns
+    # zero; the design_smc stage stores these plant columns as law_F
+    plain = design_smc(linear.A, linear.B, Q=Q_STUDY, feedforward=True, **LAW)
+    integ = design_smc_integral(linear.A, linear.B, linear.C, Q_integral=Q_I, Q=Q_STUDY, feedforward=True, **LAW)
+    # compared in fin coordinates (T_alloc F): the SVD may pick other signs for the virtual inputs
+    Fp, Fi = plain.law.F_fins, integ.law.F_fins
+    assert np.allclose(Fi[:, 3:], Fp, atol=1e-10 * np.abs(Fp).max())
+    assert np.abs(Fi[:, :3]).max() < 1e-12
+
+
 def test_small_signal_equivalent_has_the_integrators(designs, linear):
     plain, integ = designs
     est = kalman_continuous(linear.A, linear.B, linear.C, W=W_STUDY, V=V_STUDY)
