@@ -13,6 +13,22 @@ samples the plant is integrated with ``n_sub`` classical RK4 sub-steps.
 - Controllers (``kind``): 0 = sliding mode law with the current-form discrete
   Kalman estimator (x_filt = x_pred + M (y - C x_pred); u = law(x_filt, x_ref);
   x_pred+ = Ad x_filt + Bd u), 1 = discrete LTI controller on e = r - y_m.
+  Kind 0 with integral action (``G`` has ``n_i = G.shape[1] - Ad.shape[0] > 0``
+  more columns than the estimator has states): the controller state is
+  [x_pred, x_I], the law acts on [x_I, x_filt - x_ref], and the integrators of
+  the measured error advance by forward Euler,
+  x_I+ = x_I + kappa dt (r - y_m), kappa = min(1, delta / ||M e||), and hold on a
+  sample where a fin command is at its angle limit. Anti-windup by conditional
+  integration (Astrom & Murray, Feedback Systems, 2008, sec. 10.4) in two parts:
+  at the angle limit the fins cannot act on an integrator, so it must not grow;
+  outside the boundary layer (||M e|| > delta) the unit vector's switched part is
+  at its bound rho, a saturation of the virtual input, and the integration slows by
+  the factor its gain rho/(||M e|| + delta) has lost, so the tracking lag of a ramp
+  (||M e|| up to 50 delta in the study's case A) is barely integrated and not returned
+  as overshoot. kappa never reaches 0, so a constant disturbance that itself holds
+  ||M e|| above delta (the estimator's bias under a fin bias does) is still
+  integrated away, only more slowly. Inside the layer kappa = 1: the integrators
+  are those of the small-signal analysis of ``analyze``.
 - Plant (``plant_linear``): 0 = the nonlinear model, 1 = the linear model
   x' = A x + B (delta - delta_trim) on the 9 attitude-model states (for the
   linear-consistency checks).
@@ -135,6 +151,9 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
     f_mid = np.empty(nf); f_end = np.empty(nf)
     y = np.empty(3)
     cmd = np.empty(nf)
+    nx = Ad.shape[0]  # kind 0: estimator states
+    ni = G.shape[1] - nx if kind == 0 else 0  # kind 0: integrators of r - y_m (0: the plain law)
+    kappa = 1.0
     for k in range(N):
         # measurement
         for i in range(3):
@@ -147,8 +166,7 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
         xf = xc.copy()
         xc_next = xc.copy()
         if kind == 0:
-            # current-form Kalman: filtered estimate from the prediction xc
-            nx = xc.shape[0]
+            # current-form Kalman: filtered estimate from the prediction xc[:nx]
             innov = np.empty(3)
             for i in range(3):
                 acc = y[i]
@@ -158,11 +176,16 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             for i in range(nx):
                 for j in range(3):
                     xf[i] += Mk[i, j] * innov[j]
-            e = xf - x_ref[k]
+            e = np.empty(ni + nx)
+            for i in range(ni):
+                e[i] = xc[nx + i]
+            for i in range(nx):
+                e[ni + i] = xf[i] - x_ref[k, i]
             yv = _matvec(G, e)
             nm = 0.0
             for i in range(2 * nf, yv.shape[0]):
                 nm += yv[i] * yv[i]
+            kappa = 1.0 if math.sqrt(nm) <= dls else dls / math.sqrt(nm)  # integration rate
             den = math.sqrt(nm) + dls
             for i in range(nf):
                 c = yv[i]
@@ -189,7 +212,16 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
         CMD[k] = cmd
         if kind == 0:
             du = cmd - fin_trim
-            xc = _matvec(Ad, xf) + _matvec(Bd, du)
+            xp = _matvec(Ad, xf) + _matvec(Bd, du)
+            for i in range(nx):
+                xc[i] = xp[i]
+            clipped = False  # a command at its angle limit (clipped above)
+            for i in range(nf):
+                if abs(cmd[i]) >= max_angle[i]:
+                    clipped = True
+            if not clipped:
+                for i in range(ni):
+                    xc[nx + i] += kappa * dt * (att_ref[k, i] - y[i])
         else:
             xc = xc_next
         XC[k + 1] = xc
