@@ -159,9 +159,13 @@ def _smc_knobs(cfg: dict) -> list:
     surface = (("Q_diagonal", len(cfg.get("Q_diagonal") or [])) if cfg.get("surface", "lqr") == "lqr"
                else ("sliding_poles", len(cfg.get("sliding_poles") or [])))
     est = cfg.get("estimator") or {}
-    return [list(surface), ["phi_lambda", 1], ["rho", 1], ["delta", 1],
-            ["estimator W_diagonal", len(est.get("W_diagonal") or [])],
-            ["estimator V_diagonal", len(est.get("V_diagonal") or [])]]
+    knobs = [list(surface), ["phi_lambda", 1], ["rho", 1], ["delta", 1],
+             ["estimator W_diagonal", len(est.get("W_diagonal") or [])],
+             ["estimator V_diagonal", len(est.get("V_diagonal") or [])]]
+    integral = cfg.get("integral_action") or {}
+    if integral.get("enabled"):
+        knobs.append(["integral_action Q_diagonal", len(integral.get("Q_diagonal") or [])])
+    return knobs
 
 
 def _never_is_inf(v) -> float:
@@ -201,7 +205,8 @@ def gather(smc: dict, mu: dict, analysis: dict | None = None, simulation: dict |
     smc_cfg = smc["provenance"]["parameters"]["design_smc"]
     data = {
         "effort": {
-            "smc": {"order": int(smc_s["n_states"]), "knobs": _smc_knobs(smc_cfg),
+            "smc": {"order": int(smc_s["n_states"]) + int(smc_s.get("n_integrators") or 0),
+                    "knobs": _smc_knobs(smc_cfg),
                     "estimator_states": int(smc_s["n_states"]) if "estimator" in smc_s else 0,
                     "measurements": len((smc_cfg.get("estimator") or {}).get("V_diagonal") or CHANNELS),
                     "design_time_s": smc_s.get("design_time_s")},
@@ -411,7 +416,7 @@ def _rows(data: dict, band: float) -> list[Row]:
     g = "Design effort"
     s, m = data["effort"]["smc"], data["effort"]["mu"]
     rows += [
-        _row(g, "controller order (SMC: estimator states of the law)", "states", float(s["order"]), float(m["order"]),
+        _row(g, "controller order (SMC: estimator states of the law and its integrators)", "states", float(s["order"]), float(m["order"]),
              band),
         _row(g, "design / synthesis time", "s", s["design_time_s"] if s["design_time_s"] is not None
              else "not recorded", m["design_time_s"], band, judge=False),
