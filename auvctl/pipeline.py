@@ -46,7 +46,7 @@ from .artifacts import PIPELINE_RECORD, file_sha256, load_manifest, read_artifac
 from .atomic import run_folder_lock
 from .errors import ArtifactError, IntegrityError, ParentMismatchError
 from .spec import Study, canonical_hash
-from .stages import analyze, campaign, compare, design_mu, design_smc, linearize, report, simulate
+from .stages import analyze, campaign, compare, design_mu, design_smc, linearize, mu_weights, report, simulate
 
 __all__ = ["Stage", "STAGES", "CAMPAIGN", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
            "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
@@ -64,6 +64,13 @@ class Stage:
     optional_parents: tuple = ()
     #: keyword options of ``module.run`` that change the result (recorded when given)
     options: tuple = ()
+    #: ``study -> tuple`` of further spec sections the stage reads for that study, or None
+    #: (design mu's actuator-aware weights read the simulate section)
+    extra_sections: object = None
+
+    def sections_for(self, study) -> tuple:
+        """The spec sections the stage reads for ``study``."""
+        return self.sections + (tuple(self.extra_sections(study)) if self.extra_sections else ())
 
     @property
     def manifest(self) -> str:
@@ -78,8 +85,9 @@ class Stage:
 STAGES = (
     Stage("linearize", linearize, ("operating_point", "linearize"), True, ()),
     Stage("design smc", design_smc, ("design_smc",), False, ("linearize",)),
-    Stage("design mu", design_mu, ("design_mu",), False, ("linearize",)),
-    Stage("analyze", analyze, ("design_mu",), False, ("linearize",), ("design smc", "design mu")),
+    Stage("design mu", design_mu, ("design_mu",), False, ("linearize",), extra_sections=mu_weights.extra_sections),
+    Stage("analyze", analyze, ("design_mu",), False, ("linearize",), ("design smc", "design mu"),
+          extra_sections=mu_weights.extra_sections),
     Stage("simulate", simulate, ("simulate",), True, ("linearize",), ("design smc", "design mu"),
           options=("controllers",)),
     Stage("compare", compare, (), False, ("design smc", "design mu"), ("analyze", "simulate")),
@@ -145,7 +153,7 @@ def inputs_record(stage: Stage, study: Study, out_dir: Path, options: dict | Non
     """
     out_dir = Path(out_dir)
     rec = {"stage": stage.name, "auvctl": __version__,
-           "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in stage.sections},
+           "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in stage.sections_for(study)},
            "parents": _parents_present(stage, out_dir)}
     if stage.uses_vehicle:
         rec["vehicle"] = canonical_hash(study.vehicle)

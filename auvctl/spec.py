@@ -245,7 +245,42 @@ _BOUND = s.Record({
                          minimum=-300.0, maximum=300.0),
 })
 
+#: design_mu.actuator_aware: the bound on M_o from the fins (auvctl.design.actuator_weights), the S_o
+#: corner as high as the fins allow (auvctl.design.corner_search), a fin-bias channel at the plant input
+_ACTUATOR_AWARE = s.Record({
+    "reference_scenario": s.Optional(s.Text(doc="simulate scenario whose ramps (largest amplitude and rate "
+                                                "over its channels) set the bound; default: the first",
+                                            max_length=64, pattern=SLUG_PATTERN, rule=SLUG_RULE), None),
+    "angle_margin": s.Optional(s.positive("-", "fraction of the fin angle limit the M_o bound allows",
+                                          maximum=1.0), 1.0),
+    "rate_margin": s.Optional(s.positive("-", "fraction of the fin rate limit the M_o bound allows",
+                                         maximum=1.0), 1.0),
+    "rolloff_factor": s.Optional(s.positive("-", "M_o bound rolls off from rolloff_factor / "
+                                                 "simulate.actuator_time_constant", maximum=100.0), 1.0),
+    "rolloff_order": s.Optional(s.Integer(minimum=1, maximum=4, doc="-20 dB/decade steps of the roll-off"), 1),
+    "floor_db": s.Optional(s.Number("dB", "level where the M_o roll-off levels off", minimum=-200.0,
+                                    maximum=100.0), -20.0),
+    "fin_bias_deg": s.Optional(s.non_negative("deg", "fin bias the plant-input disturbance channel is sized "
+                                                     "for (weight fin_bias / reference amplitude); 0: no channel",
+                                              maximum=90.0), 1.0),
+    "corner_rule": s.Optional(s.Choice(("fin_demand", "gamma"), doc="fin_demand: largest S_o corner whose "
+                                       "H-infinity loop keeps the linear fin peaks within demand_margin of the "
+                                       "limits; gamma: largest with the S/KS/SoG gamma <= 1"), "fin_demand"),
+    "demand_margin": s.Optional(s.positive("-", "fraction of the fin limits the fin_demand rule allows",
+                                           maximum=1.0), 0.9),
+    "corner_min": s.Optional(s.positive("rad/s", "lower end of the corner search", maximum=1e4), 0.01),
+    "corner_tolerance": s.Optional(s.positive("-", "relative width at which the corner bisection stops",
+                                              maximum=1.0), 0.02),
+})
+
 _DESIGN_MU = s.Record({
+    "weights": s.Optional(s.Choice(("study", "actuator_aware"), doc="study: performance_bound and "
+                                   "control_bound as given; actuator_aware: see design_mu.actuator_aware "
+                                   "(the S_o corner of performance_bound is the search's upper end)"), "study"),
+    "actuator_aware": s.Optional(_ACTUATOR_AWARE, {
+        "reference_scenario": None, "angle_margin": 1.0, "rate_margin": 1.0, "rolloff_factor": 1.0,
+        "rolloff_order": 1, "floor_db": -20.0, "fin_bias_deg": 1.0, "corner_rule": "fin_demand",
+        "demand_margin": 0.9, "corner_min": 0.01, "corner_tolerance": 0.02}),
     "performance_bound": s.Optional(_BOUND, {"log10_corner_freq": 1.29, "level_db": 3.0,
                                              "slope_db_per_decade": 20.0, "floor_db": -60.0}),
     "control_bound": s.Optional(_BOUND, {"log10_corner_freq": 1.3, "level_db": 50.0,
@@ -674,6 +709,39 @@ def _check_design_mu(spec: dict, vehicle: dict, path, errors: list):
             E(f"design_mu.{key}.floor_db", f"< level_db = {b['level_db']}", b["floor_db"])
 
 
+def _check_actuator_aware(spec: dict, vehicle: dict, path, errors: list):
+    """design_mu.weights: actuator_aware needs the simulate scenarios (ramps), fins with limits, a corner bracket."""
+    E = lambda *a: errors.append(SpecError(path, *a))
+    if spec["design_mu"]["weights"] != "actuator_aware":
+        return
+    aa = spec["design_mu"]["actuator_aware"]
+    corner = 10.0 ** spec["design_mu"]["performance_bound"]["log10_corner_freq"]
+    if aa["corner_min"] >= corner:
+        E("design_mu.actuator_aware.corner_min", f"< the corner of design_mu.performance_bound ({corner:.4g} rad/s)",
+          aa["corner_min"])
+    sim = spec.get("simulate")
+    if not sim:
+        E("simulate", "the scenarios whose ramps set the actuator-aware bound (design_mu.weights: actuator_aware)",
+          "nothing (section missing)")
+        return
+    names = [sc["name"] for sc in sim["scenarios"]]
+    name = aa["reference_scenario"]
+    if name is not None and name not in names:
+        E("design_mu.actuator_aware.reference_scenario", f"one of the scenarios {', '.join(names)}", name)
+        return
+    i = 0 if name is None else names.index(name)
+    refs = sim["scenarios"][i]["references"]
+    for ch, r in refs.items():
+        if r["kind"] != "ramp":
+            E(f"simulate.scenarios[{i}].references.{ch}.kind", "ramp (the actuator-aware bound is derived for "
+              "ramps of a given rate)", r["kind"])
+    if not any(r["kind"] == "ramp" and r.get("amplitude") for r in refs.values()):
+        E(f"simulate.scenarios[{i}].references", "at least one ramp with a nonzero amplitude", s._show(refs))
+    if any(f["max_angle_deg"] <= 0 for f in vehicle.get("fins") or []):
+        E("(vehicle) fins[].max_angle_deg", "> 0 for every fin (the actuator-aware bound divides by it)",
+          min(f["max_angle_deg"] for f in vehicle["fins"]))
+
+
 def _check_simulate(spec: dict, vehicle: dict, path, errors: list):
     """Scenarios against the vehicle and the controllers' sample times; the range search."""
     E = lambda *a: errors.append(SpecError(path, *a))
@@ -856,6 +924,7 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
                       (_check_linearize, ("linearize", "(vehicle)")),
                       (_check_design_smc, ("design_smc", "linearize", "(vehicle)")),
                       (_check_design_mu, ("design_mu",)),
+                      (_check_actuator_aware, ("design_mu", "simulate", "(vehicle)")),
                       (_check_simulate, ("simulate", "design_smc", "design_mu", "(vehicle)")),
                       (_check_campaign, ("campaign", "simulate", "(vehicle)"))):
         if spec.get(needs[0]) is None:

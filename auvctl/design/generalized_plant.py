@@ -126,12 +126,13 @@ def _check_plant(G):
     return G
 
 
-def _check_weight(W, n, name):
+def _check_weight(W, n, name, square=True):
     if not isinstance(W, (control.StateSpace, control.TransferFunction)):
         raise DesignError(f"{name} must be a control.StateSpace, got {type(W).__name__}")
     W = control.ss(W)
-    if W.ninputs != n or W.noutputs != n:
-        raise DesignError(f"{name} must be {n}x{n}, got {W.noutputs}x{W.ninputs}")
+    if W.noutputs != n or (square and W.ninputs != n) or W.ninputs < 1:
+        want = f"{n}x{n}" if square else f"{n}xk (k >= 1 inputs)"
+        raise DesignError(f"{name} must be {want}, got {W.noutputs}x{W.ninputs}")
     if W.nstates and np.max(np.linalg.eigvals(W.A).real) >= 0:
         raise DesignError(f"{name} must be stable, poles "
                           f"{np.round(np.linalg.eigvals(W.A), 6).tolist()}")
@@ -149,7 +150,8 @@ def _vec(prefix, n):
     return [f"{prefix}[{i}]" for i in range(n)]
 
 
-def mixed_sensitivity_plant(G, W_perf, W_unc, *, uncertainty_channel=True) -> GeneralizedPlant:
+def mixed_sensitivity_plant(G, W_perf, W_unc, *, uncertainty_channel=True,
+                            W_dist=None) -> GeneralizedPlant:
     """Generalized plant of the study: S_o / K S_o with additive uncertainty.
 
     Parameters
@@ -165,6 +167,10 @@ def mixed_sensitivity_plant(G, W_perf, W_unc, *, uncertainty_channel=True) -> Ge
         Add the additive-uncertainty input ``w_unc`` (robust performance, mu);
         ``False`` gives the plain S/KS plant (inputs ``(w, u)``, outputs
         ``(z_perf, z_unc, y)``).
+    W_dist : control.StateSpace, optional
+        ``nu x nd`` weight of a disturbance ``d`` (``nd`` inputs) added at the plant
+        input, ``u_p = u + W_dist d`` (see "Input disturbance" in the module
+        docstring). ``None`` (default) leaves the plant as above.
 
     Returns
     -------
@@ -174,40 +180,49 @@ def mixed_sensitivity_plant(G, W_perf, W_unc, *, uncertainty_channel=True) -> Ge
     ny, nu = G.noutputs, G.ninputs
     Wp = _check_weight(W_perf, ny, "W_perf")
     Wu = _check_weight(W_unc, nu, "W_unc")
+    Wd = None if W_dist is None else _check_weight(W_dist, nu, "W_dist", square=False)
+    nd = 0 if Wd is None else Wd.ninputs
     y_names = [f"e_{lab}" for lab in G.output_labels]
     u_names = list(G.input_labels)
     subs = [
-        _renamed(G, "u", "yp", "G"),
+        _renamed(G, "up" if nd else "u", "yp", "G"),
         _renamed(Wp, "e", "zp", "W_perf"),
         _renamed(Wu, "u", "zu", "W_unc"),
     ]
+    d_in, d_group = [], ()
+    if nd:
+        subs += [_renamed(Wd, "d", "ud", "W_dist"),
+                 control.summing_junction(inputs=["u", "ud"], output="up", dimension=nu,
+                                          name="sum_u")]
+        d_in = _vec("d", nd)
+        d_group = (("d", tuple(f"d[{i}]" for i in range(nd))),)
+    u_group = (("u", tuple(u_names)),)
+    w_group = (("w", tuple(f"w_{lab}" for lab in G.output_labels)),)
     if uncertainty_channel:
         subs.append(control.summing_junction(inputs=["w", "-yp", "-wu"], output="e",
                                              dimension=ny, name="sum_e"))
-        inplist = _vec("wu", ny) + _vec("w", ny) + _vec("u", nu)
+        inplist = _vec("wu", ny) + _vec("w", ny) + d_in + _vec("u", nu)
         outlist = _vec("zu", nu) + _vec("zp", ny) + _vec("e", ny)
-        groups_in = (("w_unc", tuple(f"w_unc[{i}]" for i in range(ny))),
-                     ("w", tuple(f"w_{lab}" for lab in G.output_labels)),
-                     ("u", tuple(u_names)))
+        groups_in = ((("w_unc", tuple(f"w_unc[{i}]" for i in range(ny))),) + w_group
+                     + d_group + u_group)
         groups_out = (("z_unc", tuple(f"z_unc_{lab}" for lab in u_names)),
                       ("z_perf", tuple(f"z_perf_{lab}" for lab in G.output_labels)),
                       ("y", tuple(y_names)))
-        blocks = np.array([[ny, nu], [ny, ny]], dtype=int)
+        blocks = np.array([[ny, nu], [ny + nd, ny]], dtype=int)
         block_names = ("additive_uncertainty", "performance")
-        nw, nz = 2 * ny, nu + ny
+        nw, nz = 2 * ny + nd, nu + ny
     else:
         subs.append(control.summing_junction(inputs=["w", "-yp"], output="e",
                                              dimension=ny, name="sum_e"))
-        inplist = _vec("w", ny) + _vec("u", nu)
+        inplist = _vec("w", ny) + d_in + _vec("u", nu)
         outlist = _vec("zp", ny) + _vec("zu", nu) + _vec("e", ny)
-        groups_in = (("w", tuple(f"w_{lab}" for lab in G.output_labels)),
-                     ("u", tuple(u_names)))
+        groups_in = w_group + d_group + u_group
         groups_out = (("z_perf", tuple(f"z_perf_{lab}" for lab in G.output_labels)),
                       ("z_unc", tuple(f"z_unc_{lab}" for lab in u_names)),
                       ("y", tuple(y_names)))
-        blocks = np.array([[ny, nu + ny]], dtype=int)
+        blocks = np.array([[ny + nd, nu + ny]], dtype=int)
         block_names = ("mixed_sensitivity",)
-        nw, nz = ny, nu + ny
+        nw, nz = ny + nd, nu + ny
     return _assemble(subs, inplist, outlist, groups_in, groups_out, nw, nu, nz, ny,
                      blocks, block_names, y_names, u_names)
 

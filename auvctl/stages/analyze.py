@@ -38,6 +38,7 @@ from ..spec import Study
 from . import design_mu as mu_stage
 from . import design_smc as smc_stage
 from . import linearize as linearize_stage
+from . import mu_weights
 
 __all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller", "current_input_matrix",
            "FIN_BIAS_GROUP", "FIN_BIAS_DEG", "CURRENT_NAMES", "CURRENT_M_S"]
@@ -139,8 +140,6 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     lin_path = out_dir / linearize_stage.MANIFEST
     lin = read_artifact(lin_path, kind=linearize_stage.KIND)
     G = mu_stage.plant_from_artifact(lin)
-    bound_S, bound_M = mu_stage.bounds_from_spec(study)
-    P = mu_stage.generalized_plant(G, bound_S, bound_M, None)
     omega = np.logspace(-4, 4, 400)
 
     controllers, parents = {}, [lin_path]
@@ -149,10 +148,18 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
         controllers["smc"] = smc_equivalent_controller(read_artifact(smc_path, kind=smc_stage.KIND).arrays)
         parents.append(smc_path)
     mu_path = out_dir / mu_stage.MANIFEST
+    mu_art = None
     if mu_path.exists():
-        z = read_artifact(mu_path, kind=mu_stage.KIND).arrays
+        mu_art = read_artifact(mu_path, kind=mu_stage.KIND)
+        z = mu_art.arrays
         controllers["mu"] = control.ss(z["K_A"], z["K_B"], z["K_C"], z["K_D"], name="K_mu")
         parents.append(mu_path)
+    # the weights of the mu design as it recorded them (so the robust-performance mu here is the design's);
+    # without a mu design, the weights the spec asks for
+    dw = (mu_weights.weights_from_summary(mu_art.summary["weights"]) if mu_art is not None
+          else mu_weights.design_weights(study, G, progress=say))
+    bound_S, bound_M = dw.bound_S, dw.bound_M
+    P = mu_stage.generalized_plant(G, bound_S, bound_M, None, dw.dist_level)
 
     def mag(tf):
         return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
@@ -160,6 +167,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     bS, bM = mag(bound_S.bound()), mag(bound_M.bound())
     summary = {"open_loop": {"poles": lin.summary["poles"], "source": str(lin_path.name)},
                "frequency_grid_rad_s": [float(omega[0]), float(omega[-1]), len(omega)],
+               "weights": {"option": dw.option, "source": mu_path.name if mu_art is not None else "spec",
+                           "disturbance_weight": dw.dist_level},
                "controllers": {}}
     arrays = {"omega": omega, "bound_S": bS, "bound_KS": bM}
     outputs = [str(s) for s in lin.arrays["outputs"]]
@@ -242,7 +251,9 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                            f"{name}.rp_lower": rp.lower})
     prov = make_provenance(KIND, command, study, {"design_mu_bounds": {
         "performance_bound": study.spec["design_mu"]["performance_bound"],
-        "control_bound": study.spec["design_mu"]["control_bound"]}, "omega": [1e-4, 1e4, 400],
+        "control_bound": study.spec["design_mu"]["control_bound"],
+        "weights": study.spec["design_mu"]["weights"],
+        "actuator_aware": study.spec["design_mu"]["actuator_aware"]}, "omega": [1e-4, 1e4, 400],
         "input_side": {"fin_bias_group": FIN_BIAS_GROUP, "fin_bias_deg": FIN_BIAS_DEG,
                        "current_m_s": dict(zip(CURRENT_NAMES, CURRENT_M_S)),
                        "horizons_s": list(inside.DEFAULT_HORIZONS_S), "thresholds": dict(inside.THRESHOLDS)}},

@@ -22,30 +22,16 @@ from ..analysis.blocks import MuError
 from ..analysis.mu import mu_frequency_response
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..design.dk_iteration import dk_iteration
-from ..design.generalized_plant import mixed_sensitivity_plant, shift_imaginary_axis_poles
-from ..design.weights import AsymptoteBound, diagonal_weight
 from ..errors import DesignError, SpecError, SynthesisError
 from ..spec import Study
 from . import linearize as linearize_stage
+from . import mu_weights
+from .mu_weights import bounds_from_spec, generalized_plant  # noqa: F401  (the stage's API, used by analyze)
 
 __all__ = ["KIND", "MANIFEST", "run", "bounds_from_spec", "plant_from_artifact", "generalized_plant"]
 
 KIND = "mu_design"
 MANIFEST = "design_mu.yaml"
-
-
-def bounds_from_spec(study: Study):
-    """(performance bound on S_o, control bound on M_o) as AsymptoteBound, errors naming the key."""
-    cfg = study.spec["design_mu"]
-    out = []
-    for key in ("performance_bound", "control_bound"):
-        b = cfg[key]
-        try:
-            out.append(AsymptoteBound(10.0 ** b["log10_corner_freq"], b["level_db"],
-                                      b["slope_db_per_decade"], b["floor_db"]))
-        except DesignError as exc:
-            raise DesignError(f"{study.path}: design_mu.{key}: {exc}") from exc
-    return tuple(out)
 
 
 def plant_from_artifact(lin) -> control.StateSpace:
@@ -54,12 +40,11 @@ def plant_from_artifact(lin) -> control.StateSpace:
                       outputs=[str(s) for s in z["outputs"]], states=[str(s) for s in z["states"]], name="G")
 
 
-def generalized_plant(G, bound_S, bound_M, shift=None):
-    """The study's robust-performance plant (additive uncertainty on M_o, performance on S_o)."""
-    Gs = shift_imaginary_axis_poles(G, shift) if shift else G
-    Wp = diagonal_weight([bound_S.weight()] * G.noutputs, inputs="e", outputs="z_perf")
-    Wu = diagonal_weight([bound_M.weight()] * G.ninputs, inputs="u", outputs="z_unc")
-    return mixed_sensitivity_plant(Gs, Wp, Wu)
+def _bound_arrays(dw, omega) -> dict:
+    """The bounds the design used, over the verification grid (magnitudes, rad/rad)."""
+    def mag(tf):
+        return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
+    return {"bound_omega": omega, "bound_S": mag(dw.bound_S.bound()), "bound_M": mag(dw.bound_M.bound())}
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress=None) -> Path:
@@ -68,14 +53,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
     parent = Path(out_dir) / linearize_stage.MANIFEST
     lin = read_artifact(parent, kind=linearize_stage.KIND)
     G = plant_from_artifact(lin)
-    bound_S, bound_M = bounds_from_spec(study)
     f = cfg["frequency"]
     if f["max"] <= f["min"]:
         raise SpecError(study.path, "design_mu.frequency.max", f"> design_mu.frequency.min = {f['min']}", f["max"])
     omega = np.logspace(np.log10(f["min"]), np.log10(f["max"]), f["points"])
     wf = np.logspace(np.log10(f["min"]), np.log10(f["max"]), cfg["verification_points"])
-    P_syn = generalized_plant(G, bound_S, bound_M, cfg["integrator_shift"])
-    P_true = generalized_plant(G, bound_S, bound_M, None)
+    dw = mu_weights.design_weights(study, G, progress=say)
+    P_syn = generalized_plant(G, dw.bound_S, dw.bound_M, cfg["integrator_shift"], dw.dist_level)
+    P_true = generalized_plant(G, dw.bound_S, dw.bound_M, None, dw.dist_level)
     say(f"generalized plant: {P_syn.system.nstates} states, blocks {P_syn.blocks.tolist()} "
         f"(uncertainty {P_syn.blocks[0].tolist()}, performance {P_syn.blocks[-1].tolist()})")
 
@@ -106,10 +91,10 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
         f"(true plant), controller order {K.nstates}, {synth_time:.1f} s")
 
     summary = {
-        "weights": {"performance_bound": cfg["performance_bound"], "control_bound": cfg["control_bound"],
-                    "integrator_shift_1_s": cfg["integrator_shift"]},
+        "weights": dw.summary(cfg),
         "blocks": {"structure": res.blocks.tolist(), "names": ["uncertainty (additive, on M_o)",
-                                                               "performance (on S_o)"]},
+                                                               "performance (on S_o)" if dw.dist_level is None
+                                                               else "performance (on S_o and S_o G W_dist)"]},
         "iterations": [{"iteration": r.iteration, "gamma": r.gamma, "mu_upper_bound_peak": r.mu_upper_peak,
                         "peak_frequency_rad_s": r.mu_upper_peak_frequency, "d_orders": list(r.d_orders),
                         "controller_order": r.controller_order, "elapsed_s": r.elapsed_s}
@@ -139,6 +124,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
         "mu_synthesis_omega": res.omega, "mu_synthesis_upper": res.mu_upper, "mu_synthesis_lower": res.mu_lower,
         "iteration_mu_upper_peak": np.array([r.mu_upper_peak for r in res.iterations]),
         "iteration_gamma": np.array([r.gamma for r in res.iterations]),
+        **_bound_arrays(dw, wf),
     }
     for k, d in enumerate(res.d_fits):
         arrays[f"dfit{k}_omega"] = d.omega
