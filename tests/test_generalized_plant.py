@@ -125,3 +125,50 @@ def test_shift_imaginary_axis_poles_moves_only_those():
     Gs = shift_imaginary_axis_poles(G, 1e-3)
     ev = np.sort(np.linalg.eigvals(Gs.A).real)
     np.testing.assert_allclose(ev, [-2.0, -1e-3, -1e-3], atol=1e-12)
+
+
+@pytest.mark.parametrize("uncertainty_channel", [False, True])
+def test_input_disturbance_channel_equals_weighted_transfers_computed_directly(uncertainty_channel):
+    # Closed form (S&P 2nd ed. sec. 3.8 with u_p = u + W_d d at the plant input): e = w - G (u + W_d d)
+    # (- w_unc), u = K e, so e = S_o w - S_o G W_d d and u = K S_o w - K S_o G W_d d:
+    # z_perf = W_perf e, z_unc = W_unc u; the w_unc columns stay the negated w columns.
+    G = _plant(3)
+    Wp = diagonal_weight(study_sensitivity_bound(), 3)
+    Wu = diagonal_weight(study_control_sensitivity_bound(), 8)
+    s = control.tf("s")
+    Wd = control.ss(np.ones((8, 1)) * control.ss(0.3 * 2.0 / (s + 2.0)))   # one low-pass bias, all fins (8x1)
+    Wd = control.ss(Wd.A, Wd.B, Wd.C, Wd.D)
+    K = control.ss(control.tf([[[1.0, 2.0] if i % 3 == j else [0.0] for j in range(3)] for i in range(8)],
+                              [[[1.0, 4.0] for _ in range(3)] for _ in range(8)]))
+    K = control.ss(K.A, K.B, 0.05 * K.C, 0.05 * K.D)
+    gp = mixed_sensitivity_plant(G, Wp, Wu, uncertainty_channel=uncertainty_channel, W_dist=Wd)
+    ny, nd = 3, 1
+    if uncertainty_channel:
+        assert (gp.nw, gp.nu, gp.nz, gp.ny) == (2 * ny + nd, 8, 11, 3)
+        np.testing.assert_array_equal(gp.blocks, [[3, 8], [3 + nd, 3]])  # performance sees [w; d]
+    else:
+        assert (gp.nw, gp.nu, gp.nz, gp.ny) == (ny + nd, 8, 11, 3)
+        np.testing.assert_array_equal(gp.blocks, [[3 + nd, 11]])
+    assert gp.group("d") == ("d[0]",)
+    N = gp.closed_loop(K)
+    assert np.max(np.linalg.eigvals(N.A).real) < 0
+    for w in FREQS:
+        Gj, Kj, Wdj = _freq(G, w), _freq(K, w), _freq(Wd, w)
+        S = np.linalg.inv(np.eye(3) + Gj @ Kj)
+        Wpj, Wuj = _freq(Wp, w), _freq(Wu, w)
+        Nj = _freq(N, w)
+        perf = np.hstack([Wpj @ S, -Wpj @ S @ Gj @ Wdj])
+        unc = np.hstack([Wuj @ Kj @ S, -Wuj @ Kj @ S @ Gj @ Wdj])
+        if uncertainty_channel:
+            expected = np.vstack([np.hstack([-unc[:, :3], unc]), np.hstack([-perf[:, :3], perf])])
+        else:
+            expected = np.vstack([perf, unc])
+        np.testing.assert_allclose(Nj, expected, rtol=1e-8, atol=1e-12)
+
+
+def test_input_disturbance_weight_must_have_nu_outputs():
+    G = _plant()
+    Wp = diagonal_weight(study_sensitivity_bound(), 3)
+    Wu = diagonal_weight(study_control_sensitivity_bound(), 8)
+    with pytest.raises(DesignError, match=r"W_dist must be 8xk"):
+        mixed_sensitivity_plant(G, Wp, Wu, W_dist=control.ss([], [], [], np.ones((3, 2))))

@@ -35,6 +35,16 @@ full complex block ``Delta_i`` of size ``k1 x k2``, ``N`` of size
 ``uncertainty_channel=False`` the plant is the plain S/KS problem, inputs ``(w, u)``,
 outputs ``(z_perf, z_unc, y)``, ``F_l(P, K) = [W_perf S_o; W_unc K S_o]``.
 
+Input disturbance (``W_dist``, optional): a disturbance ``d`` added at the plant input,
+``u_p = u + W_dist d`` (a fin bias), gives ``F_l(P, K)`` the further columns
+``[-W_unc K S_o G W_dist; -W_perf S_o G W_dist]`` (``K S_o G = T_i``). Penalising
+``S_o G`` keeps the synthesis from cancelling slow stable plant poles with controller
+zeros (they stay in ``S_o G`` although they leave ``S_o`` and ``K S_o``: Skogestad &
+Postlethwaite section 4.7, internal stability) and, with the low-frequency level of
+``W_perf``, asks for integral action
+against a constant bias. ``d`` is a performance input: the performance block becomes
+``(ny + nd) x ny``, i.e. ``blocks = [[ny, nu], [ny + nd, ny]]``.
+
 :func:`input_uncertainty_plant` builds the robust-performance plant with input
 multiplicative uncertainty ``G (I + W_in Delta_I)`` of Skogestad & Postlethwaite
 section 8.12 (the distillation DK-iteration example), used as a benchmark.

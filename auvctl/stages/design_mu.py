@@ -112,6 +112,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
                           "peak_frequency_rad_s": mu_true.peak_upper_omega,
                           "gap_at_peak": float((mu_true.peak_upper - mu_true.peak_lower) / mu_true.peak_upper)},
         "robust_performance_achieved": bool(mu_true.peak_upper < 1.0),
+        "fin_demand": mu_weights.delivered_fin_demand(study, G, K),
         "verification": {"closed_loop_max_real_pole": cl_max_re, "closed_loop_stable": True,
                          "generalized_loop_stable": bool(max_re < 0),
                          "generalized_loop_max_real_pole": max_re},

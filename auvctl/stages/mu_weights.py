@@ -35,7 +35,7 @@ from ..simulation.scenario import CHANNELS, Scenario, reference
 from ..spec import Study
 
 __all__ = ["DesignWeights", "extra_sections", "bounds_from_spec", "design_weights", "weights_from_summary", "generalized_plant",
-           "reference_envelope", "DEMAND_TIME_STEP_S"]
+           "reference_envelope", "delivered_fin_demand", "DEMAND_TIME_STEP_S"]
 
 #: time step of the linear fin-demand simulation of the corner rule [s] (the controllers' 100 Hz)
 DEMAND_TIME_STEP_S = 0.01
@@ -67,6 +67,8 @@ class DesignWeights:
         b = self.bound_S
         perf = {"log10_corner_freq": math.log10(b.corner_freq), "level_db": b.level_db,
                 "slope_db_per_decade": b.slope_db_per_decade, "floor_db": b.floor_db}
+        if self.option != "study":  # the searched corner exactly (10^log10 loses the last bit)
+            perf["corner_freq_rad_s"] = b.corner_freq
         out = {"option": self.option, "performance_bound": perf,
                "control_bound": spec_cfg["control_bound"], "integrator_shift_1_s": spec_cfg["integrator_shift"]}
         if self.option == "actuator_aware":
@@ -154,6 +156,37 @@ def _fin_limits(study: Study, G):
     return ang, rate
 
 
+def _demand_function(study: Study, G, sc: dict):
+    """``K -> FinDemand`` of the linear loop with the servo for the scenario's references."""
+    ang, rlim = _fin_limits(study, G)
+    tau = study.spec["simulate"]["actuator_time_constant"]
+    scen = Scenario(name=sc["name"], duration=sc["duration"],
+                    references={ch: {k: v for k, v in r.items() if v is not None}
+                                for ch, r in sc["references"].items()})
+    t = np.arange(0.0, sc["duration"] + 0.5 * DEMAND_TIME_STEP_S, DEMAND_TIME_STEP_S)
+    r_all, _ = reference(scen, t)
+    order = [CHANNELS.index(lab) for lab in G.output_labels]
+    refs = r_all[:, order].T
+
+    def demand(K):
+        return cs.fin_demand(G, K, refs, t, servo_time_constant=tau, angle_limits=ang, rate_limits=rlim)
+    return demand
+
+
+def delivered_fin_demand(study: Study, G, K) -> dict | None:
+    """Linear fin demand of the delivered controller ``K`` for the reference scenario (actuator_aware only)."""
+    cfg = study.spec["design_mu"]
+    if cfg["weights"] != "actuator_aware":
+        return None
+    sc = _scenario(study, cfg["actuator_aware"]["reference_scenario"])
+    d = _demand_function(study, G, sc)(K)
+    return {"scenario": sc["name"], "fin_angle_ratio": d.angle_ratio, "fin_rate_ratio": d.rate_ratio,
+            "peak_fin_deg": math.degrees(d.peak_angle), "peak_fin_rate_deg_s": math.degrees(d.peak_rate),
+            "linear_iae_rad_s": d.iae.tolist(),
+            "definition": "the delivered controller on the linear model with the fin servo, no fin limits; "
+                          "ratios are peak / limit over the fins"}
+
+
 def design_weights(study: Study, G, progress=None) -> DesignWeights:
     """The weights the spec asks for; for ``actuator_aware`` this runs the corner search (a few seconds)."""
     say = progress or (lambda msg: None)
@@ -180,17 +213,7 @@ def design_weights(study: Study, G, progress=None) -> DesignWeights:
         bS = AsymptoteBound(w, bound_S.level_db, bound_S.slope_db_per_decade, bound_S.floor_db)
         return generalized_plant(G, bS, bM, shift, dist, uncertainty_channel=False)
 
-    scen = Scenario(name=sc["name"], duration=sc["duration"],
-                    references={ch: {k: v for k, v in r.items() if v is not None}
-                                for ch, r in sc["references"].items()})
-    t = np.arange(0.0, sc["duration"] + 0.5 * DEMAND_TIME_STEP_S, DEMAND_TIME_STEP_S)
-    r_all, _ = reference(scen, t)
-    order = [CHANNELS.index(lab) for lab in G.output_labels]
-    refs = r_all[:, order].T
-
-    def demand(K):
-        return cs.fin_demand(G, K, refs, t, servo_time_constant=tau, angle_limits=ang, rate_limits=rlim)
-
+    demand = _demand_function(study, G, sc)
     lo, hi = aa["corner_min"], bound_S.corner_freq
     if lo >= hi:
         raise SpecError(study.path, "design_mu.actuator_aware.corner_min",
@@ -227,7 +250,8 @@ def design_weights(study: Study, G, progress=None) -> DesignWeights:
 def weights_from_summary(w: dict) -> DesignWeights:
     """Rebuild the weights a ``design mu`` manifest recorded (its ``weights`` entry)."""
     p = w["performance_bound"]
-    bS = AsymptoteBound(10.0 ** float(p["log10_corner_freq"]), float(p["level_db"]),
+    corner = float(p["corner_freq_rad_s"]) if "corner_freq_rad_s" in p else 10.0 ** float(p["log10_corner_freq"])
+    bS = AsymptoteBound(corner, float(p["level_db"]),
                         float(p["slope_db_per_decade"]), float(p["floor_db"]))
     if w.get("option", "study") == "study":
         c = w["control_bound"]
