@@ -70,6 +70,13 @@ class Stage:
     optional_parents: tuple = ()
     #: keyword options of ``module.run`` that change the result (recorded when given)
     options: tuple = ()
+    #: ``study -> tuple`` of further spec sections the stage reads for that study, or None
+    #: (design mu's actuator-aware weights read the simulate section)
+    extra_sections: object = None
+
+    def sections_for(self, study) -> tuple:
+        """The spec sections the stage reads for ``study``."""
+        return self.sections + (tuple(self.extra_sections(study)) if self.extra_sections else ())
 
     @property
     def manifest(self) -> str:
@@ -86,11 +93,19 @@ class Stage:
         return f"auvctl {self.name}"
 
 
+def _mu_weight_sections(study: Study) -> tuple:
+    """Spec sections the mu weights read besides design_mu: ``simulate`` for ``weights: actuator_aware``
+    (its reference scenario sets the fin demand; auvctl.stages.mu_weights)."""
+    mu = study.spec.get("design_mu") or {}
+    return ("simulate",) if mu.get("weights") == "actuator_aware" else ()
+
+
 STAGES = (
     Stage("linearize", "linearize", ("operating_point", "linearize"), True, ()),
     Stage("design smc", "design_smc", ("design_smc",), False, ("linearize",)),
-    Stage("design mu", "design_mu", ("design_mu",), False, ("linearize",)),
-    Stage("analyze", "analyze", ("design_mu",), False, ("linearize",), ("design smc", "design mu")),
+    Stage("design mu", "design_mu", ("design_mu",), False, ("linearize",), extra_sections=_mu_weight_sections),
+    Stage("analyze", "analyze", ("design_mu",), False, ("linearize",), ("design smc", "design mu"),
+          extra_sections=_mu_weight_sections),
     Stage("simulate", "simulate", ("simulate",), True, ("linearize",), ("design smc", "design mu"),
           options=("controllers",)),
     Stage("compare", "compare", (), False, ("design smc", "design mu"), ("analyze", "simulate")),
@@ -156,7 +171,7 @@ def inputs_record(stage: Stage, study: Study, out_dir: Path, options: dict | Non
     """
     out_dir = Path(out_dir)
     rec = {"stage": stage.name, "auvctl": __version__,
-           "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in stage.sections},
+           "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in stage.sections_for(study)},
            "parents": _parents_present(stage, out_dir)}
     if stage.uses_vehicle:
         rec["vehicle"] = canonical_hash(study.vehicle)
