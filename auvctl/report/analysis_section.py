@@ -304,7 +304,9 @@ def smc_equivalent_text(run: RunData) -> list[str]:
         rho, delta = fval(s["rho"]), fval(s["delta"])
         out.append(f"Here rho = {rho:g} rad and delta = {delta:g}, so the switched part acts as a gain "
                    f"rho / delta = {rho / delta:.4g} on N e while ||M e|| stays well below {delta:g}; the "
-                   f"equivalent has the {s['n_states']} estimator states. Outside the layer the switched part "
+                   f"equivalent has the {s['n_states']} estimator states"
+                   + (f" and {s['n_integrators']} integrators" if s.get("n_integrators") else "")
+                   + ". Outside the layer the switched part "
                    f"saturates at a fin-vector norm of rho: the linear results describe small signals only, "
                    f"and larger manoeuvres are judged by the simulation chapter.")
     return out

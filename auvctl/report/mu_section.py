@@ -112,6 +112,26 @@ def dfit_panels(arrays, iterations: list[dict]) -> list[tuple]:
     return panels
 
 
+def _actuator_aware(s: dict, z) -> dict | None:
+    """The actuator-aware weights' record (design_mu weights: actuator_aware), formatted; None otherwise."""
+    w = s["weights"]
+    if w.get("option") != "actuator_aware" or not w.get("actuator_aware"):
+        return None
+    a = w["actuator_aware"]
+    cb = a["control_bound"]
+    demand = s.get("fin_demand") or {}
+    gam = a.get("subproblem_gammas") or {}
+    return {"rule": a.get("corner_rule"), "corner": a.get("corner_rad_s"), "bracket": a.get("corner_bracket_rad_s"),
+            "at_upper_limit": a.get("corner_at_upper_limit"), "scenario": a.get("reference_scenario"),
+            "angle_level": cb.get("angle_level"), "rate_level": cb.get("rate_level"),
+            "angle_level_db": cb.get("angle_level_db"), "rate_level_db": cb.get("rate_level_db"),
+            "reference_corner": cb.get("reference_corner_rad_s"), "rolloff": cb.get("rolloff_freq_rad_s"),
+            "disturbance_weight": a.get("disturbance_weight"),
+            "gammas": [{"name": k, "gamma": v} for k, v in gam.items()],
+            "gamma_definition": a.get("subproblem_definition"),
+            "corner_demand": a.get("corner_fin_demand") or {}, "demand": demand}
+
+
 def mu_context(run: RunData) -> dict:
     art = run[mu_stage.MANIFEST]
     s, z = art.summary, art.arrays
@@ -121,9 +141,17 @@ def mu_context(run: RunData) -> dict:
                          w["performance_bound"]),
               _bound_row("control bound", f"M_o = K (I + G K)^-1, each of the {n_fin} fins", w["control_bound"])]
     grid = np.logspace(np.log10(_BOUND_GRID[0]), np.log10(_BOUND_GRID[1]), _BOUND_GRID[2])
+    aware = _actuator_aware(s, z)
     curves = []
     for label, key in (("S_o bound", "performance_bound"), ("M_o bound", "control_bound")):
         ab = bound_from_summary(w[key])
+        if key == "control_bound" and aware is not None:
+            # the M_o bound the design used comes from the fin limits; its asymptotes are the fin envelope
+            om, mag = np.asarray(z["bound_omega"], float), np.asarray(z["bound_M"], float)
+            db = 20.0 * np.log10(np.interp(np.log(grid), np.log(om), mag))
+            curves.append(("M_o bound (from the fin limits)", db, db))
+            bounds[1] = {**bounds[1], "name": "control bound (study's, not used)"}
+            continue
         mag = np.abs(control.frequency_response(control.ss(ab.bound()), grid).complex).ravel()
         curves.append((label, ab.asymptote_db(grid), 20.0 * np.log10(mag)))
     bounds_svg = figures.design_bounds(grid, curves)
@@ -147,7 +175,7 @@ def mu_context(run: RunData) -> dict:
     return {
         "bounds": bounds, "bounds_svg": bounds_svg,
         "integrator_shift": w.get("integrator_shift_1_s"),
-        "blocks": blocks, "n_outputs": n_out, "n_fins": n_fin,
+        "blocks": blocks, "n_outputs": n_out, "n_fins": n_fin, "actuator_aware": aware,
         "iterations": iterations, "best_iteration": s["best_iteration"], "stop_reason": s["stop_reason"],
         "first_peak": first, "best_peak": best["mu_upper_bound_peak"] if best else math.nan,
         "controller_order": s["controller_order"], "full_order": s["full_order"], "reduced": s["reduced"],

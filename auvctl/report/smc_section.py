@@ -73,6 +73,7 @@ def smc_context(run: RunData) -> dict:
         "region_radius": reach["region_radius"], "region_definition": reach["region_definition"],
         "s_bound": reach["boundary_layer_s_bound"],
         "feedforward": s["feedforward"],
+        "integral": s.get("integral_action") if (s.get("integral_action") or {}).get("enabled") else None,
         "pole_svg": svg,
         "checks": checks,
         "all_passed": all(c["ok"] is not False for c in checks),
