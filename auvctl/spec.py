@@ -266,7 +266,29 @@ _DESIGN_MU = s.Record({
                                            maximum=1.0), 1e-3),
     "patience": s.Optional(s.Integer(minimum=1, maximum=20, doc="iterations without progress before stop"), 2),
     "reduce_order": s.Optional(s.Integer(minimum=1, maximum=500, doc="balanced truncation of the controller "
-                                                                    "(re-verified)"), None),
+                                                                    "to this fixed order (re-verified); when "
+                                                                    "set, reduction is not searched"), None),
+    "reduction": s.Optional(s.Record({
+        "enabled": s.Optional(s.Boolean(doc="search the smallest controller order that keeps the mu upper "
+                                            "bound (auvctl.design.reduction)"), True),
+        "method": s.Optional(s.Choice(("matchdc", "truncate"),
+                                      doc="balanced singular perturbation (keeps the DC gain) or balanced "
+                                          "truncation"), "matchdc"),
+        "mu_tolerance": s.Optional(s.non_negative("-", "allowed relative increase of the mu upper-bound peak "
+                                                       "over the full controller's", maximum=1.0), 0.02),
+        "keep_below": s.Optional(s.non_negative("rad/s", "controller modes slower than this are kept "
+                                                         "unreduced", maximum=1e3), 1e-3),
+    }), {"enabled": True, "method": "matchdc", "mu_tolerance": 0.02, "keep_below": 1e-3}),
+    "anti_windup": s.Optional(s.Choice(("none", "model_recovery"),
+                                       doc="anti-windup of the controller in simulation (model_recovery: "
+                                           "Zaccarian & Teel 2011, auvctl.design.anti_windup)"),
+                              "model_recovery"),
+    "anti_windup_limits": s.Optional(s.Choice(("angle", "angle_and_rate"),
+                                              doc="fin limits that define the command the fins follow (u_sat): "
+                                                  "the angle limit, or also the rate band around the fin angle"),
+                                     "angle"),
+    "anti_windup_weight": s.Optional(s.positive("-", "attitude weight of the plant copy's LQR gain (rad^2 of "
+                                                     "fin per rad^2 of attitude)", maximum=1e6), 1.0),
     "sample_time": s.Optional(_sample_time("sample time of the discretised controller in simulation"), 0.01),
 })
 

@@ -12,7 +12,19 @@ samples the plant is integrated with ``n_sub`` classical RK4 sub-steps.
 - Measurements at each sample: ``y_m = (I + Delta_o) (attitude - trim) + noise``.
 - Controllers (``kind``): 0 = sliding mode law with the current-form discrete
   Kalman estimator (x_filt = x_pred + M (y - C x_pred); u = law(x_filt, x_ref);
-  x_pred+ = Ad x_filt + Bd u), 1 = discrete LTI controller on e = r - y_m.
+  x_pred+ = Ad x_filt + Bd u), 1 = discrete LTI controller on e = r - y_m,
+  optionally with linear anti-windup (:mod:`auvctl.design.anti_windup`):
+  x+ = Ak x + Bk e + Lk (u_sat - u), u_sat the command the fins can follow
+  within the sample (see below); ``Lk`` with no columns: the plain controller.
+- The command the fins can follow (kind 1 with anti-windup): the commanded angle
+  clipped to the angle limit and to ``delta +/- aw_band`` around the current fin
+  angle. A rate-limited first-order servo delta' = clip((dc - delta) / tau, +/-rate)
+  is exactly the linear servo delta' = (u_eff - delta) / tau driven by
+  u_eff = delta + clip(dc - delta, +/- rate tau), so ``aw_band = rate * tau``
+  (``rate * dt`` for the ideal rate limiter tau = 0: what it reaches in one
+  sample); ``aw_band = inf`` leaves the angle limit alone in u_sat. u_sat - u
+  is computed as (clipped - unclipped) command, exactly 0 when nothing
+  saturates, so the scheme is then an exact no-op.
 - Plant (``plant_linear``): 0 = the nonlinear model, 1 = the linear model
   x' = A x + B (delta - delta_trim) on the 9 attitude-model states (for the
   linear-consistency checks).
@@ -113,14 +125,15 @@ def _plant_rhs(x, fins, tau_g, cur, cur_dot, P, plant_linear, A_lin, B_lin, x_tr
 
 @njit
 def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, max_rate, act_tau,
-                dt, n_sub, kind, G, rho, dls, F_ff, Ad, Bd, Cm, Mk, Ak, Bk, Ck, Dk,
+                dt, n_sub, kind, G, rho, dls, F_ff, Ad, Bd, Cm, Mk, Ak, Bk, Ck, Dk, Lk, aw_band,
                 x_ref, att_ref, noise, Delta, current, current_dot, current_earth, x_trim, speed_bound,
                 X, FIN, CMD, YM, XC):
     """Run the loop; fill the output arrays; return (status, samples done).
 
     Shapes: N samples; X (N+1, 12), FIN (N+1, nf), CMD (N, nf), YM (N, 3),
     XC (N+1, nc) controller state (estimate for kind 0); x_ref (N, 9),
-    att_ref (N, 3), noise (N, 3), current/current_dot (N, 3).
+    att_ref (N, 3), noise (N, 3), current/current_dot (N, 3); Lk (nc, nf)
+    anti-windup gain of kind 1 or (nc, 0) for none, aw_band (nf,) [rad].
     """
     N = CMD.shape[0]
     nf = fin_trim.shape[0]
@@ -135,6 +148,9 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
     f_mid = np.empty(nf); f_end = np.empty(nf)
     y = np.empty(3)
     cmd = np.empty(nf)
+    u = np.zeros(nf)
+    dsat = np.empty(nf)
+    anti_windup = kind == 1 and Lk.shape[1] == nf
     for k in range(N):
         # measurement
         for i in range(3):
@@ -187,6 +203,20 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             elif cmd[i] < -max_angle[i]:
                 cmd[i] = -max_angle[i]
         CMD[k] = cmd
+        if anti_windup:
+            # u_sat - u = (command the fins can follow) - (unclipped command), exactly 0 unclipped
+            active = False
+            for i in range(nf):
+                c = cmd[i]
+                if c > fins[i] + aw_band[i]:
+                    c = fins[i] + aw_band[i]
+                elif c < fins[i] - aw_band[i]:
+                    c = fins[i] - aw_band[i]
+                dsat[i] = c - (u[i] + fin_trim[i])
+                if dsat[i] != 0.0:
+                    active = True
+            if active:
+                xc_next += _matvec(Lk, dsat)
         if kind == 0:
             du = cmd - fin_trim
             xc = _matvec(Ad, xf) + _matvec(Bd, du)

@@ -6,12 +6,16 @@
 - :class:`LtiController`: any LTI controller u = K(s) (r - y_m), e.g. the mu
   controller, discretised at the sample time with a zero-order hold on its
   input (``scipy.signal.cont2discrete``), which reproduces the continuous
-  controller's response to the sampled, held error exactly.
+  controller's response to the sampled, held error exactly. Optional linear
+  anti-windup: ``L`` (x+ = Ak x + Bk e + L (u_sat - u), see
+  :mod:`auvctl.simulation.closed_loop`); :meth:`LtiController.from_artifact`
+  loads a ``design mu`` artifact with the anti-windup it designed
+  (:mod:`auvctl.design.anti_windup`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.signal import cont2discrete
@@ -53,7 +57,12 @@ class SmcController:
 
 @dataclass(frozen=True, eq=False)
 class LtiController:
-    """Discrete LTI controller x+ = Ak x + Bk e, u = Ck x + Dk e, e = r - y_m."""
+    """Discrete LTI controller x+ = Ak x + Bk e + L (u_sat - u), u = Ck x + Dk e, e = r - y_m.
+
+    ``L``: (n_states, n_fins) anti-windup gain, or None (plain controller).
+    ``anti_windup``: the scheme's name (``'none'`` for the plain controller).
+    ``aw_rate_limit``: u_sat is clipped to the rate band as well as to the angle limit.
+    """
 
     Ak: np.ndarray
     Bk: np.ndarray
@@ -62,6 +71,9 @@ class LtiController:
     dt: float
     name: str = "mu"
     kind: int = 1
+    L: np.ndarray = field(default=None)
+    anti_windup: str = "none"
+    aw_rate_limit: bool = False
 
     @classmethod
     def from_continuous(cls, A, B, C, D, dt, name="mu"):
@@ -72,6 +84,33 @@ class LtiController:
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), dt, method="zoh")
         return cls(*(np.ascontiguousarray(m) for m in (Ad, Bd, Cd, Dd)), dt=dt, name=name)
 
+    @classmethod
+    def from_artifact(cls, z, name="mu"):
+        """The controller of a ``design mu`` artifact's arrays ``z``, with its anti-windup.
+
+        Keys (:data:`auvctl.design.anti_windup.ARTIFACT_KEYS`): ``K_A``..``K_D`` and
+        ``sample_time``; when ``aw_scheme`` is present and not ``'none'``, the discrete
+        controller with anti-windup ``aw_Ak``, ``aw_Bk``, ``aw_Ck``, ``aw_Dk``, ``aw_L``
+        (designed at ``sample_time``) is used instead of discretising ``K_A``..``K_D``,
+        with the fin limits ``aw_limits`` (``'angle'`` or ``'angle_and_rate'``).
+        """
+        dt = float(z["sample_time"])
+        keys = getattr(z, "files", None) or list(z.keys())
+        scheme = str(z["aw_scheme"]) if "aw_scheme" in keys else "none"
+        if scheme == "none":
+            return cls.from_continuous(z["K_A"], z["K_B"], z["K_C"], z["K_D"], dt, name=name)
+        m = [np.ascontiguousarray(np.atleast_2d(np.asarray(z[k], float)))
+             for k in ("aw_Ak", "aw_Bk", "aw_Ck", "aw_Dk", "aw_L")]
+        rate = "aw_limits" in keys and str(z["aw_limits"]) == "angle_and_rate"
+        return cls(*m[:4], dt=dt, name=name, L=m[4], anti_windup=scheme, aw_rate_limit=rate)
+
     @property
     def n_states(self) -> int:
         return self.Ak.shape[0]
+
+    @property
+    def Lk(self) -> np.ndarray:
+        """The anti-windup gain for the compiled loop ((n_states, 0) when there is none)."""
+        if self.L is None:
+            return np.zeros((self.n_states, 0))
+        return np.ascontiguousarray(self.L, float)

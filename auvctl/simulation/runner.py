@@ -23,7 +23,7 @@ from .controllers import LtiController, SmcController
 from .scenario import Scenario, noise_samples, reference
 
 __all__ = ["SimulationSettings", "SimulationResult", "simulate", "perturbed_model", "attitude_model",
-           "ATTITUDE_STATES", "linear_prediction", "check_simulation_inputs"]
+           "ATTITUDE_STATES", "linear_prediction", "check_simulation_inputs", "anti_windup_band"]
 
 #: states of the linear plant, in the simulator's order (indices 3..11 of the 12-state vector)
 ATTITUDE_STATES = ("phi", "theta", "psi", "u", "v", "w", "p", "q", "r")
@@ -130,6 +130,18 @@ def attitude_model(A_full, B_full, state_names, input_names, fin_inputs):
     return A_full[np.ix_(si, si)], B_full[np.ix_(si, ui)]
 
 
+def anti_windup_band(max_rate, tau, dt) -> np.ndarray:
+    """Half-width [rad] of the command band the fins follow unsaturated, around their angle.
+
+    A rate-limited first-order servo delta' = clip((dc - delta) / tau, +/-rate) is the
+    linear servo delta' = (u_eff - delta) / tau driven by u_eff = delta + clip(dc - delta,
+    +/-rate tau): it is linear while |dc - delta| <= rate tau. For the ideal rate limiter
+    (tau = 0) the band is rate dt, the step it completes within one sample.
+    """
+    rate = np.asarray(max_rate, float)
+    return np.ascontiguousarray(rate * (float(tau) if tau > 0 else float(dt)))
+
+
 def _shape(name, a, want, errors):
     a = np.asarray(a)
     ok = a.ndim == len(want) and all(w is None or s == w for s, w in zip(a.shape, want))
@@ -170,6 +182,9 @@ def check_simulation_inputs(model: VehicleModel, x_trim, u_trim, controller, sce
         _shape(f"Ck (one row per fin of the model: {n})", controller.Ck, (n, nc), errors)
         _shape(f"Dk (one row per fin of the model: {n}, one column per attitude error: 3)", controller.Dk,
                (n, 3), errors)
+        if controller.L is not None:
+            _shape(f"L (anti-windup gain: one row per controller state, one column per fin: {n})", controller.L,
+                   (nc, n), errors)
     elif isinstance(controller, SmcController):
         G = np.asarray(controller.G)
         _shape("G (the law's stacked gain on the 9 attitude-model states)", G, (None, 9), errors)
@@ -241,11 +256,13 @@ def simulate(model: VehicleModel, x_trim, u_trim, controller, scenario: Scenario
     if isinstance(controller, SmcController):
         args = (c(controller.G), controller.rho, controller.delta, c(controller.F_ff), c(controller.Ad),
                 c(controller.Bd), c(controller.C), c(controller.M), np.zeros((1, 1)), np.zeros((1, 3)),
-                np.zeros((n, 1)), np.zeros((n, 3)))
+                np.zeros((n, 1)), np.zeros((n, 3)), np.zeros((1, 0)), np.zeros(n))
     elif isinstance(controller, LtiController):
         args = (np.zeros((2 * n + 1, 9)), 0.0, 0.0, np.zeros((0, 9)), np.zeros((1, 1)), np.zeros((1, n)),
                 np.zeros((3, 1)), np.zeros((1, 3)), c(controller.Ak), c(controller.Bk), c(controller.Ck),
-                c(controller.Dk))
+                c(controller.Dk), controller.Lk,
+                anti_windup_band(model.fins.max_rate if settings.fin_limits and controller.aw_rate_limit
+                                 else np.full(n, np.inf), settings.actuator_time_constant, dt))
     else:  # pragma: no cover - typed by the callers
         raise TypeError(f"unknown controller type {type(controller).__name__}")
     if settings.fin_limits:

@@ -8,6 +8,17 @@ table, final mu upper and lower bounds, controller order, verification) and
 The plant's imaginary-axis poles (the yaw integrator) violate the H-infinity
 assumptions; they are moved to ``-integrator_shift`` for synthesis only. The
 verification (stability, mu bounds) is done on the true plant.
+
+Controller order reduction (``design_mu.reduction``, on by default; skipped when
+the fixed ``reduce_order`` is set): the smallest balanced reduction whose loop on
+the true plant is stable and keeps the mu upper-bound peak within
+``mu_tolerance`` of the full controller's (:func:`auvctl.design.reduction.reduce_controller`).
+``K_A``..``K_D`` hold the controller every later stage uses (the reduced one),
+``K_full_A``..``K_full_D`` the full-order one; ``summary.reduction`` states both
+orders and both mu peaks. The anti-windup the simulator runs
+(``design_mu.anti_windup``, :mod:`auvctl.design.anti_windup`) is designed here for
+that controller at ``sample_time`` and stored as the arrays
+:data:`auvctl.design.anti_windup.ARTIFACT_KEYS` (``summary.anti_windup``).
 """
 
 from __future__ import annotations
@@ -21,7 +32,9 @@ import numpy as np
 from ..analysis.blocks import MuError
 from ..analysis.mu import mu_frequency_response
 from ..artifacts import make_provenance, read_artifact, write_artifact
+from ..design.anti_windup import design_anti_windup
 from ..design.dk_iteration import dk_iteration
+from ..design.reduction import reduce_controller
 from ..design.generalized_plant import mixed_sensitivity_plant, shift_imaginary_axis_poles
 from ..design.weights import AsymptoteBound, diagonal_weight
 from ..errors import DesignError, SpecError, SynthesisError
@@ -91,7 +104,22 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
                            reduce_order=cfg["reduce_order"], final_omega=wf, progress=report)
     except (DesignError, MuError) as exc:
         raise DesignError(f"{study.path}: design_mu: {exc}") from exc
-    K = res.controller
+    K_dk = res.controller
+    red_cfg = cfg["reduction"]
+    red = None
+    if cfg["reduce_order"] is None and red_cfg["enabled"]:
+        say(f"order reduction ({red_cfg['method']}): smallest order within {red_cfg['mu_tolerance']:.3g} "
+            f"of the full controller's mu upper bound")
+        try:
+            red = reduce_controller(P_true, K_dk, res.blocks, wf, G=G, tolerance=red_cfg["mu_tolerance"],
+                                    method=red_cfg["method"], keep_below=red_cfg["keep_below"])
+        except (DesignError, MuError) as exc:
+            raise DesignError(f"{study.path}: design_mu.reduction: {exc}") from exc
+        say(f"order reduction: {red.reason}; order {red.order} of {red.full_order}")
+        K = control.ss(red.controller.A, red.controller.B, red.controller.C, red.controller.D,
+                       inputs=list(P_syn.controller_inputs), outputs=list(P_syn.controller_outputs), name="K_mu")
+    else:
+        K = K_dk
     # verification on the true plant (integrator not shifted): stability and mu bounds
     N = P_true.closed_loop(K)
     max_re = float(np.max(np.real(np.linalg.eigvals(N.A)))) if N.nstates else -np.inf
@@ -101,6 +129,11 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
         raise SynthesisError(f"{study.path}: the mu controller does not stabilise the true plant "
                              f"(closed-loop max Re(pole) = {cl_max_re:.3g})")
     mu_true = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), wf, res.blocks, refine=True)
+    try:
+        aw = design_anti_windup(cfg["anti_windup"], K, G, cfg["sample_time"], cfg["anti_windup_weight"],
+                                cfg["anti_windup_limits"])
+    except DesignError as exc:
+        raise DesignError(f"{study.path}: design_mu.anti_windup: {exc}") from exc
     synth_time = time.perf_counter() - t0
     say(f"final: mu upper bound peak {mu_true.peak_upper:.4g}, lower bound peak {mu_true.peak_lower:.4g} "
         f"(true plant), controller order {K.nstates}, {synth_time:.1f} s")
@@ -118,7 +151,13 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
         "stop_reason": res.stop_reason,
         "controller_order": int(K.nstates),
         "full_order": res.full_order,
-        "reduced": res.reduced,
+        "reduced": bool(res.reduced or (red is not None and red.reduced)),
+        "reduction": (red.summary() if red is not None else
+                      {"method": "balanced truncation to reduce_order" if cfg["reduce_order"] else None,
+                       "reduced": bool(res.reduced), "order": int(K.nstates), "full_order": res.full_order,
+                       "reason": ("design_mu.reduce_order is set" if cfg["reduce_order"]
+                                  else "design_mu.reduction.enabled is false")}),
+        "anti_windup": aw.summary(),
         "synthesis_time_s": synth_time,
         "mu_synthesis_plant": {"mu_upper_bound_peak": res.mu_upper_peak,
                                "mu_lower_bound_peak": res.mu_lower_peak,
@@ -134,6 +173,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
     }
     arrays = {
         "K_A": K.A, "K_B": K.B, "K_C": K.C, "K_D": K.D, "sample_time": np.array(cfg["sample_time"]),
+        "K_full_A": K_dk.A, "K_full_B": K_dk.B, "K_full_C": K_dk.C, "K_full_D": K_dk.D, **aw.to_arrays(),
         "K_inputs": np.array(list(P_syn.controller_inputs)), "K_outputs": np.array(list(P_syn.controller_outputs)),
         "mu_omega": mu_true.omega, "mu_upper": mu_true.upper, "mu_lower": mu_true.lower,
         "mu_synthesis_omega": res.omega, "mu_synthesis_upper": res.mu_upper, "mu_synthesis_lower": res.mu_lower,

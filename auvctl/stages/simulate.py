@@ -74,8 +74,7 @@ def load_controllers(out_dir: Path, names) -> tuple[list, list[Path]]:
                                     f"'auvctl design mu' first, or remove mu from simulate.controllers")
             art = read_artifact(path, kind=MU_KIND)
             z = art.arrays
-            controllers.append(LtiController.from_continuous(z["K_A"], z["K_B"], z["K_C"], z["K_D"],
-                                                             float(z["sample_time"]), name="mu"))
+            controllers.append(LtiController.from_artifact(z, name="mu"))
         parents.append(path)
     return controllers, parents
 
