@@ -1,0 +1,126 @@
+"""Controller order reduction with a mu guarantee (auvctl.design.reduction).
+
+The controller is the H-infinity controller of the study's S/KS problem on the default
+vehicle's attitude model (one K step of the mu design, 20 states). Expected values come
+from closed forms of balanced reduction (the H-infinity error bound 2 sum of the discarded
+Hankel singular values, Zhou, Doyle & Glover 1996, theorem 7.9, which holds for
+truncation and for the singular perturbation approximation, Liu & Anderson 1989; the
+singular perturbation approximation keeps the DC gain exactly) checked with
+python-control's frequency response, and from an independent recomputation of the loop
+(numpy eigenvalues of feedback(G K) and of the generalized loop, mu of the reduced loop).
+"""
+
+import control
+import numpy as np
+import pytest
+
+from auvctl.analysis.mu import mu_frequency_response
+from auvctl.design.hinf import hinf_synthesis
+from auvctl.design.reduction import reduce_controller
+from auvctl.errors import DesignError
+from auvctl.linearize import reduce
+from auvctl.simulation.runner import ATTITUDE_STATES
+from auvctl.stages import design_mu as mu_stage
+from auvctl.vehicle.model import STATE_NAMES
+
+W = np.logspace(-3, 3, 200)
+
+
+@pytest.fixture(scope="module")
+def problem(study, nps, nps_jacobians):
+    A, B = nps_jacobians
+    lin = reduce(A, B, STATE_NAMES, nps.input_names, list(ATTITUDE_STATES), study.spec["linearize"]["inputs"],
+                 ["phi", "theta", "psi"])
+    G = control.ss(lin.A, lin.B, lin.C, lin.D)
+    bS, bM = mu_stage.bounds_from_spec(study)
+    P_syn = mu_stage.generalized_plant(G, bS, bM, 1e-4)
+    P_true = mu_stage.generalized_plant(G, bS, bM, None)
+    K = hinf_synthesis(P_syn.system, P_syn.ny, P_syn.nu).controller
+    K = control.ss(K.A, K.B, K.C, K.D)
+    return G, P_true, K
+
+
+@pytest.fixture(scope="module")
+def reduced(problem):
+    G, P, K = problem
+    return reduce_controller(P, K, P.blocks, W, G=G, tolerance=0.02)
+
+
+def _max_re(A):
+    return float(np.max(np.linalg.eigvals(A).real))
+
+
+def test_reduced_loop_is_stable_and_keeps_mu(problem, reduced):
+    G, P, K = problem
+    r = reduced
+    assert r.reduced and r.order < r.full_order == K.nstates == 20
+    Kr = r.controller
+    # independent stability check: the loop on the true plant (yaw integrator at 0) and the weighted loop
+    assert _max_re(control.feedback(G * Kr, np.eye(3)).A) < 0
+    assert _max_re(P.closed_loop(Kr).A) < 0
+    # mu upper and lower bound of the reduced loop recomputed from the returned controller
+    N = P.closed_loop(Kr)
+    mu = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), W, P.blocks, refine=True)
+    assert mu.peak_upper == pytest.approx(r.mu_upper_peak, rel=1e-9)
+    assert mu.peak_upper <= 1.02 * r.full_mu_upper_peak
+    assert mu.peak_lower <= mu.peak_upper * (1 + 1e-9)
+    assert r.mu_lower_peak == pytest.approx(mu.peak_lower, rel=1e-6)
+    Nf = P.closed_loop(K)
+    full = mu_frequency_response(control.ss(Nf.A, Nf.B, Nf.C, Nf.D), W, P.blocks, refine=True)
+    assert full.peak_upper == pytest.approx(r.full_mu_upper_peak, rel=1e-9)
+
+
+def test_smallest_order_is_chosen(reduced):
+    # every order tried before the chosen one failed the bound (or the stability) check
+    assert reduced.candidates[-1].passed and reduced.candidates[-1].order == reduced.order
+    assert all(not c.passed for c in reduced.candidates[:-1])
+    assert [c.order for c in reduced.candidates] == list(range(1, reduced.order + 1))
+
+
+def test_error_bound_and_dc_gain_match_closed_form(problem, reduced):
+    # ||K - Kr||_inf <= 2 sum of the discarded Hankel singular values (ZDG theorem 7.9 / Liu & Anderson);
+    # python-control's frequency response on a dense grid gives a lower estimate of the norm
+    _, _, K = problem
+    Kr = reduced.controller
+    hsv = np.sort(np.real(control.hsvd(K)))[::-1]
+    bound = 2.0 * hsv[reduced.order:].sum()
+    w = np.logspace(-5, 4, 2000)
+    err = control.frequency_response(K - Kr, w)
+    peak = max(np.linalg.norm(err.frdata[:, :, k], 2) for k in range(w.size))
+    assert 0 < peak <= bound * (1 + 1e-6)
+    # the singular perturbation approximation keeps the DC gain (closed form: Kr(0) = K(0))
+    np.testing.assert_allclose(control.dcgain(Kr), control.dcgain(K), rtol=1e-6, atol=1e-9 * np.abs(
+        control.dcgain(K)).max())
+    np.testing.assert_allclose(reduced.hankel_singular_values, hsv, rtol=1e-8, atol=1e-12 * hsv[0])
+
+
+def test_reduction_stops_where_the_bound_would_be_violated(problem, reduced):
+    G, P, K = problem
+    below = next(c for c in reduced.candidates if c.order == reduced.order - 1)
+    # the order just below breaks the 2 % tolerance: with a looser tolerance that covers it, it is chosen
+    ratio = below.mu_upper_peak_grid / reduced.full_mu_upper_peak
+    assert 1.02 < ratio < 1.5
+    looser = reduce_controller(P, K, P.blocks, W, G=G, tolerance=ratio - 1 + 0.01)
+    assert looser.order <= below.order and looser.mu_upper_peak <= (ratio + 0.01) * looser.full_mu_upper_peak
+    # no order up to the one below passes the 2 % tolerance: the search stops and keeps the full controller
+    capped = reduce_controller(P, K, P.blocks, W, G=G, tolerance=0.02, max_order=reduced.order - 1)
+    assert not capped.reduced and capped.order == K.nstates and "full order kept" in capped.reason
+    assert capped.mu_upper_peak == pytest.approx(capped.full_mu_upper_peak)
+
+
+def test_truncation_is_independent_method(problem):
+    # balanced truncation (AB09AD) also satisfies the bound and is exact at infinite frequency (D kept)
+    G, P, K = problem
+    r = reduce_controller(P, K, P.blocks, W, G=G, tolerance=0.05, method="truncate")
+    assert r.reduced and r.mu_upper_peak <= 1.05 * r.full_mu_upper_peak
+    np.testing.assert_array_equal(np.asarray(r.controller.D), np.asarray(K.D))
+
+
+def test_bad_parameters(problem):
+    G, P, K = problem
+    with pytest.raises(DesignError, match="method"):
+        reduce_controller(P, K, P.blocks, W, method="hankel")
+    with pytest.raises(DesignError, match="tolerance"):
+        reduce_controller(P, K, P.blocks, W, tolerance=-0.1)
+    with pytest.raises(DesignError, match="keep_below"):
+        reduce_controller(P, K, P.blocks, W, keep_below=float("nan"))
