@@ -124,3 +124,43 @@ def test_bad_parameters(problem):
         reduce_controller(P, K, P.blocks, W, tolerance=-0.1)
     with pytest.raises(DesignError, match="keep_below"):
         reduce_controller(P, K, P.blocks, W, keep_below=float("nan"))
+
+
+# --- the design mu stage: reduction on by default, the simulator runs the reduced controller -----------
+
+
+def test_design_mu_stage_reduces_and_simulator_uses_it(tmp_path):
+    import yaml
+
+    from auvctl.pipeline import run_pipeline
+    from auvctl.simulation.controllers import LtiController
+    from auvctl.spec import builtin_spec_path, load_study
+    from auvctl.stages import simulate as simulate_stage
+
+    (tmp_path / "nps_auv2.yaml").write_text(builtin_spec_path("nps_auv2").read_text())
+    data = yaml.safe_load(builtin_spec_path("study").read_text())
+    data["design_mu"] = {"frequency": {"min": 1e-3, "max": 1e3, "points": 30}, "max_iterations": 2,
+                         "patience": 1, "verification_points": 60}
+    data["simulate"] = {"controllers": ["mu"], "scenarios": [{
+        "name": "A", "duration": 6.0, "references": {"psi": {"kind": "ramp", "start": 1.0, "rate": 0.1,
+                                                             "amplitude": 0.05}}}]}
+    data.pop("campaign", None)
+    (tmp_path / "study.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "out"
+    run_pipeline(load_study(tmp_path / "study.yaml"), out, only=["linearize", "design mu", "simulate"])
+    s = yaml.safe_load((out / "design_mu.yaml").read_text())["summary"]
+    red = s["reduction"]
+    assert red["reduced"] and red["order"] == s["controller_order"] < red["full_order"] == s["full_order"]
+    assert red["mu_upper_bound_peak"] <= 1.02 * red["full_mu_upper_bound_peak"]
+    assert red["mu_lower_bound_peak"] <= red["mu_upper_bound_peak"] * (1 + 1e-9)
+    # the stage's own verification of the reduced controller on the true plant is the reduction's number
+    assert s["mu_true_plant"]["mu_upper_bound_peak"] == pytest.approx(red["mu_upper_bound_peak"], rel=1e-9)
+    assert s["anti_windup"]["scheme"] == "model_recovery" and s["anti_windup"]["limits"] == "angle"
+    z = np.load(out / "design_mu.npz")
+    assert z["K_A"].shape == (red["order"],) * 2 and z["K_full_A"].shape == (red["full_order"],) * 2
+    c = LtiController.from_artifact(z)
+    assert c.anti_windup == "model_recovery" and c.n_states == red["order"] + 9  # controller + plant copy
+    ctrls, _ = simulate_stage.load_controllers(out, ["mu"])
+    assert ctrls[0].n_states == c.n_states
+    sim = np.load(out / "simulate.npz")
+    assert sim["A.mu.controller_state"].shape[1] == red["order"] + 9
