@@ -237,6 +237,30 @@ def design_mu(spec, out_dir):
     click.echo(f"wrote {path}")
 
 
+@design.command("lqr", context_settings=CONTEXT)
+@spec_argument
+@out_option
+@domain_errors
+def design_lqr(spec, out_dir):
+    """The classical baseline: LQI state feedback (Bryson weights) with the SMC's Kalman estimator.
+
+    Needs a design_lqr section in SPEC. Writes design_lqr.yaml (weights, poles, verification)
+    and design_lqr.npz (gains, continuous controller Kc_A..Kc_D, sampled controller Kd_A..Kd_D).
+    """
+    from .artifacts import read_artifact
+    from .pipeline import run_stage
+    study = _load(spec)
+    path = run_stage("design lqr", study, _out_dir(study, out_dir), _command_line(), _progress)
+    s = read_artifact(path).summary
+    click.echo("state-feedback poles: " + ", ".join(_complex(p, ".4g") for p in s["state_feedback_poles"]))
+    click.echo("estimator poles: " + ", ".join(_complex(p, ".4g") for p in s["estimator"]["continuous_poles"]))
+    v = s["verification"]
+    click.echo(f"controller order {s['controller_order']} at {_num(s['sample_time_s'])} s; loop with the estimator "
+               f"stable: {v['observer_loop_stable']} (separation mismatch {_num(v['separation_mismatch'], '.2g')}); "
+               f"DC gain from a fin disturbance to the attitude {_num(v['input_disturbance_dc_gain_max'], '.2g')}")
+    click.echo(f"wrote {path}")
+
+
 @main.command(context_settings=CONTEXT)
 @spec_argument
 @out_option
@@ -441,7 +465,7 @@ def run(spec, out_dir, force):
 @main.command(context_settings=CONTEXT)
 @spec_argument
 @out_option
-@click.option("-c", "--controller", "controllers", multiple=True, type=click.Choice(["smc", "mu"]),
+@click.option("-c", "--controller", "controllers", multiple=True, type=click.Choice(["smc", "mu", "lqr"]),
               help="Simulate only these controllers (default: simulate.controllers of the spec).")
 @domain_errors
 def simulate(spec, out_dir, controllers):

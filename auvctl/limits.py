@@ -9,7 +9,7 @@ naming the key that contributes most. The estimates are upper bounds in practice
   allocates ``8 (N + 1) (46 + 2 n_fins + n_c)`` bytes (float64 inputs, outputs and
   references of :func:`auvctl.simulation.runner.simulate`), ``n_c`` the controller's
   states: the linear model's states for smc, ``design_mu.reduce_order`` for mu, else
-  :data:`MU_ORDER_ESTIMATE`;
+  :data:`MU_ORDER_ESTIMATE`, the linear model's states and outputs for lqr;
 - the ``simulate`` stage keeps every run's series until it writes the artifact, which
   copies them once: twice the sum over the runs; range-search probes are not kept
   (the largest one counts once);
@@ -67,7 +67,10 @@ def run_memory_bytes(steps: int, n_fins: int, n_controller_states: int) -> int:
 def _controllers(spec):
     n = len(spec["linearize"]["states"])
     mu = spec["design_mu"]["reduce_order"] or MU_ORDER_ESTIMATE
-    return {"smc": (spec["design_smc"]["sample_time"], n), "mu": (spec["design_mu"]["sample_time"], mu)}
+    out = {"smc": (spec["design_smc"]["sample_time"], n), "mu": (spec["design_mu"]["sample_time"], mu)}
+    if spec.get("design_lqr") is not None:  # the LQI baseline: estimator states and one integrator per output
+        out["lqr"] = (spec["design_lqr"]["sample_time"], n + len(spec["linearize"]["outputs"]))
+    return out
 
 
 def _runs(spec, vehicle, names, ctrl_names):

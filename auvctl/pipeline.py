@@ -5,7 +5,9 @@ Each stage is a pure function ``run(study, out_dir, command, progress) -> manife
 bound to the spec sections it reads and the stages whose artifacts it reads.
 Order comes from :class:`graphlib.TopologicalSorter` (no framework). ``campaign``
 is a stage too (its record and checks are the same) but ``auvctl run`` does not
-run it: it is a separate, longer command.
+run it: it is a separate, longer command. ``design lqr`` (the classical baseline) is
+optional: it runs only when the spec has its ``design_lqr`` section, and an artifact
+of it left in the folder by an earlier spec is then neither read nor checked.
 
 Inputs record (as DVC separates the stage definition from its lock entry): a
 stage's :func:`inputs_record` is the hash of each spec section it reads, of the
@@ -44,9 +46,9 @@ from pathlib import Path
 from . import __version__
 from .artifacts import PIPELINE_RECORD, file_sha256, load_manifest, read_artifact, to_plain, verify_manifest
 from .atomic import run_folder_lock
-from .errors import ArtifactError, IntegrityError, ParentMismatchError
+from .errors import ArtifactError, IntegrityError, ParentMismatchError, SpecError
 from .spec import Study, canonical_hash
-from .stages import analyze, campaign, compare, design_mu, design_smc, linearize, report, simulate
+from .stages import analyze, campaign, compare, design_lqr, design_mu, design_smc, linearize, report, simulate
 
 __all__ = ["Stage", "STAGES", "CAMPAIGN", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
            "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
@@ -64,6 +66,12 @@ class Stage:
     optional_parents: tuple = ()
     #: keyword options of ``module.run`` that change the result (recorded when given)
     options: tuple = ()
+    #: an optional stage: it runs only when the spec has this section (None: always)
+    only_with_section: str | None = None
+
+    def active(self, study: Study) -> bool:
+        """Whether the spec asks for this stage (an optional stage needs its section)."""
+        return self.only_with_section is None or study.spec.get(self.only_with_section) is not None
 
     @property
     def manifest(self) -> str:
@@ -79,12 +87,13 @@ STAGES = (
     Stage("linearize", linearize, ("operating_point", "linearize"), True, ()),
     Stage("design smc", design_smc, ("design_smc",), False, ("linearize",)),
     Stage("design mu", design_mu, ("design_mu",), False, ("linearize",)),
-    Stage("analyze", analyze, ("design_mu",), False, ("linearize",), ("design smc", "design mu")),
-    Stage("simulate", simulate, ("simulate",), True, ("linearize",), ("design smc", "design mu"),
+    Stage("design lqr", design_lqr, ("design_lqr",), True, ("linearize",), only_with_section="design_lqr"),
+    Stage("analyze", analyze, ("design_mu",), False, ("linearize",), ("design smc", "design mu", "design lqr")),
+    Stage("simulate", simulate, ("simulate",), True, ("linearize",), ("design smc", "design mu", "design lqr"),
           options=("controllers",)),
     Stage("compare", compare, (), False, ("design smc", "design mu"), ("analyze", "simulate")),
     Stage("report", report, ("name", "description"), True, (),
-          ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "campaign")),
+          ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "campaign")),
 )
 #: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
 CAMPAIGN = Stage("campaign", campaign, ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
@@ -128,11 +137,11 @@ def _required(st: Stage) -> set:
     return found
 
 
-def _parents_present(stage: Stage, out_dir: Path) -> dict:
+def _parents_present(stage: Stage, out_dir: Path, study: Study) -> dict:
     out = {}
     for name in stage.parents + stage.optional_parents:
         path = out_dir / _BY_NAME[name].manifest
-        if path.exists():
+        if path.exists() and _BY_NAME[name].active(study):
             out[name] = file_sha256(path)
     return out
 
@@ -146,7 +155,7 @@ def inputs_record(stage: Stage, study: Study, out_dir: Path, options: dict | Non
     out_dir = Path(out_dir)
     rec = {"stage": stage.name, "auvctl": __version__,
            "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in stage.sections},
-           "parents": _parents_present(stage, out_dir)}
+           "parents": _parents_present(stage, out_dir, study)}
     if stage.uses_vehicle:
         rec["vehicle"] = canonical_hash(study.vehicle)
     chosen = {k: v for k, v in (options or {}).items() if k in stage.options and v is not None}
@@ -215,6 +224,8 @@ def check_parents(stage: Stage, study: Study, out_dir: Path) -> None:
     required = _required(stage)
     for anc in ancestors(stage):
         path = out_dir / anc.manifest
+        if not anc.active(study):  # an optional stage the spec does not ask for: its artifact is not read
+            continue
         if not path.exists():
             if anc.name in required:
                 raise ArtifactError(f"{path}: no such artifact, and {stage.name} needs it: run "
@@ -252,6 +263,9 @@ def run_stage(name: str, study: Study, out_dir, command: str | None = None, prog
     """
     st = stage(name)
     out_dir = Path(out_dir)
+    if not st.active(study):
+        raise SpecError(study.path, st.only_with_section, f"a {st.only_with_section} section (`{st.command}` "
+                        f"designs from it)", "nothing")
     with run_folder_lock(out_dir):
         check_parents(st, study, out_dir)
         return _run(st, study, out_dir, command or st.command, progress, options)
@@ -275,8 +289,12 @@ def run_pipeline(study: Study, out_dir: Path, *, force=False, only=None, command
     outcomes = []
     with run_folder_lock(out_dir):
         for k, st in enumerate(order, 1):
-            reason = "forced (--force)" if force else why_stale(st, study, out_dir)
             head = f"[{k}/{len(order)}] {st.name}"
+            if not st.active(study):
+                say(f"{head}: not asked for (no {st.only_with_section} section in the spec), skipped")
+                outcomes.append(StageOutcome(st.name, False, "not in the spec", 0.0, out_dir / st.manifest))
+                continue
+            reason = "forced (--force)" if force else why_stale(st, study, out_dir)
             if reason is None:
                 say(f"{head}: up to date, skipped (inputs unchanged)")
                 outcomes.append(StageOutcome(st.name, False, "up to date", 0.0, out_dir / st.manifest))

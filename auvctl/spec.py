@@ -234,6 +234,35 @@ _DESIGN_SMC = s.Record({
     }), {"k_u": 0.2, "alpha": 0.0, "beta": 0.0}),
 })
 
+_DESIGN_LQR = s.Record({
+    # Bryson's rule (auvctl.design.lqr): Q_ii = 1 / (largest accepted value)^2, R_jj = 1 / (fin_fraction x
+    # the fin's angle limit)^2; the defaults are auvctl assumptions (issue 12: the classical baseline)
+    "bryson": s.Optional(s.Record({
+        "attitude": s.Optional(s.positive("rad", "largest accepted phi, theta, psi deviation", maximum=_PI), 0.02),
+        "velocity": s.Optional(s.positive("m/s", "largest accepted u, v, w deviation", maximum=50.0), 1.0),
+        "rate": s.Optional(s.positive("rad/s", "largest accepted p, q, r", maximum=10.0), 0.1),
+        "integral": s.Optional(s.Vector(None, "rad s", "largest accepted integral of each attitude error, one "
+                                                      "per linearize.outputs", minimum=0.0, exclusive_minimum=True,
+                                        maximum=1e4, max_length=12), [0.05, 0.5, 0.5]),
+        "fin_fraction": s.Optional(s.positive("-", "largest accepted fin deflection as a fraction of each fin's "
+                                                   "angle limit (vehicle max_angle_deg)", maximum=1.0), 0.5),
+    }), {"attitude": 0.02, "velocity": 1.0, "rate": 0.1, "integral": [0.05, 0.5, 0.5], "fin_fraction": 0.5}),
+    "anti_windup_time": s.Optional(s.non_negative("s", "back-calculation time constant of the integrators "
+                                                       "against the fin angle limit (0: none; else >= sample_time)",
+                                                  maximum=1e4), 10.0),
+    "sample_time": s.Optional(_sample_time("controller and estimator sample time"), 0.01),
+    "estimator": s.Optional(s.Record({  # the defaults are design_smc's: the same Kalman estimator
+        "W_diagonal": s.Optional(s.Vector(None, "mixed", "process-noise intensity diag (state order)",
+                                          minimum=0.0, maximum=1e12),
+                                 [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]),
+        "V_diagonal": s.Optional(s.Vector(None, "rad^2 s", "measurement-noise intensity diag (output order)",
+                                          minimum=0.0, exclusive_minimum=True, maximum=1e12),
+                                 [0.1, 0.1, 0.1]),
+        "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler")), "van_loan"),
+    }), {"W_diagonal": [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
+         "V_diagonal": [0.1, 0.1, 0.1], "noise_discretisation": "van_loan"}),
+})
+
 _BOUND = s.Record({
     "log10_corner_freq": s.Number("log10(rad/s)", "corner frequency of the straight-line bound",
                                   minimum=-6.0, maximum=6.0),
@@ -309,7 +338,7 @@ _SCENARIO = s.Record({
 })
 
 _SIMULATE = s.Record({
-    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, max_length=2, unique=True),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True),
                               ["smc", "mu"]),
     "substeps": s.Optional(s.Integer(minimum=1, maximum=1000, doc="RK4 sub-steps per controller sample"), 2),
     "actuator_time_constant": s.Optional(s.non_negative("s", "fin servo time constant (0: ideal "
@@ -381,6 +410,7 @@ STUDY_SCHEMA = s.Record({
     "linearize": s.Optional(_LINEARIZE, None),
     "design_smc": s.Optional(_DESIGN_SMC, None),
     "design_mu": s.Optional(_DESIGN_MU, None),
+    "design_lqr": s.Optional(_DESIGN_LQR, None),
     "simulate": s.Optional(_SIMULATE, None),
     "campaign": s.Optional(_CAMPAIGN, None),
 })
@@ -674,13 +704,48 @@ def _check_design_mu(spec: dict, vehicle: dict, path, errors: list):
             E(f"design_mu.{key}.floor_db", f"< level_db = {b['level_db']}", b["floor_db"])
 
 
+#: the state groups of Bryson's rule in design_lqr.bryson
+LQR_STATE_GROUPS = {"attitude": ("phi", "theta", "psi"), "velocity": ("u", "v", "w"), "rate": ("p", "q", "r")}
+
+
+def _check_design_lqr(spec: dict, vehicle: dict, path, errors: list):
+    """What ``design lqr`` would refuse: estimator sizes, states without a Bryson group, inputs that are not fins."""
+    E = lambda *a: errors.append(SpecError(path, *a))
+    lin, lqr = spec["linearize"], spec["design_lqr"]
+    n, p = len(lin["states"]), len(lin["outputs"])
+    for key, values, want, names in (("design_lqr.estimator.W_diagonal", lqr["estimator"]["W_diagonal"], n,
+                                      lin["states"]),
+                                     ("design_lqr.estimator.V_diagonal", lqr["estimator"]["V_diagonal"], p,
+                                      lin["outputs"]),
+                                     ("design_lqr.bryson.integral", lqr["bryson"]["integral"], p, lin["outputs"])):
+        if values is not None and len(values) != want:
+            E(key, f"{want} values (one per {'state' if names is lin['states'] else 'output'}: {', '.join(names)})",
+              f"{len(values)} values")
+    Tt = lqr["anti_windup_time"]
+    if Tt is not None and lqr["sample_time"] is not None and 0 < Tt < lqr["sample_time"]:
+        E("design_lqr.anti_windup_time", f"0 (none) or >= design_lqr.sample_time = {lqr['sample_time']:g} s", Tt)
+    grouped = [x for g in LQR_STATE_GROUPS.values() for x in g]
+    for i, name in enumerate(lin["states"]):
+        if name not in grouped:
+            E(f"linearize.states[{i}]", "a state with a design_lqr.bryson tolerance (" + ", ".join(grouped) + ")",
+              s._show(name))
+    fins = [f"delta_{f['name']}" for f in vehicle["fins"]]
+    for i, name in enumerate(lin["inputs"] or fins):
+        if name not in fins:
+            E(f"linearize.inputs[{i}]", "a fin input (design_lqr weights each input by its fin's angle limit)",
+              s._show(name))
+
+
 def _check_simulate(spec: dict, vehicle: dict, path, errors: list):
     """Scenarios against the vehicle and the controllers' sample times; the range search."""
     E = lambda *a: errors.append(SpecError(path, *a))
     sim = spec["simulate"]
     hull = _velocity_terms(vehicle)
     names = [sc["name"] for sc in sim["scenarios"]]
-    dts = {c: spec[f"design_{c}"]["sample_time"] for c in sim["controllers"]}
+    for i, c in enumerate(sim["controllers"]):
+        if spec.get(f"design_{c}") is None:  # design_smc and design_mu always have their defaults
+            E(f"simulate.controllers[{i}]", f"a controller with a design_{c} section in the spec", s._show(c))
+    dts = {c: spec[f"design_{c}"]["sample_time"] for c in sim["controllers"] if spec.get(f"design_{c}") is not None}
     for i, sc in enumerate(sim["scenarios"]):
         where = f"simulate.scenarios[{i}]"
         if names.index(sc["name"]) != i:
@@ -856,7 +921,8 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
                       (_check_linearize, ("linearize", "(vehicle)")),
                       (_check_design_smc, ("design_smc", "linearize", "(vehicle)")),
                       (_check_design_mu, ("design_mu",)),
-                      (_check_simulate, ("simulate", "design_smc", "design_mu", "(vehicle)")),
+                      (_check_design_lqr, ("design_lqr", "linearize", "(vehicle)")),
+                      (_check_simulate, ("simulate", "design_smc", "design_mu", "design_lqr", "(vehicle)")),
                       (_check_campaign, ("campaign", "simulate", "(vehicle)"))):
         if spec.get(needs[0]) is None:
             continue

@@ -12,7 +12,9 @@ samples the plant is integrated with ``n_sub`` classical RK4 sub-steps.
 - Measurements at each sample: ``y_m = (I + Delta_o) (attitude - trim) + noise``.
 - Controllers (``kind``): 0 = sliding mode law with the current-form discrete
   Kalman estimator (x_filt = x_pred + M (y - C x_pred); u = law(x_filt, x_ref);
-  x_pred+ = Ad x_filt + Bd u), 1 = discrete LTI controller on e = r - y_m.
+  x_pred+ = Ad x_filt + Bd u), 1 = discrete LTI controller on e = r - y_m (optional
+  anti-windup ``Kaw``, nc x nf: x_c+ += Kaw (u_applied - u), u_applied the angle-clipped
+  command; an empty ``Kaw`` leaves the controller linear).
 - Plant (``plant_linear``): 0 = the nonlinear model, 1 = the linear model
   x' = A x + B (delta - delta_trim) on the 9 attitude-model states (for the
   linear-consistency checks).
@@ -113,7 +115,7 @@ def _plant_rhs(x, fins, tau_g, cur, cur_dot, P, plant_linear, A_lin, B_lin, x_tr
 
 @njit
 def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, max_rate, act_tau,
-                dt, n_sub, kind, G, rho, dls, F_ff, Ad, Bd, Cm, Mk, Ak, Bk, Ck, Dk,
+                dt, n_sub, kind, G, rho, dls, F_ff, Ad, Bd, Cm, Mk, Ak, Bk, Ck, Dk, Kaw,
                 x_ref, att_ref, noise, Delta, current, current_dot, current_earth, x_trim, speed_bound,
                 X, FIN, CMD, YM, XC):
     """Run the loop; fill the output arrays; return (status, samples done).
@@ -135,6 +137,7 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
     f_mid = np.empty(nf); f_end = np.empty(nf)
     y = np.empty(3)
     cmd = np.empty(nf)
+    u_lti = np.zeros(nf)
     for k in range(N):
         # measurement
         for i in range(3):
@@ -177,10 +180,10 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             e3 = np.empty(3)
             for i in range(3):
                 e3[i] = att_ref[k, i] - y[i]
-            u = _matvec(Ck, xc) + _matvec(Dk, e3)
+            u_lti = _matvec(Ck, xc) + _matvec(Dk, e3)
             xc_next = _matvec(Ak, xc) + _matvec(Bk, e3)
             for i in range(nf):
-                cmd[i] = u[i] + fin_trim[i]
+                cmd[i] = u_lti[i] + fin_trim[i]
         for i in range(nf):
             if cmd[i] > max_angle[i]:
                 cmd[i] = max_angle[i]
@@ -191,6 +194,10 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             du = cmd - fin_trim
             xc = _matvec(Ad, xf) + _matvec(Bd, du)
         else:
+            if Kaw.shape[0] == xc.shape[0] and Kaw.shape[0] > 0:
+                for i in range(xc.shape[0]):
+                    for j in range(nf):
+                        xc_next[i] += Kaw[i, j] * (cmd[j] - fin_trim[j] - u_lti[j])
             xc = xc_next
         XC[k + 1] = xc
         cur = current[k].copy()

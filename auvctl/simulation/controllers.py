@@ -53,7 +53,11 @@ class SmcController:
 
 @dataclass(frozen=True, eq=False)
 class LtiController:
-    """Discrete LTI controller x+ = Ak x + Bk e, u = Ck x + Dk e, e = r - y_m."""
+    """Discrete LTI controller x+ = Ak x + Bk e, u = Ck x + Dk e, e = r - y_m.
+
+    ``Kaw`` (optional, n_states x n_fins): anti-windup, x+ += Kaw (u_applied - u) with
+    u_applied the command after the fin angle limit (None: none).
+    """
 
     Ak: np.ndarray
     Bk: np.ndarray
@@ -62,6 +66,7 @@ class LtiController:
     dt: float
     name: str = "mu"
     kind: int = 1
+    Kaw: np.ndarray | None = None
 
     @classmethod
     def from_continuous(cls, A, B, C, D, dt, name="mu"):
@@ -75,3 +80,10 @@ class LtiController:
     @property
     def n_states(self) -> int:
         return self.Ak.shape[0]
+
+    @property
+    def anti_windup(self) -> np.ndarray:
+        """``Kaw`` for the compiled loop (an empty (0, n_fins) array when there is none)."""
+        if self.Kaw is None:
+            return np.zeros((0, self.Ck.shape[0]))
+        return np.ascontiguousarray(self.Kaw, float)

@@ -170,6 +170,9 @@ def check_simulation_inputs(model: VehicleModel, x_trim, u_trim, controller, sce
         _shape(f"Ck (one row per fin of the model: {n})", controller.Ck, (n, nc), errors)
         _shape(f"Dk (one row per fin of the model: {n}, one column per attitude error: 3)", controller.Dk,
                (n, 3), errors)
+        if controller.Kaw is not None:
+            _shape(f"Kaw (anti-windup: one row per controller state, one column per fin: {n})", controller.Kaw,
+                   (nc, n), errors)
     elif isinstance(controller, SmcController):
         G = np.asarray(controller.G)
         _shape("G (the law's stacked gain on the 9 attitude-model states)", G, (None, 9), errors)
@@ -241,11 +244,11 @@ def simulate(model: VehicleModel, x_trim, u_trim, controller, scenario: Scenario
     if isinstance(controller, SmcController):
         args = (c(controller.G), controller.rho, controller.delta, c(controller.F_ff), c(controller.Ad),
                 c(controller.Bd), c(controller.C), c(controller.M), np.zeros((1, 1)), np.zeros((1, 3)),
-                np.zeros((n, 1)), np.zeros((n, 3)))
+                np.zeros((n, 1)), np.zeros((n, 3)), np.zeros((0, n)))
     elif isinstance(controller, LtiController):
         args = (np.zeros((2 * n + 1, 9)), 0.0, 0.0, np.zeros((0, 9)), np.zeros((1, 1)), np.zeros((1, n)),
                 np.zeros((3, 1)), np.zeros((1, 3)), c(controller.Ak), c(controller.Bk), c(controller.Ck),
-                c(controller.Dk))
+                c(controller.Dk), c(controller.anti_windup))
     else:  # pragma: no cover - typed by the callers
         raise TypeError(f"unknown controller type {type(controller).__name__}")
     if settings.fin_limits:

@@ -4,6 +4,8 @@ For each controller on the linear attitude model G (from ``linearize``):
 
 - the controller as an LTI system u = K(s) e, e = r - y:
   * mu: the synthesised controller;
+  * lqr (when the spec has design_lqr): the continuous LQI baseline with its Kalman
+    estimator and integrators (``Kc_A..Kc_D`` of ``design_lqr.npz``);
   * smc: the small-signal equivalent of the sliding mode law with its estimator.
     Inside the boundary layer (||M e|| << delta) the unit vector law is linear,
     u = T_alloc (L + (rho / delta) N) e, so with the continuous Kalman estimator
@@ -35,6 +37,7 @@ from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, ModelError
 from ..linearize import reduce
 from ..spec import Study
+from . import design_lqr as lqr_stage
 from . import design_mu as mu_stage
 from . import design_smc as smc_stage
 from . import linearize as linearize_stage
@@ -153,6 +156,11 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
         z = read_artifact(mu_path, kind=mu_stage.KIND).arrays
         controllers["mu"] = control.ss(z["K_A"], z["K_B"], z["K_C"], z["K_D"], name="K_mu")
         parents.append(mu_path)
+    lqr_path = out_dir / lqr_stage.MANIFEST
+    if study.spec.get(lqr_stage.SECTION) is not None and lqr_path.exists():  # the optional baseline
+        z = read_artifact(lqr_path, kind=lqr_stage.KIND).arrays
+        controllers["lqr"] = control.ss(z["Kc_A"], z["Kc_B"], z["Kc_C"], z["Kc_D"], name="K_lqr")
+        parents.append(lqr_path)
 
     def mag(tf):
         return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()

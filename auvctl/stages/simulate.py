@@ -31,6 +31,7 @@ from ..simulation.scenario import Scenario
 from ..spec import Study
 from ..vehicle.compiled import pack
 from ..vehicle.model import build_model
+from . import design_lqr as lqr_stage
 from . import design_smc as smc_stage
 from . import linearize as linearize_stage
 
@@ -67,6 +68,16 @@ def load_controllers(out_dir: Path, names) -> tuple[list, list[Path]]:
             path = Path(out_dir) / smc_stage.MANIFEST
             art = read_artifact(path, kind=smc_stage.KIND)
             controllers.append(SmcController.from_arrays(art.arrays, name="smc"))
+        elif name == "lqr":  # the LQI baseline: already sampled (discrete Kalman filter + integrators)
+            path = Path(out_dir) / lqr_stage.MANIFEST
+            if not path.exists():
+                raise ArtifactError(f"simulate.controllers lists lqr but {path} does not exist: run "
+                                    f"'auvctl design lqr' first, or remove lqr from simulate.controllers")
+            z = read_artifact(path, kind=lqr_stage.KIND).arrays
+            controllers.append(LtiController(*(np.ascontiguousarray(z[k], float)
+                                               for k in ("Kd_A", "Kd_B", "Kd_C", "Kd_D")),
+                                             dt=float(z["sample_time"]), name="lqr",
+                                             Kaw=np.ascontiguousarray(z["Kd_Kaw"], float)))
         else:
             path = Path(out_dir) / MU_MANIFEST
             if not path.exists():
