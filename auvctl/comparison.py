@@ -23,6 +23,13 @@ B = the nominal case with the largest, C = the first case with noise or output
 uncertainty. Verdicts: ``holds``, ``partly holds``, ``does not hold``,
 ``not tested here``; each comes with its rule, its evidence and a headline (one
 sentence: who wins, by how much, and why).
+
+The classical baseline (``lqr``: LQI state feedback with the SMC's Kalman estimator,
+``design lqr``), when the analysis or the simulation has it, is a reference column:
+each row shows its value (``Row.baseline``) but judges only SMC against mu, and no
+verdict uses it. One sentence (``Comparison.baseline``, also the last finding) places
+SMC and mu beside it by the same rule: case A tracking, the fin-bias recovery and the
+working range.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ import numpy as np
 
 from .simulation.scenario import CHANNELS, final_reference, measurement_floor
 
-__all__ = ["EQUAL_BAND", "VERDICTS", "LIMIT_OCCUPANCY_NOTABLE", "Row", "Conclusion", "Comparison", "better",
+__all__ = ["EQUAL_BAND", "VERDICTS", "LIMIT_OCCUPANCY_NOTABLE", "BASELINE", "Row", "Conclusion", "Comparison", "better",
            "bracket_resolution", "case_roles", "gather", "judge", "compare",
            "fval"]
 
@@ -46,7 +53,9 @@ LIMIT_OCCUPANCY_NOTABLE = 0.01
 #: working-range criteria when the run has no range search (the range search's own defaults)
 _TOLERANCE, _SATURATION = 0.1, 0.2
 _FAILED_STOP = ("failed", "unstable", "time limit")
-_LABEL = {"smc": "SMC", "mu": "mu"}
+_LABEL = {"smc": "SMC", "mu": "mu", "lqr": "the LQI baseline"}
+#: the classical baseline's controller name (design lqr): a reference column, never judged
+BASELINE = "lqr"
 
 
 def fval(v) -> float:
@@ -239,6 +248,9 @@ def gather(smc: dict, mu: dict, analysis: dict | None = None, simulation: dict |
             if side is not None:
                 data["input_side"][c] = side
         data["input_side"] = data["input_side"] or None
+        base = analysis["summary"]["controllers"].get(BASELINE)
+        if base is not None:  # the baseline's design effort that the analysis records
+            data["effort"][BASELINE] = {"order": int(base["order"])}
     if simulation is not None:
         params = {sc["name"]: sc for sc in simulation["provenance"]["parameters"]["simulate"]["scenarios"]}
         cases = simulation["summary"]["cases"]
@@ -281,6 +293,8 @@ class Row:
     resolution: float = 0.0
     judged: bool = True
     winner: str | None = None
+    #: the classical baseline's value (a reference: not judged, not part of the conclusions); None without it
+    baseline: object = None
 
 
 @dataclass(frozen=True)
@@ -311,6 +325,8 @@ class Comparison:
     findings: tuple
     saturation: tuple
     inputs: dict
+    #: the classical baseline placed beside SMC and mu (``controller``, ``label``, ``headline``); None without it
+    baseline: dict | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -323,10 +339,10 @@ def _rule_text(band: float) -> str:
             "and ranges); values that do not differ are equal")
 
 
-def _row(group, label, unit, smc, mu, band, higher=False, judge=True, resolution=0.0) -> Row:
+def _row(group, label, unit, smc, mu, band, higher=False, judge=True, resolution=0.0, baseline=None) -> Row:
     w = better(smc, mu, higher, band, resolution) if judge else None
     clean = lambda v: v if isinstance(v, str) or v is None else (None if math.isnan(fval(v)) else fval(v))
-    return Row(group, label, unit, clean(smc), clean(mu), higher, float(resolution), judge, w)
+    return Row(group, label, unit, clean(smc), clean(mu), higher, float(resolution), judge, w, clean(baseline))
 
 
 def _case(data, role):
@@ -339,6 +355,14 @@ def _case(data, role):
     return name, case
 
 
+def _base(part: dict | None, key=None):
+    """The baseline's entry of ``part`` (or its value ``key``); None when the run has no baseline."""
+    b = (part or {}).get(BASELINE)
+    if b is None or key is None:
+        return b
+    return b.get(key) if isinstance(b, dict) else None
+
+
 def _rows(data: dict, band: float) -> list[Row]:
     rows = []
     g = "Tracking on the nonlinear vehicle"
@@ -347,79 +371,102 @@ def _rows(data: dict, band: float) -> list[Row]:
         if case is None:
             continue
         s, m = case["results"]["smc"], case["results"]["mu"]
+        b = _base(case["results"]) or {}
         tag = f"case {name} ({case['amplitude']:g} rad)"
-        rows += [_row(g, f"{tag}: sum of IAE over the channels", "rad s", s["iae_sum"], m["iae_sum"], band),
-                 _row(g, f"{tag}: worst peak error", "rad", s["peak_max"], m["peak_max"], band),
-                 _row(g, f"{tag}: largest cross-coupling peak", "rad", s["coupling_max"], m["coupling_max"], band),
-                 _row(g, f"{tag}: largest overshoot", "%", s["overshoot_max"], m["overshoot_max"], band)]
+        rows += [_row(g, f"{tag}: sum of IAE over the channels", "rad s", s["iae_sum"], m["iae_sum"], band,
+                      baseline=b.get("iae_sum")),
+                 _row(g, f"{tag}: worst peak error", "rad", s["peak_max"], m["peak_max"], band,
+                      baseline=b.get("peak_max")),
+                 _row(g, f"{tag}: largest cross-coupling peak", "rad", s["coupling_max"], m["coupling_max"], band,
+                      baseline=b.get("coupling_max")),
+                 _row(g, f"{tag}: largest overshoot", "%", s["overshoot_max"], m["overshoot_max"], band,
+                      baseline=b.get("overshoot_max"))]
         lin = case["linear"]
         if {"smc", "mu"} <= set(lin):
+            bl = _base(lin) or {}
             rows += [_row(g, f"{tag}: sum of IAE, linear plant without fin limits", "rad s",
-                          lin["smc"]["iae_sum"], lin["mu"]["iae_sum"], band),
+                          lin["smc"]["iae_sum"], lin["mu"]["iae_sum"], band, baseline=bl.get("iae_sum")),
                      _row(g, f"{tag}: largest overshoot, linear plant without fin limits", "%",
-                          lin["smc"]["overshoot_max"], lin["mu"]["overshoot_max"], band)]
+                          lin["smc"]["overshoot_max"], lin["mu"]["overshoot_max"], band,
+                          baseline=bl.get("overshoot_max"))]
     g = "Fin usage on the nonlinear vehicle"
+    pct = lambda v: None if v is None else 100 * v
     for role in ("A", "B", "C"):
         name, case = _case(data, role)
         if case is None:
             continue
         s, m = case["results"]["smc"], case["results"]["mu"]
+        b = _base(case["results"]) or {}
         tag = f"case {name}"
         rows += [_row(g, f"{tag}: time with a fin at its angle limit", "%", 100 * s["angle_limit"],
-                      100 * m["angle_limit"], band),
+                      100 * m["angle_limit"], band, baseline=pct(b.get("angle_limit"))),
                  _row(g, f"{tag}: time with a fin at its rate limit", "%", 100 * s["rate_limit"],
-                      100 * m["rate_limit"], band),
-                 _row(g, f"{tag}: fin rate RMS", "deg/s", s["fin_rate_rms"], m["fin_rate_rms"], band),
-                 _row(g, f"{tag}: chattering (reversals of the fin command)", "1/s", s["chatter"], m["chatter"], band)]
+                      100 * m["rate_limit"], band, baseline=pct(b.get("rate_limit"))),
+                 _row(g, f"{tag}: fin rate RMS", "deg/s", s["fin_rate_rms"], m["fin_rate_rms"], band,
+                      baseline=b.get("fin_rate_rms")),
+                 _row(g, f"{tag}: chattering (reversals of the fin command)", "1/s", s["chatter"], m["chatter"], band,
+                      baseline=b.get("chatter"))]
     rng = data["range"]
     if rng and {"smc", "mu"} <= set(rng):
         g = "Working range"
         s, m = rng["smc"], rng["mu"]
+        b = _base(rng) or {}
         res = bracket_resolution({"smc": s, "mu": m})
         rows += [_row(g, "largest passing ramp amplitude", "rad", s["largest_passing"], m["largest_passing"], band,
-                      higher=True, resolution=res),
+                      higher=True, resolution=res, baseline=b.get("largest_passing")),
                  _row(g, "smallest failing ramp amplitude", "rad", s["smallest_failing"], m["smallest_failing"], band,
-                      judge=False)]
+                      judge=False, baseline=b.get("smallest_failing"))]
     rob = data["robust"]
     if rob and {"smc", "mu"} <= set(rob):
         g = "Robustness (linear model; SMC as its small-signal equivalent)"
         s, m = rob["smc"], rob["mu"]
+        b = _base(rob) or {}
         rows += [
-            _row(g, "nominal performance sup sigma_max(W_perf S_o) (< 1: met)", "-", s["np"], m["np"], band),
+            _row(g, "nominal performance sup sigma_max(W_perf S_o) (< 1: met)", "-", s["np"], m["np"], band,
+                 baseline=b.get("np")),
             _row(g, "robust stability sup sigma_max(W_unc K S_o) = mu, single full block (mu upper bound = mu "
-                    "lower bound)", "-", s["rs"], m["rs"], band),
-            _row(g, "robust performance: mu upper bound peak", "-", s["rp_upper"], m["rp_upper"], band),
-            _row(g, "robust performance: mu lower bound peak", "-", s["rp_lower"], m["rp_lower"], band),
+                    "lower bound)", "-", s["rs"], m["rs"], band, baseline=b.get("rs")),
+            _row(g, "robust performance: mu upper bound peak", "-", s["rp_upper"], m["rp_upper"], band,
+                 baseline=b.get("rp_upper")),
+            _row(g, "robust performance: mu lower bound peak", "-", s["rp_lower"], m["rp_lower"], band,
+                 baseline=b.get("rp_lower")),
             _row(g, "multivariable disk margin guaranteed (1 / mu upper bound)", "-", s["mimo_alpha_upper"],
-                 m["mimo_alpha_upper"], band, higher=True),
+                 m["mimo_alpha_upper"], band, higher=True, baseline=b.get("mimo_alpha_upper")),
             _row(g, "multivariable disk margin destabilising (1 / mu lower bound)", "-", s["mimo_alpha_lower"],
-                 m["mimo_alpha_lower"], band, higher=True),
-            _row(g, "smallest loop-at-a-time disk margin", "-", s["min_disk"], m["min_disk"], band, higher=True),
-            _row(g, "smallest loop-at-a-time gain margin", "dB", s["min_gm_db"], m["min_gm_db"], band, higher=True),
-            _row(g, "smallest loop-at-a-time phase margin", "deg", s["min_pm"], m["min_pm"], band, higher=True)]
+                 m["mimo_alpha_lower"], band, higher=True, baseline=b.get("mimo_alpha_lower")),
+            _row(g, "smallest loop-at-a-time disk margin", "-", s["min_disk"], m["min_disk"], band, higher=True,
+                 baseline=b.get("min_disk")),
+            _row(g, "smallest loop-at-a-time gain margin", "dB", s["min_gm_db"], m["min_gm_db"], band, higher=True,
+                 baseline=b.get("min_gm_db")),
+            _row(g, "smallest loop-at-a-time phase margin", "deg", s["min_pm"], m["min_pm"], band, higher=True,
+                 baseline=b.get("min_pm"))]
     side = data["input_side"]
     if side and {"smc", "mu"} <= set(side):
         g = "Input disturbance (linear model)"
         s, m = side["smc"], side["mu"]
+        b = _base(side)
         rows += [_row(g, f"largest attitude error {s['horizon_s']:g} s after a constant {s['bias_deg']:g} deg "
                          f"fin bias ({', '.join(s['bias_fins'] or [])})", "rad", s["bias_error_max"],
-                      m["bias_error_max"], band),
+                      m["bias_error_max"], band, baseline=None if b is None else b["bias_error_max"]),
                  _row(g, "time until every attitude error stays within 0.01 rad (inf: never within the horizon)",
-                      "s", s["bias_time_within"], m["bias_time_within"], band),
+                      "s", s["bias_time_within"], m["bias_time_within"], band,
+                      baseline=None if b is None else b["bias_time_within"]),
                  _row(g, "slow closed-loop tail visible from the fins (flagged)", "", "yes" if s["slow_tail"] else "no",
-                      "yes" if m["slow_tail"] else "no", band, judge=False)]
+                      "yes" if m["slow_tail"] else "no", band, judge=False,
+                      baseline=None if b is None else ("yes" if b["slow_tail"] else "no"))]
     g = "Design effort"
     s, m = data["effort"]["smc"], data["effort"]["mu"]
+    b = data["effort"].get(BASELINE)
     rows += [
         _row(g, "controller order (SMC: estimator states of the law)", "states", float(s["order"]), float(m["order"]),
-             band),
+             band, baseline=None if b is None else float(b["order"])),
         _row(g, "design / synthesis time", "s", s["design_time_s"] if s["design_time_s"] is not None
              else "not recorded", m["design_time_s"], band, judge=False),
         _row(g, "tuning knobs: groups", "-", float(len(s["knobs"])), float(len(m["knobs"])), band),
         _row(g, "tuning knobs: numbers to choose", "-", float(sum(n for _, n in s["knobs"])),
              float(sum(n for _, n in m["knobs"])), band),
         _row(g, "needs a state estimator", "", "yes" if s["estimator_states"] else "no", "no (output feedback)", band,
-             judge=False)]
+             judge=False, baseline=None if b is None else "yes (the SMC's Kalman estimator)")]
     return rows
 
 
@@ -714,6 +761,55 @@ def _findings(data, band) -> list[str]:
     return out
 
 
+def _beside(smc, mu, base, band, higher=False, spec=".3g") -> str:
+    """Where the baseline's value lies beside SMC's and mu's by the rule: 'between SMC (x) and mu (y)',
+    'behind SMC (x) and mu (y)', 'ahead of SMC (x), level with mu (y)', ..."""
+    word = {"smc": "behind", "mu": "ahead of", "equal": "level with", None: "not comparable with"}
+    place = {c: better(v, base, higher, band) for c, v in (("smc", smc), ("mu", mu))}
+    val = {"smc": fval(smc), "mu": fval(mu)}
+    shown = lambda c: f"{_LABEL[c]} ({format(val[c], spec)})"
+    if {place["smc"], place["mu"]} == {"smc", "mu"}:
+        return f"between {shown('smc')} and {shown('mu')}"
+    if place["smc"] == place["mu"]:
+        return f"{word[place['smc']]} {shown('smc')} and {shown('mu')}"
+    return f"{word[place['smc']]} {shown('smc')}, {word[place['mu']]} {shown('mu')}"
+
+
+def _baseline_headline(data, band) -> str | None:
+    """One sentence that places SMC and mu beside the classical baseline (None when the run has none).
+
+    The baseline is a reference: its values are placed by the same rule (:func:`better`) but no
+    row or verdict is judged against it.
+    """
+    parts = []
+    name, case = _case(data, "A")
+    if case is not None and BASELINE in case["results"]:
+        s, m, b = (case["results"][c] for c in ("smc", "mu", BASELINE))
+        parts.append(f"in case {name} it tracks with a sum of IAE of {b['iae_sum']:.3g} rad s, "
+                     + _beside(s["iae_sum"], m["iae_sum"], b["iae_sum"], band)
+                     + f", with a fin at its angle limit {100 * b['angle_limit']:.0f} % and at its rate limit "
+                       f"{100 * b['rate_limit']:.0f} % of the time and a largest overshoot of {b['overshoot_max']:.3g} %")
+    side = data["input_side"]
+    if side and {"smc", "mu", BASELINE} <= set(side):
+        t = {c: side[c]["bias_time_within"] for c in ("smc", "mu", BASELINE)}
+        txt = lambda v: "never" if math.isinf(v) else ("at once (0 s)" if v == 0 else f"after {v:.3g} s")
+        parts.append(f"after a constant {side[BASELINE]['bias_deg']:g} deg fin bias every attitude error is back "
+                     f"within 0.01 rad {txt(t[BASELINE])} (SMC {txt(t['smc'])}, mu {txt(t['mu'])})")
+    rng = data["range"]
+    if rng and {"smc", "mu", BASELINE} <= set(rng) and rng[BASELINE]["largest_passing"] is not None:
+        res = bracket_resolution(rng)
+        r = {c: rng[c]["largest_passing"] for c in ("smc", "mu", BASELINE)}
+        word = {"smc": "behind", "mu": "ahead of", "equal": "level with", None: "not comparable with"}
+        place = {c: better(r[c], r[BASELINE], True, band, res) for c in ("smc", "mu")}
+        parts.append(f"its working range is {r[BASELINE]:.3g} rad ("
+                     + ", ".join(f"{word[place[c]]} {_label(c)}'s {'none' if r[c] is None else format(r[c], '.3g')}"
+                                 for c in ("smc", "mu")) + f"; search resolution {res:.3g} rad)")
+    if not parts:
+        return None
+    return ("Classical baseline (LQI state feedback with the SMC's Kalman estimator; a reference, not part of the "
+            "study's conclusions): " + "; ".join(parts) + ".")
+
+
 def _saturation(data) -> list[dict]:
     rows = []
     for name, case in (data["cases"] or {}).items():
@@ -747,6 +843,10 @@ def judge(data: dict, band: float = EQUAL_BAND) -> Comparison:
     for c in found:
         if c.verdict not in VERDICTS:  # pragma: no cover - the rules above only produce VERDICTS
             raise AssertionError(f"unknown verdict {c.verdict!r}")
+    base = _baseline_headline(data, band)
+    findings = _findings(data, band) + ([base] if base else [])
     return Comparison(rule=_rule_text(band), equal_band=band, rows=tuple(_rows(data, band)),
-                      conclusions=tuple(found), findings=tuple(_findings(data, band)),
-                      saturation=tuple(_saturation(data)), inputs=data)
+                      conclusions=tuple(found), findings=tuple(findings),
+                      saturation=tuple(_saturation(data)), inputs=data,
+                      baseline=None if base is None else {"controller": BASELINE, "label": "LQI baseline",
+                                                          "headline": base})
