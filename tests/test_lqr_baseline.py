@@ -256,3 +256,52 @@ def test_library_errors_name_the_parameter():
     d = design_lqi(np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1)), np.eye(2), np.eye(1))
     assert d.K == pytest.approx(np.array([[np.sqrt(3.0), -1.0]]), abs=1e-9)
     assert _match(d.poles, np.roots([1.0, np.sqrt(3.0), 1.0])) < 1e-9
+
+
+def _comparison_data(base_iae):
+    """A hand-made gather() result with SMC, mu and the baseline in case A and the range search."""
+    from auvctl.comparison import _run_numbers  # the one conversion gather() uses
+
+    def run(iae):
+        ch = {c: {"iae": iae / 3, "peak_error": 0.05, "cross_coupling_peak": 0.002, "steady_state_error": 0.001,
+                  "settling_time": 3.0, "overshoot_pct": 5.0} for c in ("phi", "theta", "psi")}
+        return _run_numbers({"status": "completed", "channels": ch,
+                             "fins": {"angle_limit_fraction": 0.0, "rate_limit_fraction": 0.0, "rate_rms_deg_s": 5.0,
+                                      "chattering_reversals_per_s": 0.0}})
+    results = {"smc": run(0.18), "mu": run(0.24)}
+    if base_iae is not None:
+        results["lqr"] = run(base_iae)
+    effort = {"smc": {"order": 9, "knobs": [["Q_diagonal", 9]], "estimator_states": 9, "measurements": 3,
+                      "design_time_s": 0.1},
+              "mu": {"order": 40, "knobs": [["performance_bound (S_o)", 4]], "iterations": 4, "best_iteration": 2,
+                     "first_peak": 3.0, "stop_reason": "converged", "design_time_s": 5.0, "stable": True,
+                     "rp_upper": 2.5, "rp_lower": 2.49, "s_corner": 19.5}}
+    rng = {"smc": {"largest_passing": 0.84, "smallest_failing": 0.86, "failing_reason": None},
+           "mu": {"largest_passing": 0.82, "smallest_failing": 0.84, "failing_reason": None}}
+    if base_iae is not None:
+        rng["lqr"] = {"largest_passing": 0.60, "smallest_failing": 0.62, "failing_reason": None}
+    return {"effort": effort, "robust": None, "input_side": None,
+            "cases": {"A": {"amplitude": 0.1, "floor": None, "results": results, "linear": {}}},
+            "roles": {"A": "A", "B": None, "C": None}, "range": rng, "range_scenario": "A", "fin_limits": None,
+            "criteria": {"tolerance": 0.1, "saturation_limit": 0.2}}
+
+
+def test_comparison_shows_the_baseline_without_judging_it():
+    from auvctl.comparison import judge
+    plain, with_base = judge(_comparison_data(None)), judge(_comparison_data(0.21))
+    # the rows and verdicts of SMC vs mu do not change when the baseline is there
+    assert [(r.label, r.smc, r.mu, r.winner) for r in plain.rows] == \
+           [(r.label, r.smc, r.mu, r.winner) for r in with_base.rows]
+    assert [c.verdict for c in plain.conclusions] == [c.verdict for c in with_base.conclusions]
+    assert plain.baseline is None and all(r.baseline is None for r in plain.rows)
+    iae = next(r for r in with_base.rows if "sum of IAE" in r.label)
+    assert iae.baseline == pytest.approx(0.21) and iae.winner == "smc"
+    head = with_base.baseline["headline"]
+    assert head == with_base.findings[-1] and "not part of the study's conclusions" in head
+    # 0.21 lies between SMC's 0.18 and mu's 0.24 by the 5 % rule; 0.30 is behind both
+    assert "between SMC (0.18) and mu (0.24)" in head
+    assert "behind SMC (0.18) and mu (0.24)" in judge(_comparison_data(0.30)).baseline["headline"]
+    # 0.185 is within 5 % of SMC's 0.18: level with it
+    assert "level with SMC (0.18), ahead of mu (0.24)" in judge(_comparison_data(0.185)).baseline["headline"]
+    # working range 0.60 rad: behind both, beyond the bisection brackets (0.02 rad)
+    assert "behind SMC's 0.84, behind mu's 0.82" in head

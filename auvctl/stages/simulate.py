@@ -100,6 +100,9 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
     lin_path = Path(out_dir) / linearize_stage.MANIFEST
     lin = read_artifact(lin_path, kind=linearize_stage.KIND)
     names = controllers or sim["controllers"]
+    if "lqr" in names and study.spec.get(lqr_stage.SECTION) is None:  # never a baseline of another spec
+        raise SpecError(study.path, lqr_stage.SECTION, "a design_lqr section (simulate -c lqr runs the LQI "
+                        "baseline it designs)", "nothing")
     ctrls, parents = load_controllers(out_dir, names)
     model = build_model(study.vehicle)
     x_trim, u_trim = lin.arrays["x_trim"], lin.arrays["u_trim"]
