@@ -41,8 +41,31 @@ design_smc:
     V_diagonal: [0.1, 0.1, 0.1]
   uncertainty: {k_u: 0.2, alpha: 0.0, beta: 0.0}   # 20 % fin-effectiveness error for the rho bound
 
+# The classical baseline (not part of the study): LQI state feedback, integral action on the
+# attitude errors, with the same Kalman estimator as the SMC. Bryson's rule: each weight is
+# 1 / (largest accepted value)^2 (auvctl assumptions, chosen so that case A keeps every fin
+# below its angle limit in the linear loop).
+design_lqr:
+  bryson:
+    attitude: 0.02           # rad, phi, theta, psi
+    velocity: 1.0            # m/s, u, v, w
+    rate: 0.1                # rad/s, p, q, r
+    integral: [0.05, 0.5, 0.5]   # rad s, integral of the phi, theta, psi errors (roll: faster, it holds
+                                 # a steady fin deflection against the restoring moment)
+    fin_fraction: 0.5        # of each fin's angle limit (25 deg -> 12.5 deg)
+  # Anti-windup against the fin angle limit: the estimator predicts with the clipped command,
+  # the integrators back-calculate with this time constant. Measured on the nonlinear vehicle,
+  # yaw steps of 0.3 and 0.5 rad (pitch half of that): 10 s cuts the yaw overshoot from 8.5 and
+  # 11.5 % (0: no correction) to 3.0 and 1.5 % and the IAE by 25-30 %; 1 s more than doubles the
+  # IAE. The study's ramps do not reach the angle limit, so case A-C do not depend on it.
+  anti_windup_time: 10.0     # s (0: no correction of the integrators)
+  sample_time: 0.01          # s (100 Hz, as the SMC)
+  estimator:                 # the SMC's numbers
+    W_diagonal: [100, 100, 100, 10, 10, 10, 10, 10, 10]
+    V_diagonal: [0.1, 0.1, 0.1]
+
 simulate:
-  controllers: [smc, mu]
+  controllers: [smc, mu, lqr]
   # RK4 sub-steps per 10 ms sample: 2 keeps the attitude within 1e-9 rad of a DOP853
   # reference (rtol 1e-11) over the 25 s of case A (1 sub-step: 2e-8 rad)
   substeps: 2

@@ -118,7 +118,7 @@ def test_study_has_the_designs_and_cases_of_the_default_study(study):
     # Expected: specs/study.yaml section by section (only the vehicle, the name and the
     # campaign's hull parameters differ, the campaign because this hull has no Muw, Nv, ...).
     default = load_study("study")
-    for section in ("operating_point", "linearize", "design_smc", "design_mu", "simulate"):
+    for section in ("operating_point", "linearize", "design_smc", "design_mu", "design_lqr", "simulate"):
         assert study.spec[section] == default.spec[section], section
     assert study.spec["campaign"]["scenarios"] == default.spec["campaign"]["scenarios"]
 
