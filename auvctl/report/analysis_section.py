@@ -33,8 +33,8 @@ __all__ = ["SECTION", "analysis_context", "CONTROLLER_LABEL", "controller_label"
            "edge_note"]
 
 #: How each controller is named in the report.
-CONTROLLER_LABEL = {"smc": "SMC", "mu": "mu"}
-_ANALYSIS_LABEL = {"smc": "SMC (small-signal equivalent)", "mu": "mu controller"}
+CONTROLLER_LABEL = {"smc": "SMC", "mu": "mu", "lqr": "LQI baseline"}
+_ANALYSIS_LABEL = {"smc": "SMC (small-signal equivalent)", "mu": "mu controller", "lqr": "LQI baseline"}
 #: slowest closed-loop poles listed per controller
 _SLOWEST = 6
 

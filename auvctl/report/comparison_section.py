@@ -44,6 +44,7 @@ def _groups(rows) -> list[dict]:
         mu_cls = "mu-upper" if "mu upper bound" in r["label"] else "mu-lower" if "mu lower bound" in r["label"] else ""
         groups.setdefault(r["group"], []).append({
             "label": r["label"], "unit": r["unit"], "smc": _cell(r["smc"]), "mu": _cell(r["mu"]), "cls": mu_cls,
+            "baseline": _cell(r.get("baseline")),
             "winner": r["winner"], "resolution": r["resolution"],
             "better": {"smc": "SMC", "mu": "mu", "equal": "equal", None: ""}[r["winner"]]})
     return [{"title": t, "rows": rs} for t, rs in groups.items()]
@@ -63,7 +64,10 @@ def comparison_context(run: RunData) -> dict:
              "findings": list(s["findings"]),
              "rule": s["rule"], "saturation": saturation}
     key = [("study's conclusions", "; ".join(f"({c['key']}) {c['verdict']}" for c in s["conclusions"]))]
+    base = s.get("baseline")
     return {"groups": _groups(s["rows"]), "conclusions": conclusions, "missing": missing, "rule": s["rule"],
+            "baseline": None if not base else {"label": controller_label(base["controller"]),
+                                               "headline": base["headline"]},
             "band": fval(s["equal_band"]), "key_numbers": key, "first_screen": first}
 
 
