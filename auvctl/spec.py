@@ -348,12 +348,15 @@ _DESIGN_MU = s.Record({
                                             "bound (auvctl.design.reduction)"), True),
         "method": s.Optional(s.Choice(("matchdc", "truncate"),
                                       doc="balanced singular perturbation (keeps the DC gain) or balanced "
-                                          "truncation"), "matchdc"),
+                                          "truncation (the default: it keeps a strictly proper controller "
+                                          "strictly proper; matchdc's feedthrough raised the default study's "
+                                          "mu upper bound to 4.09 at 1e4 rad/s, above the design grid)"),
+                           "truncate"),
         "mu_tolerance": s.Optional(s.non_negative("-", "allowed relative increase of the mu upper-bound peak "
                                                        "over the full controller's", maximum=1.0), 0.02),
         "keep_below": s.Optional(s.non_negative("rad/s", "controller modes slower than this are kept "
                                                          "unreduced", maximum=1e3), 1e-3),
-    }), {"enabled": True, "method": "matchdc", "mu_tolerance": 0.02, "keep_below": 1e-3}),
+    }), {"enabled": True, "method": "truncate", "mu_tolerance": 0.02, "keep_below": 1e-3}),
     "anti_windup": s.Optional(s.Choice(("none", "model_recovery"),
                                        doc="anti-windup of the controller in simulation (model_recovery: "
                                            "Zaccarian & Teel 2011, auvctl.design.anti_windup)"),

@@ -42,8 +42,19 @@ def problem(study, nps, nps_jacobians):
 
 @pytest.fixture(scope="module")
 def reduced(problem):
+    # the singular perturbation method, whose DC-gain property the closed-form test checks
     G, P, K = problem
-    return reduce_controller(P, K, P.blocks, W, G=G, tolerance=0.02)
+    return reduce_controller(P, K, P.blocks, W, G=G, tolerance=0.02, method="matchdc")
+
+
+def test_default_truncation_keeps_a_strictly_proper_controller_strictly_proper(problem):
+    # balanced truncation keeps D (ZDG sec. 7.2: Kr = (A11, B1, C1, D)); the H-infinity controller here has
+    # D = 0, so the reduced one rolls off like the full one above the design grid (matchdc's feedthrough
+    # raised the default study's mu upper bound to 4.09 at 1e4 rad/s)
+    G, P, K = problem
+    red = reduce_controller(P, K, P.blocks, W, G=G, tolerance=0.02)
+    assert red.method == "truncate" and red.reduced
+    np.testing.assert_allclose(red.controller.D, K.D, atol=1e-12)
 
 
 def _max_re(A):
@@ -100,7 +111,7 @@ def test_reduction_stops_where_the_bound_would_be_violated(problem, reduced):
     # the order just below breaks the 2 % tolerance: with a looser tolerance that covers it, it is chosen
     ratio = below.mu_upper_peak_grid / reduced.full_mu_upper_peak
     assert 1.02 < ratio < 1.5
-    looser = reduce_controller(P, K, P.blocks, W, G=G, tolerance=ratio - 1 + 0.01)
+    looser = reduce_controller(P, K, P.blocks, W, G=G, tolerance=ratio - 1 + 0.01, method="matchdc")
     assert looser.order <= below.order and looser.mu_upper_peak <= (ratio + 0.01) * looser.full_mu_upper_peak
     # no order up to the one below passes the 2 % tolerance: the search stops and keeps the full controller
     capped = reduce_controller(P, K, P.blocks, W, G=G, tolerance=0.02, max_order=reduced.order - 1)

@@ -135,7 +135,7 @@ def _hsv(K, alpha):
     return np.sort(np.real(control.hsvd(K)))[::-1]
 
 
-def reduce_controller(P, K, blocks, omega, *, G=None, tolerance=0.02, method="matchdc", max_order=None,
+def reduce_controller(P, K, blocks, omega, *, G=None, tolerance=0.02, method="truncate", max_order=None,
                       keep_below=0.0) -> ReductionResult:
     """Smallest-order balanced reduction of ``K`` whose loop keeps the mu upper bound within ``tolerance``.
 
