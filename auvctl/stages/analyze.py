@@ -158,7 +158,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     lin_path = out_dir / linearize_stage.MANIFEST
     lin = read_artifact(lin_path, kind=linearize_stage.KIND)
     G = mu_stage.plant_from_artifact(lin)
-    omega = np.logspace(-4, 4, 400)
+    omega = np.logspace(*np.log10(mu_stage.VERIFICATION_RANGE_RAD_S), 400)
 
     controllers, parents = {}, [lin_path]
     smc_path = out_dir / smc_stage.MANIFEST

@@ -45,6 +45,8 @@ __all__ = ["KIND", "MANIFEST", "run", "bounds_from_spec", "plant_from_artifact",
 
 KIND = "mu_design"
 MANIFEST = "design_mu.yaml"
+#: frequencies [rad/s] every final mu check covers (the analyze stage's grid; design_mu.frequency may add more)
+VERIFICATION_RANGE_RAD_S = (1e-4, 1e4)
 
 
 def plant_from_artifact(lin) -> control.StateSpace:
@@ -70,7 +72,10 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
     if f["max"] <= f["min"]:
         raise SpecError(study.path, "design_mu.frequency.max", f"> design_mu.frequency.min = {f['min']}", f["max"])
     omega = np.logspace(np.log10(f["min"]), np.log10(f["max"]), f["points"])
-    wf = np.logspace(np.log10(f["min"]), np.log10(f["max"]), cfg["verification_points"])
+    # the final checks (reduction and the true-plant mu) cover at least the analysis grid: a reduced
+    # controller's mu peak can sit outside the design grid (measured: 3.24 at high frequency vs 2.60 on it)
+    lo, hi = min(f["min"], VERIFICATION_RANGE_RAD_S[0]), max(f["max"], VERIFICATION_RANGE_RAD_S[1])
+    wf = np.logspace(np.log10(lo), np.log10(hi), cfg["verification_points"])
     dw = mu_weights.design_weights(study, G, progress=say)
     P_syn = generalized_plant(G, dw.bound_S, dw.bound_M, cfg["integrator_shift"], dw.dist_level)
     P_true = generalized_plant(G, dw.bound_S, dw.bound_M, None, dw.dist_level)
