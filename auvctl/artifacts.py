@@ -40,6 +40,7 @@ import datetime as _dt
 import hashlib
 import io
 import json
+import math
 import os
 import platform
 import subprocess
@@ -74,6 +75,7 @@ __all__ = [
     "Artifact",
     "provenance_chain",
     "to_plain",
+    "fval",
 ]
 
 SCHEMA_VERSION = 1
@@ -143,6 +145,16 @@ def to_plain(obj):
     if isinstance(obj, Path):
         return str(obj)
     return obj
+
+
+def fval(v) -> float:
+    """A recorded number (see :func:`to_plain`) as float; NaN for None or the strings artifacts use for non-finite values."""
+    if v is None:
+        return math.nan
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def make_provenance(kind: str, command: str, study, parameters: dict, parents=()) -> dict:

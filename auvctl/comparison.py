@@ -39,6 +39,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .artifacts import fval
 from .simulation.scenario import CHANNELS, final_reference, measurement_floor
 
 __all__ = ["EQUAL_BAND", "VERDICTS", "LIMIT_OCCUPANCY_NOTABLE", "BASELINE", "Row", "Conclusion", "Comparison", "better",
@@ -56,16 +57,6 @@ _FAILED_STOP = ("failed", "unstable", "time limit")
 _LABEL = {"smc": "SMC", "mu": "mu", "lqr": "the LQI baseline"}
 #: the classical baseline's controller name (design lqr): a reference column, never judged
 BASELINE = "lqr"
-
-
-def fval(v) -> float:
-    """A recorded number as float; NaN for None or the strings artifacts use for non-finite values."""
-    if v is None:
-        return math.nan
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def _label(c: str | None) -> str:

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ..artifacts import fval
 from ..stages import analyze as analyze_stage
 from ..stages import design_smc as smc_stage
 from ..stages import linearize as linearize_stage
@@ -42,16 +43,6 @@ _SLOWEST = 6
 def controller_label(name: str, analysis: bool = False) -> str:
     """Display name of a controller (``smc`` -> SMC)."""
     return (_ANALYSIS_LABEL if analysis else CONTROLLER_LABEL).get(name, name)
-
-
-def fval(v) -> float:
-    """A recorded number as float; NaN for None or the strings artifacts use for non-finite values."""
-    if v is None:
-        return math.nan
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def disk_ranges(alpha: float) -> dict:
