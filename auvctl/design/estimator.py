@@ -32,7 +32,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from auvctl.design.regular_form import _as_matrix, _name
+from auvctl.design.regular_form import _as_abc, _as_matrix, _name
 from auvctl.errors import DesignError
 
 __all__ = [
@@ -74,12 +74,8 @@ def _covariance(value, size, param, keys, *, definite):
 
 
 def _plant(A, B, C, W, V, G, keys):
-    A = _as_matrix(A, "A", keys)
+    A, B, C = _as_abc(A, B, C, keys)
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise DesignError(f"{_name(keys, 'A')} must be square, got shape {A.shape}")
-    B = _as_matrix(B, "B", keys, rows=n)
-    C = _as_matrix(C, "C", keys, cols=n)
     p = C.shape[0]
     G = np.eye(n) if G is None else _as_matrix(G, "G", keys, rows=n)
     if W is None:

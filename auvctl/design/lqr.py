@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from auvctl.design.regular_form import _as_matrix, _name
+from auvctl.design.regular_form import _as_abc, _as_matrix, _name
 from auvctl.errors import DesignError, SynthesisError
 
 __all__ = ["BrysonWeights", "bryson_weights", "lqi_augment", "LqiDesign", "design_lqi", "lqi_controller",
@@ -177,12 +177,8 @@ def design_lqi(A, B, C, Q, R, *, keys=None) -> LqiDesign:
     SynthesisError
         The returned loop is not stable or the Riccati residual is not small.
     """
-    A = _as_matrix(A, "A", keys)
+    A, B, C = _as_abc(A, B, C, keys)
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise DesignError(f"{_name(keys, 'A')} must be square, got shape {A.shape}")
-    B = _as_matrix(B, "B", keys, rows=n)
-    C = _as_matrix(C, "C", keys, cols=n)
     m, p = B.shape[1], C.shape[0]
     Q = _as_matrix(Q, "Q", keys, rows=n + p, cols=n + p)
     R = _as_matrix(R, "R", keys, rows=m, cols=m)

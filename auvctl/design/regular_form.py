@@ -80,6 +80,15 @@ def _as_matrix(value, param, keys, *, rows=None, cols=None):
     return arr
 
 
+def _as_abc(A, B, C, keys):
+    """(A, B, C) as checked float matrices: A square n x n, B with n rows, C with n columns."""
+    A = _as_matrix(A, "A", keys)
+    n = A.shape[0]
+    if A.shape != (n, n):
+        raise DesignError(f"{_name(keys, 'A')} must be square, got shape {A.shape}")
+    return A, _as_matrix(B, "B", keys, rows=n), _as_matrix(C, "C", keys, cols=n)
+
+
 def _fmt(values):
     """Singular values on one line for error messages."""
     return np.array2string(np.asarray(values), precision=4, separator=", ",

@@ -62,7 +62,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from auvctl.design.regular_form import DEFAULT_RANK_TOL, _as_matrix, _name
+from auvctl.design.regular_form import DEFAULT_RANK_TOL, _as_abc, _name
 from auvctl.design.smc import DEFAULT_DELTA, SmcDesign, check_weight, design_smc
 from auvctl.errors import DesignError
 
@@ -106,12 +106,8 @@ def integral_augmentation(A, B, C, *, tol=DEFAULT_RANK_TOL, keys=None) -> Integr
         output cannot be held at steady state (a transmission zero at ``s = 0``), so
         an integrator on it cannot be stabilised.
     """
-    A = _as_matrix(A, "A", keys)
+    A, B, C = _as_abc(A, B, C, keys)
     n = A.shape[0]
-    if A.shape != (n, n):
-        raise DesignError(f"{_name(keys, 'A')} must be square, got shape {A.shape}")
-    B = _as_matrix(B, "B", keys, rows=n)
-    C = _as_matrix(C, "C", keys, cols=n)
     p, m = C.shape[0], B.shape[1]
     R = np.block([[A, B], [C, np.zeros((p, m))]])
     sv = np.linalg.svd(R, compute_uv=False)
