@@ -359,15 +359,18 @@ def _base(part: dict | None, key=None):
     return b.get(key) if isinstance(b, dict) else None
 
 
+def _cases_with_both(data: dict):
+    """(name, case, SMC numbers, mu numbers, baseline numbers or {}) of cases A, B, C that ran both designs."""
+    for role in ("A", "B", "C"):
+        name, case = _case(data, role)
+        if case is not None:
+            yield name, case, case["results"]["smc"], case["results"]["mu"], _base(case["results"]) or {}
+
+
 def _rows(data: dict, band: float) -> list[Row]:
     rows = []
     g = "Tracking on the nonlinear vehicle"
-    for role in ("A", "B", "C"):
-        name, case = _case(data, role)
-        if case is None:
-            continue
-        s, m = case["results"]["smc"], case["results"]["mu"]
-        b = _base(case["results"]) or {}
+    for name, case, s, m, b in _cases_with_both(data):
         tag = f"case {name} ({case['amplitude']:g} rad)"
         rows += [_row(g, f"{tag}: sum of IAE over the channels", "rad s", s["iae_sum"], m["iae_sum"], band,
                       baseline=b.get("iae_sum")),
@@ -387,12 +390,7 @@ def _rows(data: dict, band: float) -> list[Row]:
                           baseline=bl.get("overshoot_max"))]
     g = "Fin usage on the nonlinear vehicle"
     pct = lambda v: None if v is None else 100 * v
-    for role in ("A", "B", "C"):
-        name, case = _case(data, role)
-        if case is None:
-            continue
-        s, m = case["results"]["smc"], case["results"]["mu"]
-        b = _base(case["results"]) or {}
+    for name, case, s, m, b in _cases_with_both(data):
         tag = f"case {name}"
         rows += [_row(g, f"{tag}: time with a fin at its angle limit", "%", 100 * s["angle_limit"],
                       100 * m["angle_limit"], band, baseline=pct(b.get("angle_limit"))),

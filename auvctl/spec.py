@@ -193,6 +193,19 @@ def _sample_time(doc):
     return s.Number("s", doc, minimum=SAMPLE_TIME_RANGE[0], maximum=SAMPLE_TIME_RANGE[1])
 
 
+
+#: the Kalman estimator of design_smc and design_lqr (one definition: the same estimator, the same defaults)
+_ESTIMATOR = s.Optional(s.Record({
+    "W_diagonal": s.Optional(s.Vector(None, "mixed", "process-noise intensity diag (state order)",
+                                      minimum=0.0, maximum=1e12),
+                             [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]),
+    "V_diagonal": s.Optional(s.Vector(None, "rad^2 s", "measurement-noise intensity diag (output order)",
+                                      minimum=0.0, exclusive_minimum=True, maximum=1e12),
+                             [0.1, 0.1, 0.1]),
+    "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler")), "van_loan"),
+}), {"W_diagonal": [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
+     "V_diagonal": [0.1, 0.1, 0.1], "noise_discretisation": "van_loan"})
+
 _DESIGN_SMC = s.Record({
     "allocation": s.Optional(s.Choice(("svd", "fins", "matrix"),
                                       doc="fin allocation: svd (minimum-norm over the range of B), fins "
@@ -216,16 +229,7 @@ _DESIGN_SMC = s.Record({
     "delta": s.Optional(s.non_negative("-", "boundary-layer smoothing of ||M e||", maximum=100.0), 0.01),
     "feedforward": s.Optional(s.Boolean(doc="add the reference feed-forward -pinv(B_v) A x_ref"), False),
     "sample_time": s.Optional(_sample_time("controller and estimator sample time"), 0.01),
-    "estimator": s.Optional(s.Record({
-        "W_diagonal": s.Optional(s.Vector(None, "mixed", "process-noise intensity diag (state order)",
-                                          minimum=0.0, maximum=1e12),
-                                 [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]),
-        "V_diagonal": s.Optional(s.Vector(None, "rad^2 s", "measurement-noise intensity diag (output order)",
-                                          minimum=0.0, exclusive_minimum=True, maximum=1e12),
-                                 [0.1, 0.1, 0.1]),
-        "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler")), "van_loan"),
-    }), {"W_diagonal": [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
-         "V_diagonal": [0.1, 0.1, 0.1], "noise_discretisation": "van_loan"}),
+    "estimator": _ESTIMATOR,
     "integral_action": s.Optional(s.Record({
         "enabled": s.Optional(s.Boolean(doc="append integrators x_I' = r - y_m of the measured outputs to the "
                                             "state the surface and the law are designed on"), False),
@@ -260,16 +264,7 @@ _DESIGN_LQR = s.Record({
                                                        "against the fin angle limit (0: none; else >= sample_time)",
                                                   maximum=1e4), 10.0),
     "sample_time": s.Optional(_sample_time("controller and estimator sample time"), 0.01),
-    "estimator": s.Optional(s.Record({  # the defaults are design_smc's: the same Kalman estimator
-        "W_diagonal": s.Optional(s.Vector(None, "mixed", "process-noise intensity diag (state order)",
-                                          minimum=0.0, maximum=1e12),
-                                 [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0]),
-        "V_diagonal": s.Optional(s.Vector(None, "rad^2 s", "measurement-noise intensity diag (output order)",
-                                          minimum=0.0, exclusive_minimum=True, maximum=1e12),
-                                 [0.1, 0.1, 0.1]),
-        "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler")), "van_loan"),
-    }), {"W_diagonal": [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
-         "V_diagonal": [0.1, 0.1, 0.1], "noise_discretisation": "van_loan"}),
+    "estimator": _ESTIMATOR,  # the same Kalman estimator as design_smc (same defaults)
 })
 
 _BOUND = s.Record({

@@ -44,6 +44,7 @@ __all__ = [
     "kalman_discrete",
     "van_loan_process_noise",
     "SeparationCheck",
+    "match_poles",
     "separation_check",
 ]
 
@@ -287,13 +288,20 @@ def separation_check(A, B, K, C, L) -> SeparationCheck:
     p_sf = np.linalg.eigvals(A + B @ K)
     p_est = np.linalg.eigvals(A - L @ C)
     p_all = np.linalg.eigvals(big)
-    union = np.concatenate([p_sf, p_est])
-    # Match as multisets (greedy nearest) so repeated poles are compared fairly.
-    remaining = list(union)
+    return match_poles(p_all, p_sf, p_est)
+
+
+def match_poles(p_all, p_sf, p_est) -> SeparationCheck:
+    """The separation check of a loop's poles ``p_all`` against eig(state feedback) u eig(estimator).
+
+    The two sets are matched as multisets (greedy nearest, in sorted order), so repeated poles are
+    compared fairly; the result's mismatch is the largest distance of a matched pair.
+    """
+    remaining = list(np.concatenate([p_sf, p_est]))
     worst = 0.0
     for z in sorted(p_all, key=lambda c: (c.real, c.imag)):
         d = [abs(z - w) for w in remaining]
         i = int(np.argmin(d))
         worst = max(worst, d[i])
         remaining.pop(i)
-    return SeparationCheck(p_sf, p_est, p_all, float(worst))
+    return SeparationCheck(np.asarray(p_sf), np.asarray(p_est), np.asarray(p_all), float(worst))

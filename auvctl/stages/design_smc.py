@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..artifacts import make_provenance, read_artifact, write_artifact
-from ..design.estimator import SeparationCheck, kalman_continuous, kalman_discrete, separation_check
+from ..design.estimator import kalman_continuous, kalman_discrete, match_poles, separation_check
 from ..design.smc import MatchedUncertainty, design_smc, reaching_analysis
 from ..design.smc_integral import augmented_observer_loop, design_smc_integral, sampled_observer_loop
 from ..errors import DesignError, SpecError, SynthesisError
@@ -52,18 +52,6 @@ def _check_length(study, key, values, n, what):
 
 def _poles(p):
     return [{"re": float(np.real(z)), "im": float(np.imag(z))} for z in np.asarray(p)]
-
-
-def _separation(p_all, p_sf, p_est) -> SeparationCheck:
-    """Greedy multiset match of the loop's poles against eig(A_a + B_a L_a) u eig(A - L C)."""
-    remaining = list(np.concatenate([p_sf, p_est]))
-    worst = 0.0
-    for z in sorted(p_all, key=lambda c: (c.real, c.imag)):
-        d = [abs(z - w) for w in remaining]
-        i = int(np.argmin(d))
-        worst = max(worst, d[i])
-        remaining.pop(i)
-    return SeparationCheck(np.asarray(p_sf), np.asarray(p_est), np.asarray(p_all), float(worst))
 
 
 def _integral_summary(cfg, design, states, outputs) -> dict:
@@ -147,7 +135,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
     K_fins, K_int = K_aug[:, ni:], K_aug[:, :ni]
     if ni:
         big = augmented_observer_loop(A, B, C, K_fins, K_int, est.L)
-        sep = _separation(np.linalg.eigvals(big), design.closed_loop_poles, est.poles)
+        sep = match_poles(np.linalg.eigvals(big), design.closed_loop_poles, est.poles)
     else:
         sep = separation_check(A, B, K_fins, C, est.L)
     # the sampled loop the simulator runs, with the small-signal gain of the law inside the
