@@ -46,7 +46,7 @@ def domain_errors(fn):
         try:
             return fn(*args, **kwargs)
         except AuvctlError as exc:
-            raise click.ClickException(str(exc)) from None
+            raise click.ClickException(str(exc) + _causes(exc)) from None
         except OSError as exc:  # not raised through auvctl.atomic: say which file and why
             where = f"{exc.filename}: " if exc.filename else ""
             raise click.ClickException(f"{where}{exc.strerror or exc}") from None
@@ -57,7 +57,14 @@ def domain_errors(fn):
 
 
 def _progress(msg: str) -> None:
-    click.echo(f"  {msg}", err=True)
+    if _verbosity() >= 0:
+        click.echo(f"  {msg}", err=True)
+
+
+def _log(msg: str) -> None:
+    """A line of `auvctl run`'s log (stderr; not with -q)."""
+    if _verbosity() >= 0:
+        click.echo(msg, err=True)
 
 
 _ALLOW_EXTERNAL = "auvctl.allow_external_vehicle"
@@ -126,9 +133,113 @@ def _out_dir(study, out_dir):
     return out
 
 
+# ---- daily use (issue 14 item 5): -q/-v, --json, line numbers of spec errors ---------------------------
+
+#: ctx.meta keys: the verbosity (-1 quiet, 0 normal, 1 verbose) and the real stdout under -q
+_VERBOSITY, _STDOUT = "auvctl.verbosity", "auvctl.stdout"
+
+json_option = click.option("--json", "as_json", is_flag=True, help="Print the result as JSON (stdout).")
+
+
+def _verbosity() -> int:
+    ctx = click.get_current_context(silent=True)
+    return ctx.meta.get(_VERBOSITY, 0) if ctx is not None else 0
+
+
+class _QuietStdout:
+    """Under -q: hold a command's standard output and print only its last line (not after an error)."""
+
+    def __init__(self, real):
+        import io
+        self.real, self.buffer = real, io.StringIO()
+
+    def __enter__(self):
+        sys.stdout = self.buffer
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        sys.stdout = self.real
+        lines = [line for line in self.buffer.getvalue().splitlines() if line.strip()]
+        if exc_type is None and lines:
+            click.echo(lines[-1], file=self.real)
+        return None
+
+
+def _set_verbosity(ctx, level: int) -> None:
+    ctx.meta[_VERBOSITY] = level
+    ctx.meta[_STDOUT] = sys.stdout
+    if level < 0:
+        ctx.with_resource(_QuietStdout(sys.stdout))
+
+
+def _emit_json(obj) -> None:
+    """``obj`` as JSON on the real standard output (also under -q); non-finite numbers as null."""
+    import json
+    import math
+
+    from .artifacts import to_plain
+
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+    ctx = click.get_current_context(silent=True)
+    out = ctx.meta.get(_STDOUT) if ctx is not None else None
+    click.echo(json.dumps(clean(to_plain(obj)), indent=2, default=str), file=out or sys.stdout)
+
+
+def _causes(exc: BaseException) -> str:
+    """Under -v: the chain of causes of an error, one line each ('' otherwise)."""
+    if _verbosity() <= 0:
+        return ""
+    out, cause, seen = "", exc.__cause__ or exc.__context__, set()
+    while cause is not None and id(cause) not in seen:
+        seen.add(id(cause))
+        out += f"\n  caused by {type(cause).__name__}: {cause}"
+        cause = cause.__cause__ or cause.__context__
+    return out
+
+
+class _LineCache:
+    """Line of a key path in a spec file (each file composed once, only when asked)."""
+
+    def __init__(self):
+        self.files = {}
+
+    def line(self, path, key):
+        from .spec_check import file_key_lines, line_of
+        if path not in self.files:
+            self.files[path] = file_key_lines(path)
+        return line_of(self.files[path], key)
+
+
+def _located_errors(exc) -> str:
+    """The message of a SpecError (or SpecErrors) with FILE:LINE in front of every error that has a line."""
+    errors = getattr(exc, "errors", None) or [exc]
+    lines = _LineCache()
+    texts = []
+    for e in errors:
+        text = str(e)
+        line = lines.line(e.path, e.key) if isinstance(e.key, str) else None
+        if line is not None and text.startswith(f"{e.path}: "):
+            text = f"{e.path}:{line}: " + text[len(e.path) + 2:]
+        texts.append(text)
+    if len(texts) == 1:
+        return texts[0]
+    return f"{len(texts)} errors in the spec:\n" + "\n".join(f"  {x}" for x in texts)
+
+
 @click.group(context_settings=CONTEXT)
 @click.version_option(__version__, "-V", "--version", prog_name="auvctl")
-def main():
+@click.option("-q", "--quiet", is_flag=True, help="Print only errors and the final line of a command.")
+@click.option("-v", "--verbose", is_flag=True, help="Print debug detail (every changed key, the cause of an "
+                                                    "error, the arrays of every artifact shown).")
+@click.pass_context
+def main(ctx, quiet, verbose):
     """Robust attitude control design for autonomous underwater vehicles.
 
     Pipeline: linearize -> design smc | design mu -> analyze -> simulate -> report.
@@ -136,6 +247,9 @@ def main():
     built-in study of the NPS AUV II at 3 m/s. Numerical libraries run single-threaded
     (AUVCTL_THREADS=N to change; 0 keeps their defaults).
     """
+    if quiet and verbose:
+        raise click.UsageError("-q/--quiet and -v/--verbose exclude each other")
+    _set_verbosity(ctx, -1 if quiet else (1 if verbose else 0))
     from .threads import pin_threads
     try:
         pin_threads()
@@ -145,12 +259,31 @@ def main():
 
 @main.command(context_settings=CONTEXT)
 @spec_argument
+@click.option("--strict", is_flag=True, help="Fail (exit code 1) on warnings too.")
 @domain_errors
-def check(spec):
-    """Validate SPEC (and the vehicle it names) without running anything."""
-    study = _load(spec)
+def check(spec, strict):
+    """Validate SPEC (and the vehicle it names) without running anything.
+
+    Every error at once, each as FILE:LINE: key path: expected, got (an unknown key
+    with the closest allowed one), including the cross-field checks the stages would
+    make later. Then warnings (stderr) on values that are valid but implausible, e.g.
+    an angle in rad that reads as degrees; they fail only with --strict.
+    """
+    from .errors import SpecError
+    from .spec_check import plausibility_warnings
+    try:
+        study = _load(spec)
+    except SpecError as exc:
+        raise click.ClickException(_located_errors(exc)) from None
+    warnings = plausibility_warnings(study)
+    lines = _LineCache()
+    for w in warnings if _verbosity() >= 0 else ():
+        click.echo(f"warning: {w.text(lines.line(w.path, w.key))}", err=True)
+    if warnings and strict:
+        raise click.ClickException(f"{study.path}: {len(warnings)} warning(s), and --strict fails on warnings")
+    tail = f"; {len(warnings)} warning(s)" if warnings else ""
     click.echo(f"{study.path}: valid study '{study.spec['name']}' "
-               f"(vehicle {study.vehicle['name']} from {study.vehicle_path}), sha256 {study.sha256[:12]}")
+               f"(vehicle {study.vehicle['name']} from {study.vehicle_path}), sha256 {study.sha256[:12]}{tail}")
 
 
 @main.command(context_settings=CONTEXT)
@@ -358,54 +491,235 @@ def _show_targets(target: Path) -> list[Path]:
 
 @main.command(context_settings=CONTEXT)
 @click.argument("artifact", type=click.Path(path_type=Path))
+@json_option
 @domain_errors
-def show(artifact):
+def show(artifact, as_json):
     """Print an artifact's summary and its provenance chain (verified).
 
-    ARTIFACT is a manifest (.yaml), a data file of an artifact (.npz, .html: its
-    manifest is shown) or a run folder (every artifact in it).
+    ARTIFACT is a manifest (.yaml), a data file of an artifact (.npz: its manifest and
+    its arrays; .html: its manifest) or a run folder (every artifact in it). An .npz
+    file without a manifest has its arrays listed (nothing to verify).
     """
+    bare = _bare_npz(artifact)
+    if bare is not None:
+        if as_json:
+            return _emit_json({"path": str(artifact), "manifest": None, "arrays": bare})
+        click.echo(f"{artifact}: NPZ file without an artifact manifest beside it (nothing verified); arrays:")
+        for a in bare:
+            click.echo(f"  {a['name']}: {a['dtype']} {tuple(a['shape'])}")
+        return
     targets = _show_targets(artifact)
-    if len(targets) == 1 and targets[0] != artifact:
-        return click.get_current_context().invoke(show, artifact=targets[0])
-    if targets != [artifact]:
-        failed = 0
-        for i, target in enumerate(targets):
+    arrays = artifact.suffix == ".npz" or _verbosity() > 0
+    if len(targets) == 1 and not artifact.is_dir():
+        doc = _show_document(targets[0], arrays)
+        return _emit_json(doc) if as_json else _print_show(doc)
+    docs, failed = [], []
+    for i, target in enumerate(targets):
+        try:
+            doc = _show_document(target, arrays)
+        except AuvctlError as exc:
+            failed.append({"path": str(target), "error": str(exc)})
+            if not as_json:
+                click.echo(f"Error: {exc}", err=True)
+            continue
+        docs.append(doc)
+        if not as_json:
             if i:
                 click.echo("")
-            try:
-                click.get_current_context().invoke(show, artifact=target)
-            except click.ClickException as exc:
-                failed += 1
-                click.echo(f"Error: {exc.format_message()}", err=True)
-        if failed:
-            raise click.ClickException(f"{failed} of {len(targets)} artifacts failed verification (above)")
-        return
-    _check_manifest_tree(artifact)
-    import yaml
+            _print_show(doc)
+    if as_json:
+        _emit_json({"folder": str(artifact), "artifacts": docs, "errors": failed})
+    if failed:
+        raise click.ClickException(f"{len(failed)} of {len(targets)} artifacts failed verification (above)")
+
+
+def _show_document(manifest: Path, arrays: bool) -> dict:
+    """What `show` prints of one artifact (verified), as a plain dict."""
+    _check_manifest_tree(manifest)
     from .artifacts import provenance_chain, read_artifact
-    art = read_artifact(artifact)
+    art = read_artifact(manifest)
     prov = art.provenance
-    click.echo(f"{art.path}: {prov['kind']} (schema {prov['schema_version']}), created {prov['created']}")
-    click.echo(f"  command: {prov['command']}")
-    if prov.get("spec"):
-        click.echo(f"  spec: {prov['spec']['path']} sha256 {prov['spec']['sha256'][:16]}")
-    click.echo(f"  auvctl {prov['tool']['auvctl']} (git {prov['tool']['git_commit'] or 'n/a'}); " +
-               ", ".join(f"{k} {v}" for k, v in prov["libraries"].items()))
+    doc = {"path": str(art.path), "kind": prov["kind"], "schema_version": prov["schema_version"],
+           "created": prov["created"], "command": prov["command"], "spec": prov.get("spec"),
+           "tool": prov["tool"], "libraries": prov["libraries"], "files": art.manifest.get("files") or {},
+           "summary": art.summary,
+           "provenance_chain": [{k: node[k] for k in ("path", "depth", "kind", "sha256", "created")}
+                                for node in provenance_chain(manifest)]}
+    if arrays:
+        doc["arrays"] = [{"name": k, "dtype": str(v.dtype), "shape": list(v.shape)} for k, v in art.arrays.items()]
+    return doc
+
+
+def _print_show(doc: dict) -> None:
+    import yaml
+    click.echo(f"{doc['path']}: {doc['kind']} (schema {doc['schema_version']}), created {doc['created']}")
+    click.echo(f"  command: {doc['command']}")
+    if doc.get("spec"):
+        click.echo(f"  spec: {doc['spec']['path']} sha256 {doc['spec']['sha256'][:16]}")
+    click.echo(f"  auvctl {doc['tool']['auvctl']} (git {doc['tool']['git_commit'] or 'n/a'}); " +
+               ", ".join(f"{k} {v}" for k, v in doc["libraries"].items()))
     click.echo("summary:")
-    click.echo("  " + yaml.safe_dump(art.summary, sort_keys=False, width=100).replace("\n", "\n  ").rstrip())
+    click.echo("  " + yaml.safe_dump(doc["summary"], sort_keys=False, width=100).replace("\n", "\n  ").rstrip())
+    if "arrays" in doc:
+        click.echo("arrays (" + Path(doc["path"]).with_suffix(".npz").name + "):" if doc["arrays"] else
+                   "arrays: none (no NPZ data file)")
+        for a in doc["arrays"]:
+            click.echo(f"  {a['name']}: {a['dtype']} {tuple(a['shape'])}")
     click.echo("provenance chain (all hashes verified):")
-    for node in provenance_chain(artifact):
+    for node in doc["provenance_chain"]:
         click.echo(f"  {'  ' * node['depth']}{node['kind']}: {node['path']} sha256 {node['sha256'][:16]} "
                    f"({node['created']})")
+
+
+def _bare_npz(path: Path):
+    """The arrays of an .npz file that no manifest beside it lists (None for anything else)."""
+    if path.suffix != ".npz" or not path.is_file():
+        return None
+    manifest = path.with_suffix(".yaml")
+    if manifest.is_file():
+        return None  # shown (or refused) through its manifest
+    import zipfile
+
+    import numpy as np
+    from .errors import ArtifactError
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return [{"name": k, "dtype": str(z[k].dtype), "shape": list(z[k].shape)} for k in z.files]
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ArtifactError(f"{path}: not a readable NPZ file ({type(exc).__name__})") from exc
+
+
+# ---- daily use (issue 14 item 5): init, status, diff, run --json ----------------------------------------
+
+@main.command(context_settings=CONTEXT)
+@click.argument("file", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--from", "source", default="study", metavar="NAME",
+              help="The study to expand: a built-in name or a spec path (default: study).")
+@click.option("--force", is_flag=True, help="Overwrite FILE if it exists.")
+@domain_errors
+def init(file, source, force):
+    """Write a fully expanded study spec to FILE: every key with its value, unit, meaning and default.
+
+    The file loads to the same validated spec as the source (edit it, then `auvctl check FILE`).
+    It is not overwritten unless --force; it is written atomically.
+    """
+    from .atomic import atomic_write_bytes
+    from .errors import SpecError
+    from .spec import load_study, resolve_vehicle
+    from .spec_template import expanded_study_text
+    study = load_study(source)
+    if (file.exists() or file.is_symlink()) and not force:
+        raise click.ClickException(f"{file}: already exists; pass --force to overwrite it")
+    atomic_write_bytes(file, expanded_study_text(study, source).encode("utf-8"))
+    try:
+        resolve_vehicle(study.spec["vehicle"], file)
+    except SpecError:
+        click.echo(f"warning: {file}: vehicle {study.spec['vehicle']!r} is not beside it: copy "
+                   f"{study.vehicle_path} into {file.parent or '.'} (or name a built-in vehicle)", err=True)
+    click.echo(f"wrote {file}: study '{study.spec['name']}' expanded from {source} (every key with its default)")
+
+
+@main.command(context_settings=CONTEXT)
+@spec_argument
+@out_option
+@json_option
+@domain_errors
+def status(spec, out_dir, as_json):
+    """What `auvctl run` would do now, and why, without running anything.
+
+    For every stage: up to date, or would run and why: a changed spec key with its old and
+    new value, a parent that would be remade first, a missing or edited artifact.
+    """
+    from .status import WOULD_RUN, pipeline_status
+    study = _load(spec)
+    out = _out_dir(study, out_dir)
+    rows = pipeline_status(study, out)
+    runs = [r for r in rows if r.state == WOULD_RUN and r.command == "auvctl run"]
+    in_run = [r for r in rows if r.command == "auvctl run" and r.state != "not in the spec"]
+    if as_json:
+        return _emit_json({"spec": str(study.path), "out": str(out), "stages": [r.plain() for r in rows],
+                           "would_run": [r.stage for r in runs]})
+    via = lambda r: f"{r.stage} ({r.command})" if r.command != "auvctl run" else r.stage
+    width = max(len(via(r)) for r in rows)
+    for r in rows:
+        click.echo(f"{via(r):<{width}}  {r.state}" + (f": {r.reason}" if r.reason else ""))
+        if _verbosity() > 0:
+            for c in r.changes:
+                click.echo(f"    {c.text()}")
+    click.echo(f"{out}: {len(runs)} of {len(in_run)} stages would run (auvctl run)" if runs
+               else f"{out}: every stage of auvctl run is up to date")
+
+
+@main.command(context_settings=CONTEXT)
+@click.argument("run_a", type=click.Path(path_type=Path))
+@click.argument("run_b", type=click.Path(path_type=Path))
+@json_option
+@domain_errors
+def diff(run_a, run_b, as_json):
+    """Compare two run folders: parameters (spec and vehicle, key by key) and headline metrics.
+
+    Metrics as recorded in the artifacts (verified): mu upper/lower bounds and orders, per
+    controller NP/RS/RP, per case and controller IAE, overshoot and fin limit occupancy, the
+    working range; each with B - A and the relative change.
+    """
+    from .run_diff import diff_runs
+    d = diff_runs(run_a, run_b)
+    if as_json:
+        return _emit_json(d.plain())
+    click.echo(f"parameters ({run_a} -> {run_b}):")
+    for c in d.parameters:
+        click.echo(f"  {c.text()}")
+    if not d.parameters:
+        click.echo("  none differ (same spec sections and vehicle)")
+    for note in d.notes:
+        click.echo(f"  note: {note}")
+    width = max([len(f"{m.name} [{m.unit}]") for m in d.metrics] + [6])
+    click.echo(f"headline metrics:\n  {'metric':<{width}} {'A':>11} {'B':>11} {'B - A':>11} {'rel':>8}")
+    for m in d.metrics:
+        rel = f"{100 * m.relative:+.1f}%" if m.relative == m.relative else "-"
+        delta = _num(m.delta, "+.4g") if m.delta == m.delta else "-"
+        click.echo(f"  {m.name + ' [' + m.unit + ']':<{width}} {_num(m.a, '.4g'):>11} {_num(m.b, '.4g'):>11} "
+                   f"{delta:>11} {rel:>8}")
+    changed = sum(1 for m in d.metrics if not (m.a == m.b or (m.a != m.a and m.b != m.b)))
+    click.echo(f"{len(d.parameters)} parameter(s) differ; {changed} of {len(d.metrics)} headline metrics differ")
+
+
+def _run_summary(outcomes, out: Path, total: float) -> dict:
+    """`auvctl run --json`: every stage's outcome and the headline results of the run."""
+    from .artifacts import read_artifact
+    by = {o.name: o for o in outcomes}
+    doc = {"out": str(out), "seconds": total,
+           "stages": [{"stage": o.name, "ran": o.ran, "reason": o.reason, "seconds": o.seconds,
+                       "manifest": str(o.manifest) if o.manifest.exists() else None} for o in outcomes]}
+    lin = read_artifact(by["linearize"].manifest).summary
+    doc["trim"] = lin["trim"]["free_inputs"]
+    doc["open_loop_poles"] = lin["poles"]
+    if by["design mu"].manifest.exists():
+        mu = read_artifact(by["design mu"].manifest).summary
+        doc["mu"] = {"controller_order": mu["controller_order"], **mu["mu_true_plant"]}
+    if "simulate" in by and by["simulate"].manifest.exists():
+        from .simulation.metrics import channel_summary, saturation_rows
+        s = read_artifact(by["simulate"].manifest).summary
+        sat = {(r.case, r.controller): r for r in saturation_rows(s)}
+        doc["simulation"] = [{"case": case, "controller": ctrl, "status": m["status"], **channel_summary(m),
+                              "angle_limit_pct": sat[(str(case), str(ctrl))].angle_limit_pct,
+                              "rate_limit_pct": sat[(str(case), str(ctrl))].rate_limit_pct}
+                             for case, per in s["cases"].items() for ctrl, m in per.items()]
+        doc["working_range"] = (s.get("range_search") or {}).get("results")
+    if "compare" in by and by["compare"].manifest.exists():
+        doc["conclusions"] = [c["headline"] for c in read_artifact(by["compare"].manifest).summary["conclusions"]]
+    if "report" in by and by["report"].manifest.exists():
+        doc["report"] = str(by["report"].manifest.with_suffix(".html"))
+    return doc
 
 
 @main.command(context_settings=CONTEXT)
 @spec_argument
 @out_option
 @click.option("--force", is_flag=True, help="Rerun every stage, even those that are up to date.")
+@json_option
 @domain_errors
-def run(spec, out_dir, force):
+def run(spec, out_dir, force, as_json):
     """Run the whole pipeline on SPEC: linearize, design smc, design mu, analyze, simulate, report.
 
     Stages whose inputs (spec sections, vehicle, parent artifacts, auvctl version) are
@@ -419,9 +733,11 @@ def run(spec, out_dir, force):
     out = _out_dir(study, out_dir)
     t0 = _time.perf_counter()
     outcomes = run_pipeline(study, out, force=force, command=_command_line(),
-                            log=lambda m: click.echo(m, err=True), progress=_progress)
+                            log=_log, progress=_progress)
     total = _time.perf_counter() - t0
     by = {o.name: o for o in outcomes}
+    if as_json:
+        return _emit_json(_run_summary(outcomes, out, total))
     click.echo(f"pipeline finished in {total:.1f} s ({sum(o.ran for o in outcomes)} of {len(outcomes)} "
                f"stages ran); artifacts in {out}")
     lin = read_artifact(by["linearize"].manifest).summary
@@ -598,14 +914,21 @@ def campaign(spec, out_dir, samples, workers, scheduler, tls_ca_file, tls_cert, 
 
 @main.command("spec-reference", context_settings=CONTEXT)
 def spec_reference():
-    """Print every spec key with its expected value, unit and meaning (Markdown)."""
+    """Print every spec key with its expected value, unit, default and meaning (Markdown).
+
+    A default is the value a key takes when it is absent; `auvctl init FILE` writes a spec
+    with every key and its default. "required": the key must be given.
+    """
     from .spec import STUDY_SCHEMA, VEHICLE_SCHEMA
-    from .schema import describe
+    from .schema import reference_rows
+    from .spec_template import default_text
     for title, node in (("Study spec", STUDY_SCHEMA), ("Vehicle spec", VEHICLE_SCHEMA)):
-        click.echo(f"## {title}\n\n| key | expected | unit | meaning |\n|---|---|---|---|")
-        for row in describe(node):
-            key, expected, unit, doc = (c.replace("|", "\\|") for c in row)
-            click.echo(f"| `{key}` | {expected} | {unit} | {doc} |")
+        click.echo(f"## {title}\n\n| key | expected | unit | default | meaning |\n|---|---|---|---|---|")
+        for row in reference_rows(node):
+            key, expected, unit, default, doc = (c.replace("|", "\\|") for c in (
+                row.key, row.expected, row.unit, default_text(row), row.doc))
+            click.echo(f"| `{key}` | {expected} | {unit} | `{default}` | {doc} |" if default != "required" else
+                       f"| `{key}` | {expected} | {unit} | required | {doc} |")
         click.echo("")
     from . import limits as L
     from . import spec as S

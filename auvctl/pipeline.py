@@ -14,7 +14,10 @@ stage's :func:`inputs_record` is the hash of each spec section it reads, of the
 vehicle spec (when it uses the vehicle), the auvctl version, the sha256 of each
 parent manifest present, and the options that change its result (``simulate
 -c``). Every stage run through this module, by ``auvctl run`` or by a single-stage
-command (:func:`run_stage`), stores it in its artifact (``provenance.pipeline``).
+command (:func:`run_stage`), stores it in its artifact (``provenance.pipeline``),
+with the values of those spec sections and of the vehicle beside their hashes
+(``spec_values``, ``vehicle_values``), so that a reason names the changed key
+with its old and new value (:mod:`auvctl.keydiff`); only the hashes decide.
 
 ONE rule, :func:`why_stale`: an artifact is up to date with a spec when it exists,
 its manifest verifies (self-hash), its stored record equals the record computed
@@ -48,10 +51,11 @@ from . import __version__
 from .artifacts import PIPELINE_RECORD, file_sha256, load_manifest, read_artifact, to_plain, verify_manifest
 from .atomic import run_folder_lock
 from .errors import ArtifactError, IntegrityError, ParentMismatchError, SpecError
+from .keydiff import Change, changes, summarise
 from .spec import Study, canonical_hash
 
 __all__ = ["Stage", "STAGES", "CAMPAIGN", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
-           "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
+           "stale_changes", "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
 
 
 @dataclass(frozen=True)
@@ -179,19 +183,46 @@ def inputs_record(stage: Stage, study: Study, out_dir: Path, options: dict | Non
     that are not None are recorded.
     """
     out_dir = Path(out_dir)
+    sections = stage.sections_for(study)
     rec = {"stage": stage.name, "auvctl": __version__,
-           "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in stage.sections_for(study)},
-           "parents": _parents_present(stage, out_dir, study)}
+           "spec_sections": {s: canonical_hash(study.spec.get(s)) for s in sections},
+           "parents": _parents_present(stage, out_dir, study),
+           # the values themselves, so that a rerun reason can name the key and its old value
+           "spec_values": {s: to_plain(study.spec.get(s)) for s in sections}}
     if stage.uses_vehicle:
         rec["vehicle"] = canonical_hash(study.vehicle)
+        rec["vehicle_values"] = to_plain(study.vehicle)
     chosen = {k: v for k, v in (options or {}).items() if k in stage.options and v is not None}
     if chosen:
         rec["options"] = to_plain(chosen)
     return rec
 
 
-def _staleness(stage: Stage, study: Study, out_dir: Path, options=None, compare_options=True):
-    """(reason or None, the verification error behind the reason or None)."""
+def _key_detail(old_values, new_values, prefix: str, found: list | None) -> str:
+    """``: key old -> new; ...`` for a changed spec section or vehicle (empty when the old
+    values are not recorded: an artifact of an older auvctl); the changes go to ``found``."""
+    if old_values is _NOT_RECORDED:
+        return ""
+    if prefix == VEHICLE_PREFIX:  # vehicle keys read "(vehicle) body.inertia.Ixx"
+        diff = [Change(f"{prefix} {c.key}", c.old, c.new) for c in changes(old_values, new_values)]
+    else:
+        diff = changes(old_values, new_values, prefix)
+    if found is not None:
+        found += diff
+    return f": {summarise(diff)}" if diff else ""
+
+
+_NOT_RECORDED = object()
+#: how a reason names the keys of the vehicle spec
+VEHICLE_PREFIX = "(vehicle)"
+
+
+def _staleness(stage: Stage, study: Study, out_dir: Path, options=None, compare_options=True, found=None):
+    """(reason or None, the verification error behind the reason or None).
+
+    ``found``: a list that receives the key-level changes (:class:`auvctl.keydiff.Change`)
+    behind a changed spec section or vehicle.
+    """
     path = Path(out_dir) / stage.manifest
     if not path.exists():
         return "no artifact yet", None
@@ -208,9 +239,12 @@ def _staleness(stage: Stage, study: Study, out_dir: Path, options=None, compare_
         return f"auvctl version changed ({old.get('auvctl')} -> {new['auvctl']})", None
     for sec, h in new["spec_sections"].items():
         if old.get("spec_sections", {}).get(sec) != h:
-            return f"spec section '{sec}' changed", None
+            was = (old.get("spec_values") or {}).get(sec, _NOT_RECORDED)
+            detail = _key_detail(was, new["spec_values"][sec], sec, found)
+            return f"spec section '{sec}' changed{detail}", None
     if old.get("vehicle") != new.get("vehicle"):
-        return "vehicle spec changed", None
+        detail = _key_detail(old.get("vehicle_values", _NOT_RECORDED), new.get("vehicle_values"), VEHICLE_PREFIX, found)
+        return f"vehicle spec changed{detail}", None
     oldp, newp = old.get("parents", {}), new["parents"]
     for name in sorted(set(oldp) | set(newp)):
         if oldp.get(name) != newp.get(name):
@@ -226,8 +260,20 @@ def _staleness(stage: Stage, study: Study, out_dir: Path, options=None, compare_
 
 
 def why_stale(stage: Stage, study: Study, out_dir: Path, options: dict | None = None) -> str | None:
-    """None if the stage's artifact is up to date with ``study``, else the reason it must run."""
+    """None if the stage's artifact is up to date with ``study``, else the reason it must run.
+
+    A changed spec section or vehicle is named down to the keys, with old and new value
+    (``spec section 'design_mu' changed: design_mu.performance_bound.log10_corner_freq 1.29 -> 1``;
+    at most three keys, then ``and N more``).
+    """
     return _staleness(stage, study, out_dir, options)[0]
+
+
+def stale_changes(stage: Stage, study: Study, out_dir: Path, options: dict | None = None):
+    """(:func:`why_stale`'s reason, every key-level change behind it as :class:`auvctl.keydiff.Change`)."""
+    found = []
+    reason = _staleness(stage, study, out_dir, options, found=found)[0]
+    return reason, found
 
 
 def check_parents(stage: Stage, study: Study, out_dir: Path) -> None:

@@ -18,6 +18,7 @@ boolean is never taken for a number (``true == 1`` in Python).
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 import re
 from dataclasses import dataclass, field
@@ -43,6 +44,10 @@ __all__ = [
     "Optional",
     "validate",
     "describe",
+    "reference_rows",
+    "ReferenceRow",
+    "REQUIRED",
+    "unknown_key_hint",
     "positive",
     "non_negative",
     "collect",
@@ -193,10 +198,16 @@ class Number(Node):
         if lo is not None:
             bad = value <= lo if self.exclusive_minimum else value < lo
             if bad:
-                raise SpecError(file, path, self.expected("low"), _show(raw))
+                raise SpecError(file, path, self.expected("low"), _show(raw), detail=self._degrees_hint(value))
         if hi is not None and value > hi:
-            raise SpecError(file, path, self.expected("high"), _show(raw))
+            raise SpecError(file, path, self.expected("high"), _show(raw), detail=self._degrees_hint(value))
         return value
+
+    def _degrees_hint(self, value):
+        """'degrees meant? the unit is rad' for an angle in rad beyond pi that reads as degrees."""
+        if self.unit == "rad" and math.pi < abs(value) <= 360.0:
+            return "degrees meant? the unit is rad"
+        return None
 
 
 def positive(unit="-", doc="", **kw) -> Number:
@@ -440,7 +451,7 @@ class Record(Node):
                 where = f"{path}.{key}" if path else str(key)
                 errors.append(SpecError(
                     file, where, "no such key (allowed: " + ", ".join(self.fields) + ")",
-                    None, detail="unknown key: typo?"))
+                    None, detail=unknown_key_hint(key, self.fields)))
         out = {}
         for key, node in self.fields.items():
             where = f"{path}.{key}" if path else key
@@ -488,6 +499,12 @@ class MapOf(Node):
         return out
 
 
+def unknown_key_hint(key, allowed) -> str:
+    """``unknown key: did you mean 'speed'?`` (the closest allowed key, by difflib), else ``unknown key: typo?``."""
+    close = difflib.get_close_matches(str(key), [str(k) for k in allowed], n=1, cutoff=0.6)
+    return f"unknown key: did you mean {close[0]!r}?" if close else "unknown key: typo?"
+
+
 def validate(node: Node, value, file, path: str = ""):
     """Validate ``value`` against ``node``; return the checked python value."""
     return node.check(value, path, file)
@@ -495,15 +512,55 @@ def validate(node: Node, value, file, path: str = ""):
 
 def describe(node: Node, path: str = "") -> list[tuple[str, str, str, str]]:
     """Flatten a schema into rows ``(key path, expected, unit, description)``."""
+    return [(r.key, r.expected, r.unit, r.doc) for r in reference_rows(node, path)]
+
+
+#: the default of a key that has none (it must be given)
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class ReferenceRow:
+    """One key of a schema: path, expected value, unit, default (:data:`REQUIRED` if none), meaning.
+
+    ``default`` is the value the key takes when it is absent: its own default, else
+    (a key required inside an optional record) its value in the record's default.
+    """
+
+    key: str
+    expected: str
+    unit: str
+    default: Any
+    doc: str
+    #: the key's value when its enclosing optional record is absent, where that differs from
+    #: ``default`` (:data:`REQUIRED`: no such difference)
+    section_default: Any = REQUIRED
+    #: the enclosing optional record whose absence gives ``section_default``
+    section: str = ""
+
+
+def _child_default(parent_default, key):
+    return parent_default.get(key, REQUIRED) if isinstance(parent_default, dict) else REQUIRED
+
+
+def reference_rows(node: Node, path: str = "", default: Any = REQUIRED) -> list[ReferenceRow]:
+    """Flatten a schema into :class:`ReferenceRow` (every key, with its default)."""
     rows = []
     inner = node.node if isinstance(node, Optional) else node
+    inherited = default
+    if isinstance(node, Optional):
+        default = node.default
     if isinstance(inner, Record):
         for key, child in inner.fields.items():
-            rows += describe(child, f"{path}.{key}" if path else key)
+            rows += reference_rows(child, f"{path}.{key}" if path else key, _child_default(default, key))
         return rows
     if isinstance(inner, ListOf) and isinstance(inner.item, Record):
-        return describe(inner.item, f"{path}[i]")
+        return reference_rows(inner.item, f"{path}[i]")
     unit = getattr(inner, "unit", "-")
     opt = " (optional)" if isinstance(node, Optional) else ""
-    rows.append((path, inner.expected() + opt, unit, getattr(inner, "doc", "")))
+    row = ReferenceRow(path, inner.expected() + opt, unit, default, getattr(inner, "doc", ""))
+    if inherited is not REQUIRED and inherited != default:
+        row = ReferenceRow(row.key, row.expected, row.unit, row.default, row.doc, inherited,
+                           path.rsplit(".", 1)[0])
+    rows.append(row)
     return rows

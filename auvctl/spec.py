@@ -42,6 +42,7 @@ __all__ = [
     "resolve_vehicle",
     "check_campaign_samples",
     "DEFAULT_STUDY",
+    "DEFAULTED_SECTIONS",
     "SLUG_PATTERN",
     "SAMPLE_TIME_RANGE",
     "MAX_TIME_S",
@@ -163,19 +164,25 @@ _OPERATING_POINT = s.Record({
                                     maximum=_PI), [0.0, 0.0, 0.0]),
     "current": s.Optional(s.Vector(3, "m/s", "water current (uc, vc, wc) in the body frame", minimum=-10.0,
                                    maximum=10.0), [0.0, 0.0, 0.0]),
-    "fins": s.Optional(s.MapOf(s.Number("rad", "fixed fin deflection", minimum=-1.5708, maximum=1.5708)), {}),
-    "free_tau": s.Optional(s.ListOf(s.Choice(("X", "Y", "Z", "K", "M", "N")), unique=True, max_length=6),
-                           ["X"]),
-    "free_fins": s.Optional(s.ListOf(s.Text(max_length=32), unique=True, max_length=64), []),
+    "fins": s.Optional(s.MapOf(s.Number("rad", "fixed fin deflection", minimum=-1.5708, maximum=1.5708),
+                               doc="fixed deflection of fins by name (the others at 0 unless free)"), {}),
+    "free_tau": s.Optional(s.ListOf(s.Choice(("X", "Y", "Z", "K", "M", "N")), unique=True, max_length=6,
+                                    doc="generalised forces the trim solves for"), ["X"]),
+    "free_fins": s.Optional(s.ListOf(s.Text(max_length=32), unique=True, max_length=64,
+                                     doc="fins whose deflection the trim solves for"), []),
     "trim_tolerance": s.Optional(s.positive("mixed (m/s^2, rad/s^2)", "max |nu'| accepted at trim",
                                             maximum=1.0), 1e-9),
 })
 
 _LINEARIZE = s.Record({
-    "states": s.Optional(s.ListOf(_STATE, min_length=1, max_length=12, unique=True),
+    "states": s.Optional(s.ListOf(_STATE, min_length=1, max_length=12, unique=True,
+                                  doc="states of the reduced linear model"),
                          ["phi", "theta", "psi", "u", "v", "w", "p", "q", "r"]),
-    "inputs": s.Optional(s.ListOf(s.Text(max_length=40), min_length=1, max_length=70, unique=True), None),
-    "outputs": s.Optional(s.ListOf(_STATE, min_length=1, max_length=12, unique=True),
+    "inputs": s.Optional(s.ListOf(s.Text(max_length=40), min_length=1, max_length=70, unique=True,
+                                  doc="inputs of the linear model (delta_<fin>, tau_X..tau_N); null: every fin"),
+                         None),
+    "outputs": s.Optional(s.ListOf(_STATE, min_length=1, max_length=12, unique=True,
+                                   doc="measured outputs (the controlled attitude)"),
                           ["phi", "theta", "psi"]),
     "frequency": s.Optional(s.Record({
         "min": s.positive("rad/s", "lowest frequency of the grid", maximum=1e6),
@@ -202,7 +209,8 @@ _ESTIMATOR = s.Optional(s.Record({
     "V_diagonal": s.Optional(s.Vector(None, "rad^2 s", "measurement-noise intensity diag (output order)",
                                       minimum=0.0, exclusive_minimum=True, maximum=1e12),
                              [0.1, 0.1, 0.1]),
-    "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler")), "van_loan"),
+    "noise_discretisation": s.Optional(s.Choice(("van_loan", "euler"), doc="discretisation of the process "
+                                                "noise: exact (Van Loan) or Euler (G W G' dt)"), "van_loan"),
 }), {"W_diagonal": [100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0],
      "V_diagonal": [0.1, 0.1, 0.1], "noise_discretisation": "van_loan"})
 
@@ -213,7 +221,8 @@ _DESIGN_SMC = s.Record({
                              "svd"),
     "allocation_matrix": s.Optional(s.Matrix(doc="fins x virtual inputs, u_fins = T v", minimum=-1e6,
                                              maximum=1e6), None),
-    "virtual_input_names": s.Optional(s.ListOf(s.Text(max_length=40), unique=True, max_length=70), None),
+    "virtual_input_names": s.Optional(s.ListOf(s.Text(max_length=40), unique=True, max_length=70,
+                                               doc="names of the columns of allocation_matrix"), None),
     "rank_tolerance": s.Optional(s.positive("-", "relative singular-value tolerance for rank(B)", maximum=0.5),
                                  1e-6),
     "surface": s.Optional(s.Choice(("lqr", "poles"), doc="quadratic minimisation or pole placement"), "lqr"),
@@ -404,8 +413,8 @@ _SCENARIO = s.Record({
 })
 
 _SIMULATE = s.Record({
-    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True),
-                              ["smc", "mu"]),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True,
+                                       doc="controllers to simulate"), ["smc", "mu"]),
     "substeps": s.Optional(s.Integer(minimum=1, maximum=1000, doc="RK4 sub-steps per controller sample"), 2),
     "actuator_time_constant": s.Optional(s.non_negative("s", "fin servo time constant (0: ideal "
                                                               "rate-limited servo)", maximum=10.0), 0.05),
@@ -453,8 +462,8 @@ _CAMPAIGN = s.Record({
     "chunk_size": s.Optional(s.Integer(minimum=1, maximum=100000, doc="samples per task"), 25),
     "scenarios": s.ListOf(s.Text(max_length=64), min_length=1, max_length=100, unique=True,
                           doc="names of simulate.scenarios to run"),
-    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, max_length=2, unique=True),
-                              ["smc", "mu"]),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, max_length=2, unique=True,
+                                       doc="controllers of the campaign"), ["smc", "mu"]),
     "pass_criteria": s.Record({
         "steady_state_error_max": s.positive("rad", "largest accepted steady-state error, every channel",
                                              maximum=100.0),
@@ -463,6 +472,10 @@ _CAMPAIGN = s.Record({
     }),
     "parameters": s.ListOf(_UNCERTAIN, min_length=1, max_length=200, unique=False, doc="uncertain parameters"),
 })
+
+#: study sections that are filled with their defaults when absent (the other optional sections
+#: are then not run)
+DEFAULTED_SECTIONS = ("linearize", "design_smc", "design_mu")
 
 STUDY_SCHEMA = s.Record({
     "kind": s.Choice(("study",), doc="spec kind"),
@@ -1014,7 +1027,8 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
     dirty = {e.key.split(".")[0].split("[")[0] for e in schema_errors if e.path == str(path)}
     if any(e.path != str(path) for e in schema_errors):
         dirty.add("(vehicle)")
-    for section, node in (("linearize", _LINEARIZE), ("design_smc", _DESIGN_SMC), ("design_mu", _DESIGN_MU)):
+    for section in DEFAULTED_SECTIONS:
+        node = STUDY_SCHEMA.fields[section].node
         if spec.get(section) is None and section not in dirty:
             spec[section] = s.validate(node, {}, path, section)
     cross = []
