@@ -92,7 +92,7 @@ def test_missing_key(spec_dir):
 def test_unknown_key(spec_dir):
     _edit(spec_dir / "study.yaml", lambda d: d["operating_point"].__setitem__("sped", 3.0))
     _assert_fails(spec_dir, f"{spec_dir / 'study.yaml'}: operating_point.sped: expected no such key (allowed: speed, "
-                            f"attitude, current, fins, free_tau, free_fins, trim_tolerance) (unknown key: typo?)")
+                            f"attitude, current, fins, free_tau, free_fins, trim_tolerance) (unknown key: did you mean 'speed'?)")
 
 
 def test_negative_mass(spec_dir):
@@ -203,7 +203,12 @@ def test_every_subpackage_ships():
 
 
 def _check(spec_dir, *extra):
-    return _run(["check", spec_dir / "study.yaml", *extra])
+    # `check` puts FILE:LINE in front of each error that has a line (tests/test_cli_check.py tests the
+    # lines); these tests are about the messages, so the line numbers are taken out
+    import re
+    from types import SimpleNamespace
+    res = _run(["check", spec_dir / "study.yaml", *extra])
+    return SimpleNamespace(exit_code=res.exit_code, output=re.sub(r"(\.yaml):\d+: ", r"\1: ", res.output))
 
 
 @pytest.mark.parametrize("name", ["../../escaped", "/tmp/abs", "..", ".hidden", "a/b", "x" * 65])

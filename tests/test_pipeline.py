@@ -58,19 +58,20 @@ def test_incremental_runs(spec_dir):
     _edit(spec_dir / "study.yaml", lambda d: d["simulate"]["scenarios"][0].__setitem__("duration", 9.0))
     third = run_pipeline(load_study(spec_dir / "study.yaml"), out, only=stages)
     ran = {o.name: o.reason for o in third if o.ran}
-    assert ran == {"simulate": "spec section 'simulate' changed"}
+    # the reason names the key with its old and new value (the edit above: duration 8.0 -> 9.0)
+    assert ran == {"simulate": "spec section 'simulate' changed: simulate.scenarios[0].duration 8 -> 9"}
     # edit the SMC design: design smc, analyze and simulate rerun (their parent changed)
     _edit(spec_dir / "study.yaml", lambda d: d["design_smc"].__setitem__("rho", 0.25))
     fourth = run_pipeline(load_study(spec_dir / "study.yaml"), out, only=stages)
     ran = {o.name: o.reason for o in fourth if o.ran}
-    assert ran == {"design smc": "spec section 'design_smc' changed",
+    assert ran == {"design smc": "spec section 'design_smc' changed: design_smc.rho 0.3 -> 0.25",
                    "analyze": "parent artifact 'design smc' changed",
                    "simulate": "parent artifact 'design smc' changed"}
     # the vehicle changes: everything that uses it reruns, starting at linearize
     study = load_study(spec_dir / "study.yaml")
     _edit(spec_dir / "nps_auv2.yaml", lambda d: d["body"]["inertia"].__setitem__("Ixx", 2100.0))
     changed = load_study(spec_dir / "study.yaml")
-    assert why_stale(stage_order()[0], changed, out) == "vehicle spec changed"
+    assert why_stale(stage_order()[0], changed, out) == "vehicle spec changed: (vehicle) body.inertia.Ixx 2038 -> 2100"
     _edit(spec_dir / "nps_auv2.yaml", lambda d: d["body"]["inertia"].__setitem__("Ixx", 2038.0))
     assert why_stale(stage_order()[0], load_study(spec_dir / "study.yaml"), out) is None
 
