@@ -197,3 +197,20 @@ def test_dimensions_and_parameters_checked_up_front():
         dk_iteration(gp, omega=w, max_iter=0)
     with pytest.raises(DesignError, match="line_search_below"):
         dk_iteration(gp, omega=w, line_search_below=-0.1)
+
+
+def test_steps_within_an_iteration_are_reported():
+    # step_progress: K and D steps of iteration 0, then fit, K, D of each later one; the K step's value
+    # is the iteration record's gamma and the D step's its mu upper-bound peak (the same numbers, one
+    # source: plain D-K without line search evaluates one candidate per iteration)
+    steps, records = [], []
+    dk_iteration(distillation(), omega=np.logspace(-3, 3, 31), max_iter=2, d_order=2,
+                 d_extrapolation=(0.0,), progress=records.append, step_progress=steps.append)
+    assert [(s.iteration, s.step) for s in steps] == [(0, "K"), (0, "D"), (1, "fit"), (1, "K"), (1, "D")]
+    for rec in records:
+        mine = {s.step: s.value for s in steps if s.iteration == rec.iteration}
+        assert mine["K"] == pytest.approx(rec.gamma, rel=1e-12)
+        assert mine["D"] == pytest.approx(rec.mu_upper_peak, rel=1e-12)
+    assert all(b.elapsed_s >= a.elapsed_s for a, b in zip(steps, steps[1:]))
+    with pytest.raises(DesignError, match="step_progress must be callable"):
+        dk_iteration(distillation(), omega=np.logspace(-3, 3, 31), step_progress=3)

@@ -68,6 +68,7 @@ __all__ = [
     "DEFAULT_EXTRAPOLATION",
     "DEFAULT_LINE_SEARCH_BELOW",
     "DkIterationRecord",
+    "DkStep",
     "DScaleIteration",
     "DkResult",
     "dk_iteration",
@@ -122,6 +123,29 @@ class DkIterationRecord:
     elapsed_s: float
     d_extrapolation: float = 0.0
     k_steps: int = 1
+
+
+@dataclass(frozen=True)
+class DkStep:
+    """A step finished within a D-K iteration (``step_progress`` of :func:`dk_iteration`).
+
+    Attributes
+    ----------
+    iteration : int
+        The iteration it belongs to (0-based).
+    step : str
+        ``"fit"`` (rational D fits of the previous loop's D scales), ``"K"`` (H-infinity
+        K step on the scaled plant) or ``"D"`` (mu upper bound and D scales of the new loop).
+    value : float
+        fit: the largest relative fit error; K: the achieved gamma; D: the mu upper-bound peak.
+    elapsed_s : float
+        Wall time since the start of :func:`dk_iteration`.
+    """
+
+    iteration: int
+    step: str
+    value: float
+    elapsed_s: float
 
 
 @dataclass(frozen=True)
@@ -363,7 +387,7 @@ def _fit_weights(upper, power):
 # ----------------------------------------------------------------------------
 def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=10,
                  d_order=4, d_max_order=MAX_ORDER, d_tol=DEFAULT_TOL, tol=2e-3,
-                 patience=1, fit_weight_power=2.0, progress=None, reduce_order=None,
+                 patience=1, fit_weight_power=2.0, progress=None, step_progress=None, reduce_order=None,
                  final_omega=None, time_limit=None, gamma_margin=GAMMA_MARGIN,
                  d_extrapolation=DEFAULT_EXTRAPOLATION,
                  line_search_below=DEFAULT_LINE_SEARCH_BELOW) -> DkResult:
@@ -399,6 +423,9 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
         (floor 1e-2 before the power); 0 for uniform weights.
     progress : callable, optional
         Called with each :class:`DkIterationRecord` as soon as it is known.
+    step_progress : callable, optional
+        Called with a :class:`DkStep` after each step within an iteration (D fits,
+        K step, D step), for progress reports during a long iteration.
     reduce_order : int, optional
         Reduce the best controller to this order by balanced truncation and
         verify the reduced loop.
@@ -478,6 +505,8 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
         raise DesignError(f"time_limit must be > 0 seconds, got {time_limit}")
     if progress is not None and not callable(progress):
         raise DesignError("progress must be callable")
+    if step_progress is not None and not callable(step_progress):
+        raise DesignError("step_progress must be callable")
     try:
         d_extrapolation = tuple(float(b) for b in d_extrapolation)
     except (TypeError, ValueError) as exc:
@@ -498,8 +527,12 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
     best = None  # (peak, iteration, K)
     stale = 0
     stop = f"reached max_iter={max_iter}"
+    def on_step(it, step, value):
+        if step_progress is not None:
+            step_progress(DkStep(it, step, float(value), time.perf_counter() - t0))
+
     # iteration 0: D = I
-    cur = _k_and_d_step(Pss, Pss, bs, w, nmeas, ncon, gamma_margin, None, api)
+    cur = _k_and_d_step(Pss, Pss, bs, w, nmeas, ncon, gamma_margin, None, api, on_step=lambda *a: on_step(0, *a))
     cur_fits, d_prev = None, None
     for it in range(max_iter):
         if it > 0:
@@ -513,10 +546,11 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
                 evaluated += 1
                 target = d_cur * (d_cur / d_prev) ** beta if beta else d_cur
                 fits = _fit_all(w, target, d_order, weights, d_tol, d_max_order, cur_fits)
+                on_step(it, "fit", max((f.error for f in fits), default=0.0))
                 Pd = _scaled_plant(Pss, bs, fits, ncon, nmeas)
                 try:
                     res = _k_and_d_step(Pss, Pd, bs, w, nmeas, ncon, gamma_margin,
-                                        1.05 * cur["peak"], api, fits)
+                                        1.05 * cur["peak"], api, fits, on_step=lambda *a, it=it: on_step(it, *a))
                 except (SynthesisError, DesignError) as exc:
                     errors.append(f"extrapolation {beta:g}: {exc}")
                     continue
@@ -605,11 +639,14 @@ def _fit_all(w, target, order, weights, tol, max_order, warm):
     return tuple(fits)
 
 
-def _k_and_d_step(P, Pd, bs, w, nmeas, ncon, gamma_margin, hint, api, fits=None):
+def _k_and_d_step(P, Pd, bs, w, nmeas, ncon, gamma_margin, hint, api, fits=None, on_step=None):
     """K step on the scaled plant Pd, D step (mu upper bound) on F_l(P, K); the mu
-    bound starts from the fitted D the K step used, where that beats its own start."""
+    bound starts from the fitted D the K step used, where that beats its own start.
+    ``on_step(step, value)`` is told when each step is done."""
+    say = on_step or (lambda step, value: None)
     hres = hinf_synthesis(Pd, nmeas, ncon, gamma_margin=gamma_margin, gamma_hint=hint)
     K = hres.controller
+    say("K", hres.gamma)
     _, Nw, max_re = _closed_loop_response(P, K, ncon, nmeas, w)
     if not max_re < 0:
         raise SynthesisError(f"closed loop is unstable (max Re(pole) = {max_re:.3g})")
@@ -621,6 +658,7 @@ def _k_and_d_step(P, Pd, bs, w, nmeas, ncon, gamma_margin, hint, api, fits=None)
     if not np.all(np.isfinite(upper)):
         raise SynthesisError("mu upper bound is not finite on the grid")
     k = int(np.argmax(upper))
+    say("D", upper[k])
     return {"K": K, "gamma": hres.gamma, "upper": upper, "peak": float(upper[k]), "k": k,
             "d": np.asarray(mub.d_scalars, dtype=float)[:, :bs.n_blocks - 1]}
 

@@ -23,7 +23,20 @@ from .controllers import LtiController, SmcController
 from .scenario import Scenario, noise_samples, reference
 
 __all__ = ["SimulationSettings", "SimulationResult", "simulate", "perturbed_model", "attitude_model",
-           "ATTITUDE_STATES", "linear_prediction", "check_simulation_inputs", "anti_windup_band"]
+           "ATTITUDE_STATES", "linear_prediction", "check_simulation_inputs", "anti_windup_band",
+           "simulator_needs_compiling", "COMPILING_MESSAGE"]
+
+#: what a stage says before the first simulation when the simulator is not compiled yet
+#: (measured: 18 s of CPU time, 57 s of wall time at load 12 on 2 cores; numba then caches it on disk)
+COMPILING_MESSAGE = ("compiling the simulator (once: about 15 s of CPU time, longer on a busy machine; cached "
+                     "for later runs)...")
+
+
+def simulator_needs_compiling() -> bool:
+    """Whether the next simulation compiles the simulator first (see :func:`auvctl.vehicle.compiled.compilation_pending`)."""
+    from ..vehicle.compiled import compilation_pending
+    return compilation_pending(closed_loop)
+
 
 #: states of the linear plant, in the simulator's order (indices 3..11 of the 12-state vector)
 ATTITUDE_STATES = ("phi", "theta", "psi", "u", "v", "w", "p", "q", "r")

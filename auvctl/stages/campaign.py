@@ -25,6 +25,7 @@ from ..campaign.executor import chunk_path, chunk_plan, run_chunks
 from ..campaign.statistics import summarise
 from ..campaign.worker import METRIC_NAMES, CampaignJob, simulate_sample
 from ..errors import SpecError
+from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study, canonical_hash
 from . import linearize as linearize_stage
 from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
@@ -70,6 +71,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl campaign", progress=
     where = f"Dask cluster {scheduler}" if isinstance(scheduler, str) else (
         "Dask cluster" if scheduler is not None else f"{workers or 'all'} local worker(s)")
     say(f"campaign: {n} samples x {len(job.scenarios)} scenarios x {len(job.controllers)} controllers on {where}")
+    if scheduler is None and simulator_needs_compiling():  # the local workers share numba's disk cache
+        say(COMPILING_MESSAGE)
     t0 = time.perf_counter()
     chunks = run_chunks(job, n, camp["chunk_size"], folder, workers=workers, scheduler=scheduler, progress=say)
     wall = time.perf_counter() - t0

@@ -87,11 +87,18 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
             f"{rec.mu_upper_peak:.4g} at {rec.mu_upper_peak_frequency:.3g} rad/s, D orders {rec.d_orders}, "
             f"controller order {rec.controller_order} ({rec.elapsed_s:.1f} s)")
 
+    steps = {"fit": "D fits done (largest relative fit error {:.3g})", "K": "K step done (gamma {:.4g})",
+             "D": "D step done (mu upper bound peak {:.4g})"}
+
+    def step(ev):
+        say(f"D-K iteration {ev.iteration}: {steps[ev.step].format(ev.value)} ({ev.elapsed_s:.1f} s)")
+
     t0 = time.perf_counter()
     try:
         res = dk_iteration(P_syn, omega=omega, max_iter=cfg["max_iterations"], d_order=cfg["d_order"],
                            d_max_order=cfg["d_max_order"], tol=cfg["tolerance"], patience=cfg["patience"],
-                           reduce_order=cfg["reduce_order"], final_omega=wf, progress=report)
+                           reduce_order=cfg["reduce_order"], final_omega=wf, progress=report,
+                           step_progress=step)
     except (DesignError, MuError) as exc:
         raise DesignError(f"{study.path}: design_mu: {exc}") from exc
     K_dk = res.controller

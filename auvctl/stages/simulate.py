@@ -27,6 +27,7 @@ from ..simulation.controllers import LtiController, SmcController
 from ..simulation.metrics import LIMIT_TOLERANCE, nonlinearity, run_metrics
 from ..simulation.range_search import working_range
 from ..simulation.runner import SimulationSettings, attitude_model, linear_prediction, simulate
+from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..simulation.scenario import Scenario
 from ..spec import Study
 from ..vehicle.compiled import pack
@@ -131,6 +132,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
                "cases": {}, "range_search": None}
     arrays = {}
     packed = pack(model)
+    if simulator_needs_compiling():
+        say(COMPILING_MESSAGE)
     for sc in scenarios:
         summary["cases"][sc.name] = {}
         for c in ctrls:

@@ -20,7 +20,7 @@ import numpy as np
 
 from .model import VehicleModel
 
-__all__ = ["HAVE_NUMBA", "njit", "pack", "vehicle_rhs", "PackedModel"]
+__all__ = ["HAVE_NUMBA", "njit", "pack", "vehicle_rhs", "PackedModel", "compilation_pending"]
 
 # numba's on-disk cache goes to the user's cache folder, not into the installed package
 # (a cache written into site-packages survives 'pip uninstall' and then shadows a later
@@ -44,6 +44,23 @@ except ImportError:  # pragma: no cover - exercised with AUVCTL_PURE_PYTHON=1
     def njit(fn):
         fn.py_func = fn
         return fn
+
+
+def compilation_pending(*functions) -> bool:
+    """Whether calling these compiled functions compiles them first: numba is in use, and a function
+    has neither machine code in this process nor an entry in numba's on-disk cache for its current
+    source (``NUMBA_CACHE_DIR``). That is the one-time cost a caller may announce; False when unsure."""
+    if not HAVE_NUMBA:
+        return False
+    for fn in functions:
+        if getattr(fn, "signatures", None):
+            continue
+        try:
+            if not fn._cache._cache_file._load_index():  # numba internals: {} when absent or stale
+                return True
+        except Exception:  # noqa: BLE001 - another numba version: say nothing rather than guess
+            return False
+    return False
 
 
 def pack(model: VehicleModel):
