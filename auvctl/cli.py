@@ -586,7 +586,7 @@ def _bare_npz(path: Path):
         with np.load(path, allow_pickle=False) as z:
             return [{"name": k, "dtype": str(z[k].dtype), "shape": list(z[k].shape)} for k in z.files]
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ArtifactError(f"{path}: not a readable NPZ file ({type(exc).__name__})") from exc
+        raise ArtifactError(f"{path}: not a readable NPZ file (numpy.load refused it)") from exc
 
 
 # ---- daily use (issue 14 item 5): init, status, diff, run --json ----------------------------------------
@@ -639,10 +639,10 @@ def status(spec, out_dir, as_json):
     if as_json:
         return _emit_json({"spec": str(study.path), "out": str(out), "stages": [r.plain() for r in rows],
                            "would_run": [r.stage for r in runs]})
-    via = lambda r: f"{r.stage} ({r.command})" if r.command != "auvctl run" else r.stage
-    width = max(len(via(r)) for r in rows)
+    width = max(len(r.stage) for r in rows)
     for r in rows:
-        click.echo(f"{via(r):<{width}}  {r.state}" + (f": {r.reason}" if r.reason else ""))
+        by = f" (by {r.command})" if r.command != "auvctl run" else ""
+        click.echo(f"{r.stage:<{width}}  {r.state}{by}" + (f": {r.reason}" if r.reason else ""))
         if _verbosity() > 0:
             for c in r.changes:
                 click.echo(f"    {c.text()}")

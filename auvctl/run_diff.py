@@ -164,12 +164,16 @@ def diff_runs(run_a, run_b) -> RunDiff:
     arts_a, arts_b = _artifacts(run_a), _artifacts(run_b)
     notes = []
     pa, pb = run_parameters(arts_a, notes), run_parameters(arts_b, notes)
-    params = []
-    for c in changes({k: v for k, v in pa.items() if k != "(vehicle)"},
-                     {k: v for k, v in pb.items() if k != "(vehicle)"}):
-        params.append(c)
-    params += [Change(f"(vehicle) {c.key}", c.old, c.new)
-               for c in changes(pa.get("(vehicle)", {}), pb.get("(vehicle)", {}))]
+    # a section only one run's artifacts read is not a difference of the specs: it is named in a note
+    both = [k for k in pa if k in pb and k != "(vehicle)"]
+    for name, mine, other in ((run_a, pa, pb), (run_b, pb, pa)):
+        only = [k for k in mine if k not in other]
+        if only:
+            notes.append(f"recorded in {name} only (the other run has no artifact that reads them): "
+                         + ", ".join(only))
+    params = changes({k: pa[k] for k in both}, {k: pb[k] for k in both})
+    if "(vehicle)" in pa and "(vehicle)" in pb:
+        params += [Change(f"(vehicle) {c.key}", c.old, c.new) for c in changes(pa["(vehicle)"], pb["(vehicle)"])]
     ma, mb = headline_metrics(arts_a), headline_metrics(arts_b)
     keys = list(ma) + [k for k in mb if k not in ma]
     rows = tuple(MetricRow(name, unit, ma.get((name, unit), math.nan), mb.get((name, unit), math.nan))
