@@ -816,6 +816,11 @@ def _check_actuator_aware(spec: dict, vehicle: dict, path, errors: list):
     if any(f["max_angle_deg"] <= 0 for f in vehicle.get("fins") or []):
         E("(vehicle) fins[].max_angle_deg", "> 0 for every fin (the actuator-aware bound divides by it)",
           min(f["max_angle_deg"] for f in vehicle["fins"]))
+    fins = [f"delta_{f['name']}" for f in vehicle["fins"]]
+    for i, name in enumerate(spec["linearize"]["inputs"] or fins):  # what design mu's weights refuse later
+        if name not in fins:
+            E(f"linearize.inputs[{i}]", "a fin input (design_mu.weights: actuator_aware bounds each input by its "
+              "fin's angle and rate limits)", s._show(name))
 
 
 #: the state groups of Bryson's rule in design_lqr.bryson

@@ -143,3 +143,22 @@ def test_key_lines_of_flow_and_block_yaml():
     assert lines["d[1]"] == 7 and lines["d[1].y.z"] == 8
     assert line_of(lines, "d[1].missing") == 7  # a missing key: its parent's line
     assert line_of(lines, "(file)") is None and key_lines("a: [") == {}
+
+
+def test_actuator_aware_weights_need_fin_inputs(spec_dir):
+    # design mu's actuator-aware weights refuse an input without fin limits (stages/mu_weights.py
+    # _fin_limits); check reports it up front
+    f = spec_dir / "study.yaml"
+    text = f.read_text()
+    f.write_text(text.replace("  # inputs default to the eight fins", "  inputs: [delta_stern_port, tau_K]")
+                 .replace("\ndesign_lqr:\n", "\ndesign_mu:\n  weights: actuator_aware\ndesign_lqr:\n", 1))
+    line = next(i for i, t in enumerate(f.read_text().splitlines()) if "inputs: [delta_stern_port, tau_K]" in t) + 1
+    res = _run("check", f)
+    assert res.exit_code == 1
+    assert (f"{f}:{line}: linearize.inputs[1]: expected a fin input (design_mu.weights: actuator_aware bounds each "
+            f"input by its fin's angle and rate limits), got 'tau_K'") in res.output
+
+
+def test_quiet_and_verbose_exclude_each_other():
+    res = _run("-q", "-v", "check")
+    assert res.exit_code == 2 and "-q/--quiet and -v/--verbose exclude each other" in res.output

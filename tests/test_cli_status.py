@@ -150,6 +150,9 @@ def test_diff_and_show_refuse_what_is_not_a_run(runs, tmp_path):
     res = _run("show", tmp_path / "y.npz")
     assert res.exit_code == 1 and "Traceback" not in res.output
     assert res.output.strip() == f"Error: {tmp_path / 'y.npz'}: not a readable NPZ file (numpy.load refused it)"
+    # -v: the cause behind the one-line message (numpy's own error)
+    res = _run("-v", "show", tmp_path / "y.npz")
+    assert res.exit_code == 1 and res.output.strip().splitlines()[1].startswith("  caused by ValueError: ")
 
 
 def test_show_json_of_a_folder_and_of_an_npz(runs):
