@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -198,7 +199,9 @@ def _assert_refused(res, file, key):
     assert res.exit_code == 1, res.output
     assert "Traceback" not in res.output and res.exception is None or isinstance(res.exception, SystemExit)
     assert res.output.startswith("Error: "), res.output
-    assert f"{file}: {key}" in res.output or (f"{file}: " in res.output and key in res.output), res.output
+    # `check` writes FILE:LINE: where the key has a line (tests/test_cli_check.py tests the lines)
+    out = re.sub(rf"({re.escape(str(file))}):\d+: ", r"\1: ", res.output)
+    assert f"{file}: {key}" in out or (f"{file}: " in out and key in out), res.output
 
 
 def test_corpus_covers_every_key():

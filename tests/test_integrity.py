@@ -260,8 +260,8 @@ def test_parents_of_another_operating_point_are_refused(spec_dir, tmp_path):
     assert res.exit_code == 1
     assert res.output.strip() == (
         f"Error: {out / 'linearize.yaml'}: not made from {spec_dir / 'study.yaml'} (spec section "
-        f"'operating_point' changed), so design smc cannot use it; rerun `auvctl linearize` first "
-        f"(or `auvctl run`)")
+        f"'operating_point' changed: operating_point.speed 2.5 -> 3), so design smc cannot use it; rerun "
+        f"`auvctl linearize` first (or `auvctl run`)")
     assert not (out / "design_smc.yaml").exists()
     # with the spec it was made from, it is accepted; the artifact records its inputs, so
     # `auvctl run` with that spec would skip both stages
@@ -279,8 +279,9 @@ def test_a_changed_vehicle_is_not_simulated_around_the_old_trim(spec_dir, run, t
     res = _cli("simulate", spec, "-o", run, "-c", "smc")
     assert res.exit_code == 1
     assert res.output.strip() == (
-        f"Error: {run / 'linearize.yaml'}: not made from {spec} (vehicle spec changed), so simulate cannot "
-        f"use it; rerun `auvctl linearize` first (or `auvctl run`)")
+        f"Error: {run / 'linearize.yaml'}: not made from {spec} (vehicle spec changed: (vehicle) "
+        f"body.inertia.Ixx 2038 -> 2100), so simulate cannot use it; rerun `auvctl linearize` first (or "
+        f"`auvctl run`)")
 
 
 def test_parents_of_another_auvctl_version_are_refused(spec_dir, run, monkeypatch):
@@ -309,8 +310,9 @@ def test_campaign_is_a_checked_stage(spec_dir, run, tmp_path):
     res = _cli("report", longer, "-o", run)
     assert res.exit_code == 1
     assert res.output.strip() == (
-        f"Error: {run / 'campaign.yaml'}: not made from {longer} (spec section 'simulate' changed), so report "
-        f"cannot use it; rerun `auvctl campaign` first (or remove campaign.yaml)")
+        f"Error: {run / 'campaign.yaml'}: not made from {longer} (spec section 'simulate' changed: "
+        f"simulate.scenarios[0].duration 6 -> 7), so report cannot use it; rerun `auvctl campaign` first (or "
+        f"remove campaign.yaml)")
 
 
 # --- finding 7: one writer per run folder ------------------------------------------------------
