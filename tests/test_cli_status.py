@@ -140,7 +140,8 @@ def test_diff_parameters_and_headline_metrics(runs):
 def test_diff_and_show_refuse_what_is_not_a_run(runs, tmp_path):
     d, _ = runs
     res = _run("diff", d / "a", tmp_path / "nothing")
-    assert res.exit_code == 1 and res.output.strip() == f"Error: {tmp_path / 'nothing'}: not a run folder (no such folder)"
+    assert res.exit_code == 1
+    assert res.output.strip() == f"Error: {tmp_path / 'nothing'}: not a run folder (no such folder)"
     bare = tmp_path / "x.npz"
     import numpy as np
     np.savez(bare, K_A=np.zeros((2, 2)))
