@@ -10,15 +10,19 @@ central finite differences and closed forms.
 
 from __future__ import annotations
 
+import difflib
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import TrimError
+from .errors import ModelError, TrimError
 from .vehicle.model import STATE_NAMES, VehicleModel, rhs
 
 __all__ = [
     "TrimPoint",
+    "OPERATING_POINT_DEFAULTS",
+    "complete_operating_point",
     "trim",
     "jacobians",
     "LinearModel",
@@ -70,20 +74,93 @@ def _complex_step_jacobian(fun, z0):
     return J
 
 
+#: Defaults of an operating point's optional keys (the same as the study spec's
+#: ``operating_point``; ``speed`` [m/s] has none): attitude [rad] (phi, theta, psi),
+#: current [m/s] (uc, vc, wc, body frame), fixed fin angles [rad] by fin name, the
+#: tau components and fins solved for, and the largest |nu'| accepted [m/s^2, rad/s^2].
+OPERATING_POINT_DEFAULTS = {"attitude": (0.0, 0.0, 0.0), "current": (0.0, 0.0, 0.0), "fins": {},
+                            "free_tau": ("X",), "free_fins": (), "trim_tolerance": 1e-9}
+
+
+def _op_error(key, expected, got) -> ModelError:
+    return ModelError(f"operating point: {key}: expected {expected}, got {got!r}")
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool) \
+        and math.isfinite(value)
+
+
+def _vector3(key, value):
+    try:
+        v = [float(c) if _finite(c) else None for c in value]
+    except TypeError:
+        v = None
+    if v is None or len(v) != 3 or None in v:
+        raise _op_error(key, "3 finite numbers", value)
+    return tuple(v)
+
+
+def complete_operating_point(model: VehicleModel, op: dict) -> dict:
+    """A complete, checked operating point from a partial one (:data:`OPERATING_POINT_DEFAULTS`).
+
+    ``op`` needs ``speed`` [m/s]; every other key is optional. Raises
+    :class:`~auvctl.errors.ModelError` naming a wrong key (with the closest valid
+    one), a wrong value, or a fin the model does not have.
+    """
+    if not isinstance(op, dict):
+        raise _op_error("(mapping)", "a mapping with at least 'speed'", type(op).__name__)
+    known = ("speed", *OPERATING_POINT_DEFAULTS)
+    for key in op:
+        if key not in known:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ModelError(f"operating point: unknown key {key!r}{hint}; the keys are {', '.join(known)}")
+    if "speed" not in op:
+        raise _op_error("speed", "the surge speed [m/s] (required)", None)
+    out = {**OPERATING_POINT_DEFAULTS, **op}
+    if not (_finite(out["speed"]) and out["speed"] > 0):
+        raise _op_error("speed", "a finite number > 0 [m/s]", out["speed"])
+    out["speed"] = float(out["speed"])
+    out["attitude"] = _vector3("attitude", out["attitude"])
+    out["current"] = _vector3("current", out["current"])
+    fins = tuple(model.fins.names)
+    if not isinstance(out["fins"], dict):
+        raise _op_error("fins", "a mapping of fin name to angle [rad]", out["fins"])
+    for name, value in out["fins"].items():
+        if name not in fins:
+            raise _op_error(f"fins.{name}", "a fin of the model: " + ", ".join(fins), name)
+        if not _finite(value):
+            raise _op_error(f"fins.{name}", "a finite angle [rad]", value)
+    if isinstance(out["free_tau"], str) or not all(c in tuple("XYZKMN") for c in out["free_tau"]):
+        raise _op_error("free_tau", "a list of X, Y, Z, K, M, N", out["free_tau"])
+    if isinstance(out["free_fins"], str) or not all(f in fins for f in out["free_fins"]):
+        raise _op_error("free_fins", "a list of fins of the model: " + ", ".join(fins), out["free_fins"])
+    if not (_finite(out["trim_tolerance"]) and out["trim_tolerance"] > 0):
+        raise _op_error("trim_tolerance", "a finite number > 0", out["trim_tolerance"])
+    return out
+
+
+
 def trim(model: VehicleModel, operating_point: dict, max_iter: int = 30) -> TrimPoint:
     """Solve for the free inputs so that the body accelerations vanish.
 
     The state is fixed by the operating point (eta = (0, 0, 0, attitude),
     nu = (speed, 0, ...)); the free inputs (components of tau and fins named in
     ``free_tau`` and ``free_fins``) are found by Gauss-Newton with exact
-    (complex-step) Jacobians, minimising |nu'|.
+    (complex-step) Jacobians, minimising |nu'|. ``operating_point`` may be partial:
+    only ``speed`` is required, the other keys default to
+    :data:`OPERATING_POINT_DEFAULTS` (``trim(model, {"speed": 3.0})``).
 
     Raises
     ------
+    ModelError
+        A wrong key or value in ``operating_point`` (the key is named).
     TrimError
         If the residual stays above ``operating_point['trim_tolerance']``, with
         the remaining accelerations named.
     """
+    operating_point = complete_operating_point(model, operating_point)
     x = np.zeros(12)
     x[3:6] = operating_point["attitude"]
     x[6] = operating_point["speed"]

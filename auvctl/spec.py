@@ -499,18 +499,48 @@ MAX_YAML_NODES = 200_000
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+def _specs_folder() -> Path | None:
+    """The folder of the built-in specs of the auvctl that is running.
+
+    - Installed from a wheel: ``auvctl/specs`` inside the package (pyproject.toml maps
+      the top-level ``specs/`` to the package ``auvctl.specs``).
+    - A clone of the repository (``auvctl/`` imported from the source tree: cwd = clone,
+      ``PYTHONPATH``, or an editable install of that tree): the top-level ``specs/`` next
+      to the package. The mapped package ``auvctl.specs`` does not exist there unless an
+      editable install provides it, and an editable install of *another* tree would
+      provide that tree's specs (issue 14: ``load_study('study')`` failed with
+      ModuleNotFoundError from the clone).
+    - Otherwise what ``importlib.resources`` finds for ``auvctl.specs``; None if nothing.
+    """
+    package = Path(__file__).resolve().parent
+    if (package / "specs" / "__init__.py").is_file():
+        return package / "specs"
+    root = package.parent
+    if (root / "specs" / "__init__.py").is_file() and (root / "pyproject.toml").is_file():
+        return root / "specs"
+    try:
+        return Path(str(resources.files("auvctl.specs")))
+    except ModuleNotFoundError:
+        return None
+
+
 def builtin_spec_path(name: str) -> Path | None:
     """Path of a built-in spec (``study``, ``nps_auv2``, ...) or None."""
     stem = name[:-5] if name.endswith(".yaml") else name
     if "/" in stem or "\\" in stem or stem in ("", ".", ".."):
         return None
-    ref = resources.files("auvctl.specs").joinpath(stem + ".yaml")
-    return Path(str(ref)) if ref.is_file() else None
+    folder = _specs_folder()
+    ref = None if folder is None else folder / (stem + ".yaml")
+    return ref if ref is not None and ref.is_file() else None
 
 
 def builtin_spec_folder() -> Path:
     """The folder of the built-in specs (resolved)."""
-    return Path(str(resources.files("auvctl.specs"))).resolve()
+    folder = _specs_folder()
+    if folder is None:  # a broken installation: no specs shipped
+        raise SpecError("auvctl.specs", "(package data)", "the built-in specs shipped with auvctl",
+                        "no specs folder in the installed package (reinstall auvctl)")
+    return folder.resolve()
 
 
 def _file_kind(mode) -> str:
