@@ -635,5 +635,35 @@ def spec_reference():
         click.echo(line)
 
 
+# --- export (issue 14) -------------------------------------------------------------------------------
+
+
+@main.command(context_settings=CONTEXT)
+@click.argument("run_folder", metavar="RUN", type=click.Path(path_type=Path))
+@click.option("-c", "--controller", required=True, type=click.Choice(["mu", "smc", "lqr"]),
+              help="The designed controller to export.")
+@click.option("--to", "fmt", required=True, type=click.Choice(["mat", "json", "c"]),
+              help="mat: MATLAB/Octave (ss-ready A, B, C, D, Ts); json: the same, full precision; "
+                   "c: C99 header, source and a harness of the sampled controller.")
+@click.option("--out", type=click.Path(path_type=Path), default=None,
+              help="File to write (mat, json) or folder (c); default: <study>_<controller>.<to> "
+                   "(c: <study>_<controller>_c/) in the current folder.")
+@click.option("--spec", default=None, metavar="SPEC",
+              help="The study spec of the run, if the one recorded in its artifacts has moved.")
+@domain_errors
+def export(run_folder, controller, fmt, out, spec):
+    """Export a designed controller of the run folder RUN as .mat, JSON or C99 code.
+
+    What is exported is what the simulator runs (the sampled controller with its
+    anti-windup; the SMC's law and Kalman estimator), with the operating point, the
+    fin limits, units and provenance (spec hash, the artifacts read and their sha256).
+    Every artifact read is verified; files are written atomically.
+    """
+    from .api import load_run
+    from .export import export_controller
+    for path in export_controller(load_run(run_folder, spec), controller, fmt, out):
+        click.echo(f"wrote {path}")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

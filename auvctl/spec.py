@@ -1089,3 +1089,26 @@ def check_campaign_samples(study: Study, samples: int, key: str = "--samples") -
     errors = []
     limits.check_campaign_samples(study.spec, study.vehicle, study.path, samples, key, errors)
     s.raise_collected(errors)
+
+
+def check_scenario(study: Study, scenario, key: str = "scenario") -> dict:
+    """One scenario in the form of a ``simulate.scenarios`` item, validated for ``study``.
+
+    The schema of a scenario (defaults filled in) and the cross-field checks
+    ``simulate`` makes (reference keys per kind, duration against the sample times,
+    hull coefficient names of the vehicle). Errors are :class:`auvctl.schema.SpecErrors`
+    whose keys start with ``key`` (e.g. ``scenario.references.psi.rate``).
+    """
+    where = "(scenario mapping)"
+    errors = []
+    sc = s.collect(errors, s.validate, _SCENARIO, scenario, where, key)
+    s.raise_collected(errors)
+    sim = dict(study.spec.get("simulate") or s.validate(_SIMULATE, {"scenarios": [sc]}, where, "simulate"))
+    sim["scenarios"], sim["range_search"] = [sc], None
+    cross = []
+    _check_simulate({**study.spec, "simulate": sim}, study.vehicle, where, cross)
+    prefix = "simulate.scenarios[0]"
+    errors = [SpecError(e.path, key + e.key[len(prefix):], e.expected, e.received)
+              for e in cross if e.key.startswith(prefix)]
+    s.raise_collected(errors)
+    return sc
