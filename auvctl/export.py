@@ -56,9 +56,9 @@ UNITS = {
     "output": "rad (fin deflection from trim, u; the fin command is cmd = u + fin_trim)",
     "state": "controller state (no physical unit)",
     "Ts": "s", "sample_time": "s",
-    "fins.trim": "rad", "fins.max_angle": "rad", "fins.max_rate": "rad/s", "aw_band": "rad",
-    "operating_point.x_trim": "x y z [m], phi theta psi [rad], u v w [m/s], p q r [rad/s]",
-    "operating_point.u_trim": "fins [rad], tau_X..Z [N], tau_K..N [N m], uc vc wc [m/s], *_dot [m/s^2]",
+    "fin_trim": "rad", "max_angle": "rad", "max_rate": "rad/s", "aw_band": "rad",
+    "x_trim": "x y z [m], phi theta psi [rad], u v w [m/s], p q r [rad/s]",
+    "u_trim": "fins [rad], tau_X..Z [N], tau_K..N [N m], uc vc wc [m/s], *_dot [m/s^2]",
 }
 
 
@@ -273,7 +273,8 @@ def _lti_c(data: dict, prefix: str) -> dict:
         _const("D", D, "... + D e"), _const("L", L, "anti-windup gain on u_sat - u") if aw else "",
         _const("FIN_TRIM", data["fin_trim"], "fin angles at trim [rad]"),
         _const("MAX_ANGLE", data["max_angle"], "fin angle limits [rad]"),
-        _const("AW_BAND", data["aw_band"], "band around the fin angle the fins follow within a sample [rad]")])
+        _const("AW_BAND", data["aw_band"], "band around the fin angle the fins follow within a sample [rad]")
+        if aw else ""])
     step = [f"void {prefix}_step({prefix}_state *s, const double r[{P}_NY], const double y_m[{P}_NY],\n"
             f"                 const double fin[{P}_NU], double cmd[{P}_NU])\n{{\n"
             f"    double e[{ny}], ux[{nu}], ue[{nu}], u[{nu}], xa[{max(nx, 1)}], xb[{max(nx, 1)}];\n"

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import re
 import shutil
 import subprocess
 
@@ -16,6 +17,7 @@ from auvctl.api import load_run
 from auvctl.artifacts import file_sha256
 from auvctl.cli import main
 from auvctl.export import c_sources, controller_data, export_controller, lti_data
+from auvctl.simulation.controllers import LtiController
 from auvctl.simulation.runner import anti_windup_band
 from auvctl.simulation.scenario import reference
 from auvctl.spec import load_study
@@ -55,6 +57,17 @@ def test_mat_round_trip_and_ss_ready(run, tmp_path):
     prov = m["provenance"]
     assert prov["artifact1_sha256"].item() == file_sha256(run.folder / "design_mu.yaml")
     assert prov["spec_sha256"].item() == run.study.sha256
+    # MATLAB/Octave load only variables and struct fields named as identifiers (no Octave here to try it)
+    raw = scipy.io.loadmat(path, squeeze_me=False)
+    names = [k for k in raw if not k.startswith("__")]
+    stack = [raw[k] for k in names]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, np.ndarray) and v.dtype.names:
+            names += list(v.dtype.names)
+            stack += [v[0, 0][n] for n in v.dtype.names]
+    assert all(re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,62}", n) for n in names), names
+    assert raw["A"].shape == z["aw_Ak"].shape and raw["Ts"].shape == (1, 1)
     # ss(A, B, C, D, Ts) is the plain sampled mu controller: with u_sat - u = 0 the model-recovery state
     # stays 0, so its frequency response equals the ZOH discretisation of K by python-control (c2d)
     Kd = control.ss(m["A"], m["B"], m["C"], m["D"], float(m["Ts"]))
@@ -146,16 +159,24 @@ def test_c_code_computes_what_the_simulator_runs(run, tmp_path, name):
 
 
 @needs_cc
-def test_c_code_with_the_rate_band_anti_windup(run, tmp_path):
-    # design_mu.anti_windup_limits: angle_and_rate clips u_sat to a finite band around the fin angle
-    ctrl = dataclasses.replace(run.sampled_controller("mu"), aw_rate_limit=True)
+@pytest.mark.parametrize("variant", ["angle_and_rate", "none"])
+def test_c_code_of_the_other_anti_windup_settings(run, tmp_path, variant):
+    # design_mu.anti_windup_limits: angle_and_rate clips u_sat to a finite band around the fin angle;
+    # design_mu.anti_windup: none runs the plain sampled controller (no L)
+    mu = run.sampled_controller("mu")
+    if variant == "none":
+        z = np.load(run.folder / "design_mu.npz")
+        ctrl = LtiController.from_continuous(z["K_A"], z["K_B"], z["K_C"], z["K_D"], mu.dt)
+        assert ctrl.L is None
+    else:
+        ctrl = dataclasses.replace(mu, aw_rate_limit=True)
     base = controller_data(run, "mu")
-    model_rate = base["fins"]["max_rate"]
-    band = anti_windup_band(model_rate, run.settings().actuator_time_constant, ctrl.dt)
-    assert np.all(np.isfinite(band))
+    rate = base["fins"]["max_rate"] if ctrl.aw_rate_limit else np.full(8, np.inf)
+    band = anti_windup_band(rate, run.settings().actuator_time_constant, ctrl.dt)
+    assert np.all(np.isfinite(band)) == (variant == "angle_and_rate")
     data = {**base, **lti_data(ctrl, base["fins"]["trim"], base["fins"]["max_angle"], band,
                                input_names=base["input_names"], output_names=base["output_names"])}
-    _check_against_simulator(run, ctrl, data, tmp_path, "auvctl_mu_rate")
+    _check_against_simulator(run, ctrl, data, tmp_path, f"auvctl_mu_{variant}")
 
 
 @needs_cc
