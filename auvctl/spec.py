@@ -512,18 +512,48 @@ MAX_YAML_NODES = 200_000
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+def _specs_folder() -> Path | None:
+    """The folder of the built-in specs of the auvctl that is running.
+
+    - Installed from a wheel: ``auvctl/specs`` inside the package (pyproject.toml maps
+      the top-level ``specs/`` to the package ``auvctl.specs``).
+    - A clone of the repository (``auvctl/`` imported from the source tree: cwd = clone,
+      ``PYTHONPATH``, or an editable install of that tree): the top-level ``specs/`` next
+      to the package. The mapped package ``auvctl.specs`` does not exist there unless an
+      editable install provides it, and an editable install of *another* tree would
+      provide that tree's specs (issue 14: ``load_study('study')`` failed with
+      ModuleNotFoundError from the clone).
+    - Otherwise what ``importlib.resources`` finds for ``auvctl.specs``; None if nothing.
+    """
+    package = Path(__file__).resolve().parent
+    if (package / "specs" / "__init__.py").is_file():
+        return package / "specs"
+    root = package.parent
+    if (root / "specs" / "__init__.py").is_file() and (root / "pyproject.toml").is_file():
+        return root / "specs"
+    try:
+        return Path(str(resources.files("auvctl.specs")))
+    except ModuleNotFoundError:
+        return None
+
+
 def builtin_spec_path(name: str) -> Path | None:
     """Path of a built-in spec (``study``, ``nps_auv2``, ...) or None."""
     stem = name[:-5] if name.endswith(".yaml") else name
     if "/" in stem or "\\" in stem or stem in ("", ".", ".."):
         return None
-    ref = resources.files("auvctl.specs").joinpath(stem + ".yaml")
-    return Path(str(ref)) if ref.is_file() else None
+    folder = _specs_folder()
+    ref = None if folder is None else folder / (stem + ".yaml")
+    return ref if ref is not None and ref.is_file() else None
 
 
 def builtin_spec_folder() -> Path:
     """The folder of the built-in specs (resolved)."""
-    return Path(str(resources.files("auvctl.specs"))).resolve()
+    folder = _specs_folder()
+    if folder is None:  # a broken installation: no specs shipped
+        raise SpecError("auvctl.specs", "(package data)", "the built-in specs shipped with auvctl",
+                        "no specs folder in the installed package (reinstall auvctl)")
+    return folder.resolve()
 
 
 def _file_kind(mode) -> str:
@@ -1078,3 +1108,26 @@ def check_campaign_samples(study: Study, samples: int, key: str = "--samples") -
     errors = []
     limits.check_campaign_samples(study.spec, study.vehicle, study.path, samples, key, errors)
     s.raise_collected(errors)
+
+
+def check_scenario(study: Study, scenario, key: str = "scenario") -> dict:
+    """One scenario in the form of a ``simulate.scenarios`` item, validated for ``study``.
+
+    The schema of a scenario (defaults filled in) and the cross-field checks
+    ``simulate`` makes (reference keys per kind, duration against the sample times,
+    hull coefficient names of the vehicle). Errors are :class:`auvctl.schema.SpecErrors`
+    whose keys start with ``key`` (e.g. ``scenario.references.psi.rate``).
+    """
+    where = "(scenario mapping)"
+    errors = []
+    sc = s.collect(errors, s.validate, _SCENARIO, scenario, where, key)
+    s.raise_collected(errors)
+    sim = dict(study.spec.get("simulate") or s.validate(_SIMULATE, {"scenarios": [sc]}, where, "simulate"))
+    sim["scenarios"], sim["range_search"] = [sc], None
+    cross = []
+    _check_simulate({**study.spec, "simulate": sim}, study.vehicle, where, cross)
+    prefix = "simulate.scenarios[0]"
+    errors = [SpecError(e.path, key + e.key[len(prefix):], e.expected, e.received)
+              for e in cross if e.key.startswith(prefix)]
+    s.raise_collected(errors)
+    return sc
