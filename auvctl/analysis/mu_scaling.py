@@ -230,7 +230,8 @@ class Param:
                 P = self.P0[i][None] + np.einsum("fp,pab->fab", x, self.Pb[i])
                 U = np.linalg.inv(P)[:, None] @ self.Pb[i][None]
                 g -= w * np.trace(U, axis1=2, axis2=3).real
-                H += w * np.einsum("fiab,fjba->fij", U, U).real
+                Uf = U.reshape(U.shape[0], U.shape[1], -1)      # tr(U_i U_j), batched BLAS product
+                H += w * (Uf @ np.swapaxes(U, 2, 3).reshape(Uf.shape).swapaxes(1, 2)).real
         if self.g_elems:
             k0 = self.n_d
             g[:, k0:] += self.reg_g * self.gnorm * x[:, k0:]

@@ -241,7 +241,9 @@ def _lmi_derivs(F0, Fi, x):
     Finv = np.linalg.inv(F)
     U = Finv[:, None] @ Fi
     g = -np.trace(U, axis1=2, axis2=3).real
-    H = np.einsum("fiab,fjba->fij", U, U).real
+    # H_ij = tr(U_i U_j) as one batched matrix product (BLAS; einsum here was the bottleneck)
+    Uf = U.reshape(U.shape[0], U.shape[1], -1)
+    H = (Uf @ np.swapaxes(U, 2, 3).reshape(Uf.shape).swapaxes(1, 2)).real
     return g, H
 
 
