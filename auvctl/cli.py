@@ -810,6 +810,40 @@ def _print_simulation_summary(s):
 @spec_argument
 @out_option
 @domain_errors
+def robustness(spec, out_dir):
+    """Robust stability margin and worst-case gains over real parameter ranges, worst cases simulated.
+
+    Needs a robustness section in SPEC. Per controller: the margin (guaranteed lower bound
+    from the mu upper bound, upper bound from an eigenvalue-verified destabilising set),
+    the worst-case gains and the worst cases on the nonlinear vehicle judged by the
+    campaign's criteria. Writes robustness.yaml and robustness.npz.
+    """
+    from .artifacts import read_artifact
+    from .pipeline import run_stage
+    study = _load(spec)
+    path = run_stage("robustness", study, _out_dir(study, out_dir), _command_line(), _progress)
+    _print_robustness_summary(read_artifact(path).summary)
+    click.echo(f"wrote {path}")
+
+
+def _print_robustness_summary(s):
+    for name, c in s["controllers"].items():
+        m = c["margin"]
+        click.echo(f"{name}: robust stability margin {_num(m['lower'], '.4g')} ({m['lower_label']}) .. "
+                   f"{_num(m['upper'], '.4g')} ({m['upper_label']})")
+        for ch, g in c["worst_case_gain"].items():
+            click.echo(f"  worst-case {ch} gain over {_num(g['scale'], '.3g')} x the ranges: {_num(g['gain_lower'], '.4g')}"
+                       f" (found) .. {_num(g['gain_upper'], '.4g')} (guaranteed); nominal {_num(g['nominal_gain'], '.4g')}")
+        for row in c["nonlinear"]:
+            cases = ", ".join(f"{sc} {'passes' if v['passed'] else 'FAILS'}" for sc, v in row["cases"].items())
+            click.echo(f"  {row['label']} (scaling {_num(row['scaling'], '.3g')}): linear loop "
+                       f"{'stable' if row['linear_stable'] else 'UNSTABLE'}" + (f"; nonlinear: {cases}" if cases else ""))
+
+
+@main.command(context_settings=CONTEXT)
+@spec_argument
+@out_option
+@domain_errors
 def compare(spec, out_dir):
     """Compare the SMC and mu designs and check the study's conclusions (one rule for every row).
 

@@ -112,6 +112,14 @@ def _mu_weight_sections(study: Study) -> tuple:
     return ("simulate",) if mu.get("weights") == "actuator_aware" else ()
 
 
+def _robustness_sections(study: Study) -> tuple:
+    """Spec sections the robustness stage reads besides its own and simulate: ``campaign`` when it takes
+    the campaign's parameters or pass criteria (auvctl.stages.robustness)."""
+    rob = study.spec.get("robustness") or {}
+    takes = rob.get("from_campaign") or not (rob.get("nonlinear") or {}).get("pass_criteria")
+    return ("campaign",) if takes and study.spec.get("campaign") is not None else ()
+
+
 STAGES = (
     Stage("linearize", "linearize", ("operating_point", "linearize"), True, ()),
     Stage("design smc", "design_smc", ("design_smc",), False, ("linearize",)),
@@ -122,8 +130,12 @@ STAGES = (
     Stage("simulate", "simulate", ("simulate",), True, ("linearize",), ("design smc", "design mu", "design lqr"),
           options=("controllers",)),
     Stage("compare", "compare", (), False, ("design smc", "design mu"), ("analyze", "simulate")),
+    Stage("robustness", "robustness", ("robustness", "simulate"), True, ("linearize",),
+          ("design smc", "design mu", "design lqr", "simulate", "campaign"), extra_sections=_robustness_sections,
+          only_with_section="robustness"),
     Stage("report", "report", ("name", "description"), True, (),
-          ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "campaign")),
+          ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "campaign",
+           "robustness")),
 )
 #: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
 CAMPAIGN = Stage("campaign", "campaign", ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))

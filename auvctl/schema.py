@@ -42,6 +42,7 @@ __all__ = [
     "Record",
     "MapOf",
     "Optional",
+    "AnyOf",
     "validate",
     "describe",
     "reference_rows",
@@ -429,6 +430,49 @@ class Optional(Node):
         if value is None:
             return copy.deepcopy(self.default)
         return self.node.check(value, path, file)
+
+
+@dataclass(frozen=True)
+class AnyOf(Node):
+    """The first of ``options`` that accepts the value (a number or a pair of numbers, say).
+
+    When none does, the error states every alternative; a value of the right shape for
+    exactly one option (a list for a Vector, a number for a Number) gets that option's
+    own, more precise error.
+    """
+
+    options: tuple = ()
+    doc: str = ""
+    default: Any = None
+    unit: str = "-"
+
+    def expected(self):
+        return " or ".join(o.expected() for o in self.options)
+
+    def check(self, value, path, file):
+        errors = []
+        for o in self.options:
+            try:
+                return o.check(value, path, file)
+            except SpecError as exc:
+                errors.append(exc)
+        shaped = [e for o, e in zip(self.options, errors) if _same_shape(o, value)]
+        if len(shaped) == 1:
+            raise shaped[0]
+        raise SpecError(file, path, self.expected(), _show(value))
+
+
+def _same_shape(node, value) -> bool:
+    """Whether ``value`` has the type ``node`` takes (list, mapping, number, text or boolean)."""
+    if isinstance(node, (Vector, Matrix, ListOf)):
+        return isinstance(value, list)
+    if isinstance(node, (Record, MapOf)):
+        return isinstance(value, dict)
+    if isinstance(node, (Number, Integer)):
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(node, Boolean):
+        return isinstance(value, bool)
+    return isinstance(value, str)
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,9 @@ __all__ = [
     "SAMPLE_TIME_RANGE",
     "MAX_TIME_S",
     "MAX_CAMPAIGN_SAMPLES",
+    "MAX_ROBUST_PARAMETERS",
+    "ROBUST_CHANNELS",
+    "ROBUST_FREQUENCY",
     "MAX_SPEC_BYTES",
     "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
@@ -455,6 +458,14 @@ _UNCERTAIN = s.Record({
 #: most Monte Carlo samples of a campaign (the spec's and the command line's -n)
 MAX_CAMPAIGN_SAMPLES = 10_000_000
 
+#: what a run must meet to pass (the campaign's and the robustness stage's nonlinear check)
+_PASS_CRITERIA = s.Record({
+    "steady_state_error_max": s.positive("rad", "largest accepted steady-state error, every channel",
+                                         maximum=100.0),
+    "peak_error_max": s.positive("rad", "largest accepted peak tracking error, every channel",
+                                 maximum=100.0),
+})
+
 _CAMPAIGN = s.Record({
     "samples": s.Integer(minimum=1, maximum=MAX_CAMPAIGN_SAMPLES, doc="number of Monte Carlo samples"),
     "seed": s.Optional(s.Integer(minimum=0, maximum=2**63 - 1,
@@ -464,13 +475,53 @@ _CAMPAIGN = s.Record({
                           doc="names of simulate.scenarios to run"),
     "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu")), min_length=1, max_length=2, unique=True,
                                        doc="controllers of the campaign"), ["smc", "mu"]),
-    "pass_criteria": s.Record({
-        "steady_state_error_max": s.positive("rad", "largest accepted steady-state error, every channel",
-                                             maximum=100.0),
-        "peak_error_max": s.positive("rad", "largest accepted peak tracking error, every channel",
-                                     maximum=100.0),
-    }),
+    "pass_criteria": _PASS_CRITERIA,
     "parameters": s.ListOf(_UNCERTAIN, min_length=1, max_length=200, unique=False, doc="uncertain parameters"),
+})
+
+#: most real parameters of a robustness section (the mixed-mu bounds grow with the blocks; the vertex
+#: search of auvctl.analysis.robust_margin covers up to 12)
+MAX_ROBUST_PARAMETERS = 16
+#: closed-loop channels of a worst-case gain (auvctl.analysis.robust_margin.CHANNELS; a test checks they agree)
+ROBUST_CHANNELS = ("S_o", "T_o", "KS_o")
+#: default frequency grid of the robustness stage [rad/s]: 12 log-spaced points over 1e-3..1e2 (the peak
+#: of the mu upper bound is refined and w = 0, w = inf and the crossing frequency are added by the analysis);
+#: about 1 s per point and controller with 9 parameters, so the default study's three controllers take minutes
+ROBUST_FREQUENCY = {"min": 1e-3, "max": 1e2, "points": 12}
+
+_ROBUST_PARAMETER = s.Record({
+    "name": s.Text(doc="hull.<coefficient> (a velocity term, or an added-mass term <E><v>dot), fins.<area|"
+                       "lift_slope|drag_factor>, fin.<name>.<attribute> or body.<weight|buoyancy|Ixx|Iyy|Izz|zg|xg>",
+                   max_length=100),
+    "relative": s.Optional(s.AnyOf((s.positive("-", maximum=1.0), s.Vector(2, "-", minimum=-10.0, maximum=10.0)),
+                                   doc="range as fractions of the nominal: r (nominal x (1 -/+ r), 0 < r < 1) or "
+                                       "[lo, hi] with lo < 0 < hi"), None),
+    "absolute": s.Optional(s.Vector(2, "SI (the parameter's unit)", "range [low, high] of the value itself, "
+                                    "low < nominal < high"), None),
+})
+
+_ROBUSTNESS = s.Record({
+    "parameters": s.Optional(s.ListOf(_ROBUST_PARAMETER, min_length=1, max_length=MAX_ROBUST_PARAMETERS,
+                                      doc="uncertain real parameters with their ranges (campaign vocabulary)"),
+                             None),
+    "from_campaign": s.Optional(s.Boolean(doc="take the hull, fin and body parameters with bounded ranges "
+                                              "(low, high) of the campaign section instead of parameters"), False),
+    "frequency": s.Optional(s.Record({
+        "min": s.Optional(s.positive("rad/s", "lowest frequency of the grid", maximum=1e4), ROBUST_FREQUENCY["min"]),
+        "max": s.Optional(s.positive("rad/s", "highest frequency of the grid", maximum=1e4), ROBUST_FREQUENCY["max"]),
+        "points": s.Optional(s.Integer(minimum=2, maximum=200, doc="log-spaced points (w = 0, w = inf and refinements "
+                                                                   "are added)"), ROBUST_FREQUENCY["points"]),
+    }), dict(ROBUST_FREQUENCY)),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True,
+                                       doc="controllers analysed (null: every designed one)"), None),
+    "worst_case_gain": s.Optional(s.ListOf(s.Choice(ROBUST_CHANNELS), max_length=3, unique=True,
+                                           doc="closed-loop channels whose worst-case gain is bounded"), ["S_o"]),
+    "nonlinear": s.Optional(s.Record({
+        "scenarios": s.Optional(s.ListOf(s.Text(max_length=64), max_length=10, unique=True,
+                                         doc="simulate.scenarios in which the worst cases run ([]: none)"),
+                                ["A", "C"]),
+        "pass_criteria": s.Optional(_PASS_CRITERIA, None),
+    }), {"scenarios": ["A", "C"], "pass_criteria": None}),
 })
 
 #: study sections that are filled with their defaults when absent (the other optional sections
@@ -492,6 +543,7 @@ STUDY_SCHEMA = s.Record({
     "design_lqr": s.Optional(_DESIGN_LQR, None),
     "simulate": s.Optional(_SIMULATE, None),
     "campaign": s.Optional(_CAMPAIGN, None),
+    "robustness": s.Optional(_ROBUSTNESS, None),
 })
 
 
@@ -967,6 +1019,45 @@ def _check_campaign(spec: dict, vehicle: dict, path, errors: list):
             E(f"{where}.high", f"> low = {p['low']}", p["high"])
 
 
+def _check_robustness(spec: dict, vehicle: dict, path, errors: list):
+    """The robustness section against the vehicle, the campaign, simulate and design_lqr sections."""
+    from .analysis.parametric import parameters_from_campaign, parse_parameters
+    from .vehicle.model import build_model
+    E = lambda *a: errors.append(SpecError(path, *a))
+    rob, camp, sim = spec["robustness"], spec.get("campaign"), spec.get("simulate")
+    if rob["from_campaign"] and rob["parameters"] is not None:
+        E("robustness.from_campaign", "false when robustness.parameters is given (one source of parameters)",
+          "true")
+    elif rob["from_campaign"] and camp is None:
+        E("robustness.from_campaign", "a campaign section to take the parameters from", "true (no campaign section)")
+    elif rob["parameters"] is None and not rob["from_campaign"]:
+        E("robustness.parameters", "a list of uncertain parameters (or robustness.from_campaign: true)",
+          "nothing (key missing)")
+    model = build_model(vehicle)
+    if rob["parameters"] is not None:
+        s.collect(errors, lambda: parse_parameters(rob["parameters"], model, path=path, key="robustness.parameters"))
+    elif rob["from_campaign"] and camp is not None:
+        params = s.collect(errors, lambda: parameters_from_campaign(camp["parameters"], model, path=path))
+        if params is not None and not params:
+            E("robustness.from_campaign", "a campaign with hull, fin or body parameters with low and high",
+              "none in campaign.parameters")
+    f = rob["frequency"]
+    if f["max"] <= f["min"]:
+        E("robustness.frequency.max", f"> robustness.frequency.min = {f['min']:g} rad/s", f["max"])
+    for i, name in enumerate(rob["controllers"] or ()):
+        if name == "lqr" and spec.get("design_lqr") is None:
+            E(f"robustness.controllers[{i}]", "smc or mu (lqr needs a design_lqr section)", s._show(name))
+    nl = rob["nonlinear"]
+    names = [sc["name"] for sc in sim["scenarios"]] if sim else []
+    for i, name in enumerate(nl["scenarios"]):
+        if name not in names:
+            E(f"robustness.nonlinear.scenarios[{i}]", "a scenario name of simulate.scenarios: "
+              + (", ".join(names) or "(none: add a simulate section)"), s._show(name))
+    if nl["scenarios"] and nl["pass_criteria"] is None and camp is None:
+        E("robustness.nonlinear.pass_criteria", "pass criteria (or a campaign section, whose pass_criteria "
+          "are then used)", "nothing")
+
+
 def _inside(key, reported):
     """Whether ``key`` is, or lies inside, one of the ``reported`` key paths."""
     return any(key == k or key.startswith((k + ".", k + "[")) for k in reported)
@@ -1074,7 +1165,8 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
                       (_check_actuator_aware, ("design_mu", "simulate", "(vehicle)")),
                       (_check_design_lqr, ("design_lqr", "linearize", "(vehicle)")),
                       (_check_simulate, ("simulate", "design_smc", "design_mu", "design_lqr", "(vehicle)")),
-                      (_check_campaign, ("campaign", "simulate", "(vehicle)"))):
+                      (_check_campaign, ("campaign", "simulate", "(vehicle)")),
+                      (_check_robustness, ("robustness", "campaign", "simulate", "design_lqr", "(vehicle)"))):
         if spec.get(needs[0]) is None:
             continue
         if not dirty.intersection(needs):
@@ -1087,7 +1179,7 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
         except (TypeError, KeyError, AttributeError, IndexError, ValueError, ZeroDivisionError):
             pass
     reported = [e.key for e in schema_errors]
-    errors += [e for e in cross if not _inside(e.key, reported)]
+    errors += [e for e in _flat(cross) if not _inside(e.key, reported)]
     if not errors:
         limits.check_budget(spec, vehicle, path, errors)
     s.raise_collected(errors)

@@ -152,7 +152,7 @@ def test_bilinear_pairs_and_bad_input_are_refused():
     cases = [
         ([{"name": "hull.Mq", "relative": 0.3}], r"uncertainty.parameters\[0\].name: expected a hull coefficient"),
         ([{"name": "hull.Muq", "relative": 1.5}], r"\[0\].relative: expected a fraction 0 < r < 1"),
-        ([{"name": "hull.Muq"}], r"\[0\]: expected exactly one of relative or absolute, got neither"),
+        ([{"name": "hull.Muq"}], r"\[0\]\.relative: expected exactly one of relative or absolute, got neither"),
         ([{"name": "body.Iyy", "absolute": [2000, 4000]}], r"\[0\].absolute: expected \[low, high\] with low < nominal"),
         ([{"name": "body.zg", "relative": 0.1}, {"name": "body.zg", "relative": 0.2}], r"\[1\].name: expected a parameter not listed"),
         ([{"name": "fins.span", "relative": 0.1}], r"\[0\].name: expected one of hull"),

@@ -47,12 +47,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import control
 import numpy as np
 
 from auvctl.analysis.blocks import Block, BlockStructure
 from auvctl.campaign.sampling import BODY_KEYS, FIN_KEYS
 from auvctl.errors import ModelError, SpecError
+from auvctl.schema import collect, raise_collected
 from auvctl.linearize import jacobians
 from auvctl.vehicle.hydrodynamics import EQUATIONS, VELOCITIES
 from auvctl.vehicle.model import STATE_NAMES, VehicleModel, with_mass_properties
@@ -169,56 +169,66 @@ def parse_parameters(entries, model: VehicleModel, *, path: str = "<uncertainty>
     ------
     SpecError
         Naming ``path``, the key path (``uncertainty.parameters[2].relative``), what
-        was expected and what was received.
+        was expected and what was received; every entry's problem at once
+        (:class:`auvctl.schema.SpecErrors`).
     """
     if not isinstance(entries, (list, tuple)) or not entries:
         raise SpecError(path, key, "a non-empty list of uncertain parameters", repr(entries))
-    out, seen = [], set()
+    out, errors, seen = [], [], set()
     for i, e in enumerate(entries):
-        where = f"{key}[{i}]"
-        if not isinstance(e, dict):
-            raise SpecError(path, where, "a mapping with name and relative or absolute", repr(e))
-        unknown = sorted(set(e) - {"name", "relative", "absolute"})
-        if unknown:
-            raise SpecError(path, f"{where}.{unknown[0]}", "one of the keys name, relative, absolute", repr(unknown[0]))
-        name = e.get("name")
-        if not isinstance(name, str):
-            raise SpecError(path, f"{where}.name", "a parameter name (text)", repr(name))
-        if name in seen:
-            raise SpecError(path, f"{where}.name", "a parameter not listed before", repr(name))
-        seen.add(name)
-        nominal, unit = _nominal(model, name, where, path)
-        has_r, has_a = "relative" in e, "absolute" in e
-        if has_r == has_a:
-            raise SpecError(path, where, "exactly one of relative or absolute",
-                            "both" if has_r else "neither")
-        if has_r:
-            r = e["relative"]
-            if isinstance(r, (list, tuple)):
-                if len(r) != 2:
-                    raise SpecError(path, f"{where}.relative", "[lo, hi] (two fractions)", repr(r))
-                lo, hi = (_number(v, path, f"{where}.relative[{k}]") for k, v in enumerate(r))
-                if not (lo < 0 < hi):
-                    raise SpecError(path, f"{where}.relative", "[lo, hi] with lo < 0 < hi", repr(list(r)))
-            else:
-                rr = _number(r, path, f"{where}.relative")
-                if not (0 < rr < 1):
-                    raise SpecError(path, f"{where}.relative", "a fraction 0 < r < 1 (0.3 for +/-30 %)", repr(r))
-                lo, hi = -rr, rr
-            ends = sorted((nominal * (1 + lo), nominal * (1 + hi)))
-            if nominal == 0:
-                raise SpecError(path, f"{where}.relative", f"a nonzero nominal for a relative range "
-                                f"(use absolute bounds)", f"{name} = 0")
-        else:
-            a = e["absolute"]
-            if not isinstance(a, (list, tuple)) or len(a) != 2:
-                raise SpecError(path, f"{where}.absolute", f"[low, high] in {unit}", repr(a))
-            ends = [_number(v, path, f"{where}.absolute[{k}]") for k, v in enumerate(a)]
-            if not (ends[0] < nominal < ends[1]):
-                raise SpecError(path, f"{where}.absolute", f"[low, high] with low < nominal = {nominal:.6g} < high",
-                                repr(list(a)))
-        out.append(UncertainParameter(name, nominal, float(ends[0]), float(ends[1]), unit))
+        p = collect(errors, _parse_one, e, f"{key}[{i}]", model, path, seen)
+        if p is not None:
+            out.append(p)
+    raise_collected(errors)
     return tuple(out)
+
+
+def _parse_one(e, where, model, path, seen) -> UncertainParameter:
+    """One entry of :func:`parse_parameters` (``seen``: names listed before, updated)."""
+    if not isinstance(e, dict):
+        raise SpecError(path, where, "a mapping with name and relative or absolute", repr(e))
+    unknown = sorted(set(e) - {"name", "relative", "absolute"})
+    if unknown:
+        raise SpecError(path, f"{where}.{unknown[0]}", "one of the keys name, relative, absolute", repr(unknown[0]))
+    name = e.get("name")
+    if not isinstance(name, str):
+        raise SpecError(path, f"{where}.name", "a parameter name (text)", repr(name))
+    if name in seen:
+        raise SpecError(path, f"{where}.name", "a parameter not listed before", repr(name))
+    seen.add(name)
+    nominal, unit = _nominal(model, name, where, path)
+    # the schema of a study's robustness section fills the absent key with None
+    has_r, has_a = e.get("relative") is not None, e.get("absolute") is not None
+    if has_r == has_a:
+        # named at the range key, so that a range the schema refused (None here) is not reported twice
+        raise SpecError(path, f"{where}.absolute" if has_r else f"{where}.relative",
+                        "exactly one of relative or absolute", "both" if has_r else "neither")
+    if has_r:
+        r = e["relative"]
+        if isinstance(r, (list, tuple)):
+            if len(r) != 2:
+                raise SpecError(path, f"{where}.relative", "[lo, hi] (two fractions)", repr(r))
+            lo, hi = (_number(v, path, f"{where}.relative[{k}]") for k, v in enumerate(r))
+            if not (lo < 0 < hi):
+                raise SpecError(path, f"{where}.relative", "[lo, hi] with lo < 0 < hi", repr(list(r)))
+        else:
+            rr = _number(r, path, f"{where}.relative")
+            if not (0 < rr < 1):
+                raise SpecError(path, f"{where}.relative", "a fraction 0 < r < 1 (0.3 for +/-30 %)", repr(r))
+            lo, hi = -rr, rr
+        if nominal == 0:
+            raise SpecError(path, f"{where}.relative", "a nonzero nominal for a relative range "
+                            "(use absolute bounds)", f"{name} = 0")
+        ends = sorted((nominal * (1 + lo), nominal * (1 + hi)))
+    else:
+        a = e["absolute"]
+        if not isinstance(a, (list, tuple)) or len(a) != 2:
+            raise SpecError(path, f"{where}.absolute", f"[low, high] in {unit}", repr(a))
+        ends = [_number(v, path, f"{where}.absolute[{k}]") for k, v in enumerate(a)]
+        if not (ends[0] < nominal < ends[1]):
+            raise SpecError(path, f"{where}.absolute", f"[low, high] with low < nominal = {nominal:.6g} < high",
+                            repr(list(a)))
+    return UncertainParameter(name, nominal, float(ends[0]), float(ends[1]), unit)
 
 
 def parameters_from_campaign(campaign_parameters, model: VehicleModel, *, path="<study>"):
@@ -327,7 +337,7 @@ class ParametricLFT:
         Largest relative deviation from affinity found by the checks (<= AFFINE_RTOL).
     """
 
-    P: control.StateSpace
+    P: "control.StateSpace"
     blocks: BlockStructure
     parameters: tuple
     repeats: tuple
@@ -399,6 +409,8 @@ def parametric_lft(model: VehicleModel, x0, u0, params, *, states, inputs, outpu
         If a parameter's (or a pair's) effect on the linear model is not affine in the
         parameters, or the LFT does not reproduce the direct evaluation.
     """
+    import control  # here, not at import: the spec check parses parameters without python-control
+
     params = tuple(params)
     states, inputs, outputs = tuple(states), tuple(inputs), tuple(outputs)
     if any(v not in states for v in VELOCITIES):

@@ -56,7 +56,7 @@ from auvctl.analysis.mu_upper import mu_upper_bound
 from auvctl.errors import DesignError
 
 __all__ = ["CHANNELS", "closed_loop", "RobustStabilityMargin", "robust_stability_margin",
-           "WorstCaseGain", "worst_case_gain", "closed_loop_matrix", "VERTEX_MAX"]
+           "WorstCaseGain", "worst_case_gain", "closed_loop_matrix", "loop_poles", "VERTEX_MAX"]
 
 CHANNELS = ("S_o", "T_o", "KS_o")
 VERTEX_MAX = 12            # vertex directions searched up to this many parameters
@@ -137,6 +137,20 @@ def _abscissa(As):
     out = np.full(As.shape[0], np.inf)
     if ok.any():
         out[ok] = np.linalg.eigvals(As[ok]).real.max(axis=1)
+    return out
+
+
+def loop_poles(lft, K, deltas) -> np.ndarray:
+    """Closed-loop poles ``(G, nx)`` of ``F_u(P, Delta)`` with ``u = K (r - y)`` at normalised
+    parameter sets ``deltas`` ``(G, n)`` (NaN where the loop is ill-posed); the eigenvalue
+    check that verifies a destabilising set."""
+    cl = closed_loop(lft, K, "S_o")
+    d = np.atleast_2d(np.asarray(deltas, float))
+    As = _loop_matrices(cl, lft.n_w, d, np.array(lft.repeats))
+    out = np.full(As.shape[:2], np.nan, complex)
+    ok = np.all(np.isfinite(As), axis=(1, 2))
+    if ok.any():
+        out[ok] = np.linalg.eigvals(As[ok])
     return out
 
 

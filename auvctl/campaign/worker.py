@@ -25,7 +25,8 @@ from ..vehicle.compiled import pack
 from ..vehicle.model import STATE_NAMES, build_model, with_mass_properties
 from .sampling import draw, noise_seed
 
-__all__ = ["CampaignJob", "run_chunk", "simulate_sample", "METRIC_NAMES", "worker_init", "parent_gone"]
+__all__ = ["CampaignJob", "run_chunk", "simulate_sample", "METRIC_NAMES", "worker_init", "parent_gone",
+           "apply_sample", "evaluate_run"]
 
 #: metrics recorded per (scenario, controller, sample)
 METRIC_NAMES = ("passed", "diverged", "iae_sum", "peak_error_max", "steady_state_error_max",
@@ -60,8 +61,13 @@ def _nominal(vehicle):
     return _MODEL_CACHE[key]
 
 
-def _apply(job: CampaignJob, values: dict):
-    """(model, x0, current (earth), perturbations) for one sample."""
+def apply_sample(job: CampaignJob, values: dict):
+    """(model, x0, current (earth)) for one sample: the vehicle perturbed by ``values``.
+
+    ``values`` by parameter name, in the mode of ``job.parameters`` (relative: a factor
+    on the nominal, absolute: an offset); the robustness stage perturbs its worst-case
+    parameter sets through this same function (:mod:`auvctl.campaign.parameter_sets`).
+    """
     body = {k[5:]: v for k, v in values.items() if k.startswith("body.")}
     modes = {p["name"]: p["mode"] for p in job.parameters}
     model = _nominal(job.vehicle)
@@ -122,7 +128,10 @@ def _apply(job: CampaignJob, values: dict):
     return model, x0, current
 
 
-def _evaluate(res, sc, criteria, settling_band, final_window):
+def evaluate_run(res, sc, criteria, settling_band, final_window):
+    """The campaign's metrics of one run, in the order of METRIC_NAMES; ``passed`` is the
+    campaign's criterion: not diverged, and the largest steady-state and peak tracking
+    errors over the channels within ``criteria`` (``campaign.pass_criteria``)."""
     m = run_metrics(res, sc, settling_band, final_window)
     ch = m["channels"]
     iae = sum(ch[c]["iae"] for c in CHANNELS)
@@ -134,6 +143,8 @@ def _evaluate(res, sc, criteria, settling_band, final_window):
     return (float(passed), float(diverged), iae, peak, ss, m["fins"]["angle_limit_fraction"],
             m["fins"]["rate_rms_deg_s"])
 
+
+_apply, _evaluate = apply_sample, evaluate_run   # earlier private names (tests import _apply)
 
 _PARENT = {"pid": None}
 
@@ -182,7 +193,7 @@ def run_chunk(job: CampaignJob, indices) -> dict:
             os._exit(1)
         sample = draw(list(job.parameters), job.seed, idx)
         values[k] = [sample[p["name"]] for p in job.parameters]
-        model, x0, current = _apply(job, sample)
+        model, x0, current = apply_sample(job, sample)
         packed = pack(model)  # shared by the scenarios (the runner applies their perturbations)
         nseed = noise_seed(job.seed, idx)
         for i, base in enumerate(job.scenarios):
@@ -190,14 +201,14 @@ def run_chunk(job: CampaignJob, indices) -> dict:
                          current_frame="earth" if any(current) else base.current_frame)
             for j, ctrl in enumerate(job.controllers):
                 res = simulate(model, x0, job.u_trim, ctrl, sc, job.settings, packed=packed)
-                out[k, i, j] = _evaluate(res, sc, job.criteria, job.settling_band, job.final_window)
+                out[k, i, j] = evaluate_run(res, sc, job.criteria, job.settling_band, job.final_window)
     return {"indices": np.array(indices), "metrics": out, "values": values}
 
 
 def simulate_sample(job: CampaignJob, index: int, scenario: int, controller: int):
     """The full time series of one sample (to show a worst case): a SimulationResult."""
     sample = draw(list(job.parameters), job.seed, index)
-    model, x0, current = _apply(job, sample)
+    model, x0, current = apply_sample(job, sample)
     base = job.scenarios[scenario]
     sc = replace(base, seed=noise_seed(job.seed, index), current=current if any(current) else base.current,
                  current_frame="earth" if any(current) else base.current_frame)
