@@ -34,12 +34,13 @@ from __future__ import annotations
 
 from . import (analysis_section, campaign_section, comparison_section, linearize_sections, mu_section,
                simulation_section, smc_section)
+from . import robustness_section
 from .section import RunData, Section
 
 __all__ = ["SECTIONS", "PIPELINE", "Section", "RunData", "required_artifacts"]
 
 #: Pipeline stages in order (method.md); the summary box says which are present.
-PIPELINE = ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "campaign")
+PIPELINE = ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "campaign", "robustness")
 
 #: Report chapters in reading order: the pipeline's order (the comparison draws on every chapter before it).
 SECTIONS = (
@@ -51,6 +52,7 @@ SECTIONS = (
     simulation_section.SECTION,
     comparison_section.SECTION,
     campaign_section.SECTION,
+    robustness_section.SECTION,
 )
 
 

@@ -30,7 +30,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-__all__ = ["pole_map", "mode_shapes", "singular_values", "design_bounds", "mu_bounds", "dscale_fits",
+__all__ = ["pole_map", "mode_shapes", "singular_values", "design_bounds", "mu_bounds", "robust_stability_mu",
+           "dscale_fits",
            "loop_gains", "attitude_responses", "fin_angles", "range_probes", "envelope", "PALETTE"]
 
 #: Okabe & Ito (2008) colour-blind safe palette; black first.
@@ -366,6 +367,61 @@ def mu_bounds(curves: Sequence[Mapping], *, title: str, mark_peak: bool = True) 
         hi_w = max(float(np.max(c["omega"])) for c in curves)
         ax.set_xlim(lo_w, hi_w)
         ax.set_xlabel(r"frequency $\omega$ [rad/s]")
+        ax.set_ylabel("mu [-] (log scale)")
+        ax.set_title(title)
+        ax.legend(loc="best", frameon=True, framealpha=0.9)
+        return _to_svg(fig)
+
+
+def robust_stability_mu(curves: Sequence[Mapping], *, title: str) -> str:
+    """Mixed-mu upper and lower bounds of the robust stability problem over real parameter ranges.
+
+    Parameters
+    ----------
+    curves : sequence of mapping
+        One per controller: ``label``, ``omega`` [rad/s] (> 0), ``upper`` and ``lower``
+        (the mu upper and lower bounds, [-]) and ``at_zero`` (``(upper, lower)`` at
+        w = 0, drawn as markers at the left edge: real mu is evaluated there on the
+        real matrix M(0), not approached along the grid).
+    title : str
+
+    Returns
+    -------
+    str
+        SVG document. The line mu = 1 is the stability limit at the ranges themselves:
+        the guaranteed margin is 1 / (peak of the upper bound).
+    """
+    with rc_context(_STYLE):
+        fig = _new_figure(6.4, 3.6)
+        ax = fig.add_subplot()
+        lo_w = min(float(np.min(c["omega"])) for c in curves)
+        hi_w = max(float(np.max(c["omega"])) for c in curves)
+        edge = lo_w / 2.0
+        values = [1.0]
+        for k, c in enumerate(curves):
+            w = np.asarray(c["omega"], float)
+            up, lo = np.asarray(c["upper"], float), np.asarray(c["lower"], float)
+            colour = PALETTE[(1 + k) % len(PALETTE)]
+            marker = _MARKERS[(1 + k) % len(_MARKERS)][0]
+            ax.loglog(w, up, color=colour, linewidth=3.0, alpha=0.45, solid_capstyle="butt",
+                      label=f"{c['label']}: upper bound")
+            ax.loglog(w, np.maximum(lo, 1e-300), color=colour, linestyle=(0, (4, 2)), linewidth=1.2,
+                      label=f"{c['label']}: lower bound")
+            z_up, z_lo = (float(v) for v in c["at_zero"])
+            ax.plot([edge], [max(z_up, 1e-300)], marker=marker, markersize=7, markerfacecolor="none",
+                    markeredgecolor=colour, linestyle="none")
+            ax.plot([edge], [max(z_lo, 1e-300)], marker=".", markersize=4, color=colour, linestyle="none")
+            values += [v for v in (*up, *lo, z_up, z_lo) if np.isfinite(v) and v > 0]
+        ax.axhline(1.0, color="#222222", linewidth=1.0, linestyle=(0, (1, 1.5)),
+                   label="mu = 1 (stability limit at the ranges)")
+        ax.axvline(lo_w / 1.25, color="#888888", linewidth=0.6)
+        ax.annotate("w = 0", xy=(edge, 1.0), xytext=(0, 4), textcoords="offset points", fontsize=7.5,
+                    ha="center", color="#222222")
+        top, bottom = max(values), max(min(values), max(values) * 1e-6)
+        ax.set_ylim(bottom / 1.6, top * 1.6)
+        ax.set_xlim(edge / 1.6, hi_w)
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.set_xlabel(r"frequency $\omega$ [rad/s] (markers at the left edge: $\omega$ = 0)")
         ax.set_ylabel("mu [-] (log scale)")
         ax.set_title(title)
         ax.legend(loc="best", frameon=True, framealpha=0.9)

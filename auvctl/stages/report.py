@@ -61,6 +61,15 @@ def _check_spec(study: Study, art) -> None:
             f"{current[:12]}... for {study.vehicle_path}); rerun the stages (auvctl run)")
 
 
+def _asked(study: Study, name: str) -> bool:
+    """Whether the spec asks for stage ``name`` (an optional stage needs its section; see auvctl.pipeline)."""
+    from ..pipeline import stage
+    try:
+        return stage(name).active(study)
+    except ValueError:      # not a pipeline stage
+        return True
+
+
 def provenance_rows(paths, out_dir: Path) -> list[dict]:
     """Appendix rows: each artifact used and its ancestors, once, depth first.
 
@@ -122,13 +131,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
     say("sections: " + ", ".join(s.key for s in sections))
     created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     renderer = renderer_versions()
-    registered = [s.stage for s in SECTIONS]
-    html = render_page(RunData(study, out_dir, artifacts), sections, pipeline=PIPELINE, registered=registered,
+    pipeline = [n for n in PIPELINE if _asked(study, n)]   # an optional stage the spec does not ask for is not listed
+    registered = [s.stage for s in SECTIONS if _asked(study, s.stage)]
+    html = render_page(RunData(study, out_dir, artifacts), sections, pipeline=pipeline, registered=registered,
                        created=created, version=__version__,
                        provenance=provenance_rows([a.path for a in used], out_dir), renderer=renderer)
     data = html.encode("utf-8")
     html_path = out_dir / HTML
-    status = {row["name"]: row["status"] for row in stage_status(PIPELINE, registered, [s.stage for s in sections])}
+    status = {row["name"]: row["status"] for row in stage_status(pipeline, registered, [s.stage for s in sections])}
     summary = {
         "html": HTML,
         "html_sha256": hashlib.sha256(data).hexdigest(),
