@@ -510,7 +510,9 @@ _ROBUSTNESS = s.Record({
         "min": s.Optional(s.positive("rad/s", "lowest frequency of the grid", maximum=1e4), ROBUST_FREQUENCY["min"]),
         "max": s.Optional(s.positive("rad/s", "highest frequency of the grid", maximum=1e4), ROBUST_FREQUENCY["max"]),
         "points": s.Optional(s.Integer(minimum=2, maximum=200, doc="log-spaced points (w = 0, w = inf and refinements "
-                                                                   "are added)"), ROBUST_FREQUENCY["points"]),
+                                                                   "are added); about 1 s each per controller with 9 "
+                                                                   "parameters: the default keeps the stage at minutes"),
+                             ROBUST_FREQUENCY["points"]),
     }), dict(ROBUST_FREQUENCY)),
     "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True,
                                        doc="controllers analysed (null: every designed one)"), None),
@@ -520,6 +522,7 @@ _ROBUSTNESS = s.Record({
         "scenarios": s.Optional(s.ListOf(s.Text(max_length=64), max_length=10, unique=True,
                                          doc="simulate.scenarios in which the worst cases run ([]: none)"),
                                 ["A", "C"]),
+        # null: the campaign section's pass_criteria
         "pass_criteria": s.Optional(_PASS_CRITERIA, None),
     }), {"scenarios": ["A", "C"], "pass_criteria": None}),
 })

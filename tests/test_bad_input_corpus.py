@@ -33,6 +33,10 @@ from auvctl.spec import STUDY_SCHEMA, VEHICLE_SCHEMA, builtin_spec_path
 
 BASE = {"study": yaml.safe_load(builtin_spec_path("study").read_text()),
         "vehicle": yaml.safe_load(builtin_spec_path("nps_auv2").read_text())}
+# the optional robustness section, absent from the built-in study, so that its keys are broken from a valid base
+BASE["study"]["robustness"] = {"parameters": [{"name": "hull.Muw", "relative": 0.3}],
+                               "nonlinear": {"scenarios": ["A"],
+                                             "pass_criteria": {"steady_state_error_max": 0.05, "peak_error_max": 0.12}}}
 FILES = {"study": "study.yaml", "vehicle": "nps_auv2.yaml"}
 DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
@@ -130,6 +134,9 @@ def _mutations(node, value, required):
         out.append(("non-finite", [[math.nan, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
         big = (node.maximum or s.DEFAULT_MAGNITUDE) * 10
         out.append(("out-of-range", [[big, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
+    elif isinstance(node, s.AnyOf):   # a number or a list: the first option's bound
+        out.append(("non-finite", math.nan))
+        out.append(("out-of-range", _bad_number(node.options[0])))
     elif isinstance(node, s.Text):
         out.append(("out-of-range", "x" * (node.max_length + 1)))
     elif isinstance(node, s.Choice):

@@ -109,7 +109,7 @@ def test_design_mu_and_analyze_artifacts(spec_dir):
 def test_run_command_reports_why(spec_dir):
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
-    assert "[1/8] linearize: running (no artifact yet)" in res.output
+    assert "[1/9] linearize: running (no artifact yet)" in res.output
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
     assert res.output.count("up to date, skipped") == 8
