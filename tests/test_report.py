@@ -377,11 +377,11 @@ def test_figures_are_pure_svg():
 def test_registry_is_consistent():
     keys = [s.key for s in SECTIONS]
     assert len(keys) == len(set(keys)) and all(re.fullmatch(r"[a-z0-9-]+", k) for k in keys)
-    from auvctl.stages import analyze, campaign, compare, design_mu, simulate
+    from auvctl.stages import analyze, campaign, compare, design_mu, robustness, simulate
     assert required_artifacts() == {linearize.MANIFEST: linearize.KIND, design_smc.MANIFEST: design_smc.KIND,
                                     design_mu.MANIFEST: design_mu.KIND, analyze.MANIFEST: analyze.KIND,
                                     simulate.MANIFEST: simulate.KIND, compare.MANIFEST: compare.KIND,
-                                    campaign.MANIFEST: campaign.KIND}
+                                    campaign.MANIFEST: campaign.KIND, robustness.MANIFEST: robustness.KIND}
     assert all(s.stage in PIPELINE for s in SECTIONS)
 
 
