@@ -243,3 +243,29 @@ def test_cli_refuses_a_spec_without_the_section(small_run):
     res = CliRunner().invoke(main, ["robustness", str(spec), "-o", str(out)])
     assert res.exit_code != 0
     assert "robustness: expected a robustness section" in res.output, res.output
+
+
+def test_campaign_placed_beside_the_margin(study):
+    # counts from a stub campaign artifact of 4 samples (values chosen so that the scalings are,
+    # in closed form, 1.0, 0.5, 0.2, 0.9 for +/-30 % on Muw): with a guaranteed margin of 0.6,
+    # samples 2 and 3 lie inside the box; sample 2 failed, so the smallest failing scaling is 0.5
+    from types import SimpleNamespace
+
+    from auvctl.stages.robustness import _campaign_summary
+    params = parse_parameters([{"name": "hull.Muw", "relative": 0.3}], build_model(study.vehicle))
+    metrics = np.zeros((4, 1, 1, 7))
+    metrics[:, 0, 0, 0] = [1, 0, 1, 1]        # passed
+    art = SimpleNamespace(
+        summary={"parameters": [{"name": "hull.Muw", "mode": "relative"}, {"name": "current.speed", "mode": "absolute"}],
+                 "results": {"A": {"smc": {"samples": 4, "success_rate": 0.75, "success_rate_ci95": [0.3, 0.95]}}}},
+        arrays={"controllers": np.array(["smc"]), "scenarios": np.array(["A"]),
+                "parameter_names": np.array(["hull.Muw", "current.speed"]),
+                "metric_names": np.array(["passed", "diverged", "iae_sum", "peak_error_max", "steady_state_error_max",
+                                          "fin_saturated_fraction", "fin_rate_rms_deg_s"]),
+                "values": np.array([[1.3, 0.1], [0.85, 0.2], [1.06, 0.0], [0.73, 0.4]]), "metrics": metrics})
+    got = _campaign_summary(art, "smc", params, 0.6, ["A"])
+    row = got["scenarios"]["A"]
+    assert (row["samples_inside_guaranteed_box"], row["passed_inside_guaranteed_box"]) == (2, 1)
+    assert row["smallest_failing_scaling"] == pytest.approx(0.5) and row["largest_sample_scaling"] == pytest.approx(1.0)
+    assert row["success_rate"] == 0.75 and got["other_campaign_parameters"] == ["current.speed"]
+    assert _campaign_summary(art, "mu", params, 0.6, ["A"]) is None

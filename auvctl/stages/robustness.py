@@ -199,7 +199,7 @@ def _campaign_summary(camp_art, name, params, margin_lower, scenarios) -> dict |
         out[sc] = row
     return {"samples": int(z["values"].shape[0]), "scenarios": out,
             "scaling_rule": None if scal is None else
-            "a sample's scaling is max |delta_i| of its values of these parameters in the normalised ranges "
+            "A sample's scaling is max |delta_i| of its values of these parameters in the normalised ranges "
             "(a parameter the campaign does not sample counts as nominal); inside the guaranteed box the linear "
             "loop is stable for certain, the campaign's other uncertainty (currents, noise) aside",
             "other_campaign_parameters": [p["name"] for p in s["parameters"]
