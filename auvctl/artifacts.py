@@ -38,12 +38,14 @@ import contextvars
 import copy
 import datetime as _dt
 import hashlib
+import importlib.metadata
 import io
 import json
 import math
 import os
 import platform
 import subprocess
+import sys
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -112,17 +114,22 @@ def _git_commit() -> str | None:
         return None
 
 
+def _version(dist: str):
+    """A library's version: its ``__version__`` if already imported, else the installed
+    distribution's metadata (importing python-control to read it costs about 1 s)."""
+    mod = sys.modules.get(dist)
+    if mod is not None and getattr(mod, "__version__", None):
+        return mod.__version__
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - all are dependencies
+        return None
+
+
 @lru_cache(maxsize=1)
 def library_versions() -> dict:
-    import control
-    import scipy
-    try:
-        import slycot
-        sly = slycot.__version__
-    except ImportError:  # pragma: no cover - slycot is a dependency
-        sly = None
     return {"python": platform.python_version(), "numpy": np.__version__,
-            "scipy": scipy.__version__, "control": control.__version__, "slycot": sly}
+            "scipy": _version("scipy"), "control": _version("control"), "slycot": _version("slycot")}
 
 
 def to_plain(obj):

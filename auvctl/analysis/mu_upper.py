@@ -195,21 +195,28 @@ def _centres(Mb, bs, par, tol, max_iter, active0):
     if p == 0:
         return par.pblocks(x), par.gblocks(x), iters, conv
     lam_cur = par.lam_max(x, A0, Ai)
-    lam = lam_cur + 0.1 * np.abs(lam_cur) + 1e-12
     best_x, best = x.copy(), lam_cur.copy()
     act = np.flatnonzero(active0 & (lam_cur > 0))
     conv[act] = False
+    # working arrays hold the active frequencies only (compacted when some finish)
+    A0, Ai, xa = A0[act], Ai[act], x[act]
+    la = lam_cur[act] + 0.1 * np.abs(lam_cur[act]) + 1e-12
+    x_prev, la_prev = xa.copy(), np.full(act.size, np.nan)
+    # The predictor cuts the Newton steps about 3x with real blocks (D and G scalings);
+    # on complex structures it saves less than the extra eigenvalue evaluation costs
+    # and is not used (those results stay as before, to rounding).
+    predict = not par.complex_only
     for _ in range(max_iter):
         if act.size == 0:
             break
         iters[act] += 1
-        xa, la = x[act], lam[act]
-        Fi = la[:, None, None, None] * Bi[None] - Ai[act]
-        F0 = la[:, None, None] * B0[None] - A0[act]
+        Fi = la[:, None, None, None] * Bi[None] - Ai
+        F0 = la[:, None, None] * B0[None] - A0
         work = np.arange(act.size)
         failed = np.zeros(act.size, dtype=bool)
-        for _k in range(_NEWTON_MAX):
-            g, H = _lmi_derivs(F0[work], Fi[work], xa[work])
+        for k in range(_NEWTON_MAX):
+            sub = k > 0 and work.size < act.size
+            g, H = _lmi_derivs(F0[work] if sub else F0, Fi[work] if sub else Fi, xa[work])
             gr, Hr = par.reg_derivs(xa[work])
             dx, dec = _newton(g + gr, H + Hr)
             bad = ~np.isfinite(dec)
@@ -221,8 +228,7 @@ def _centres(Mb, bs, par, tol, max_iter, active0):
             work = work[dec > _CENTRED]
             if work.size == 0:
                 break
-        x[act] = xa
-        lc = par.lam_max(xa, A0[act], Ai[act])
+        lc = par.lam_max(xa, A0, Ai)
         ok = np.isfinite(lc) & ~failed
         better = ok & (lc < best[act])
         best[act[better]] = lc[better]
@@ -230,18 +236,38 @@ def _centres(Mb, bs, par, tol, max_iter, active0):
         gap = la - lc
         done = ~ok | (lc <= 0) | (gap <= tol * np.abs(lc))
         conv[act[done & ok]] = True
-        lam[act] = np.where(ok, lc + _THETA * np.maximum(gap, 0.0), la)
-        act = act[~done]
+        la_new = np.where(ok, lc + _THETA * np.maximum(gap, 0.0), la)
+        if predict:
+            # Secant predictor along the central path x*(lambda): extrapolate the last two
+            # centres to the new lambda; kept only where it is strictly inside the LMI
+            # (so the damped Newton steps start feasible), else the centre itself.
+            den = la - la_prev
+            r = np.where(np.isfinite(den) & (den < 0) & ok,
+                         (la_new - la) / np.where(den < 0, den, -1.0), 0.0)
+            xp = xa + r[:, None] * (xa - x_prev)
+            lp = par.lam_max(xp, A0, Ai)
+            take = (r > 0) & np.isfinite(lp) & (lp < la_new - 0.05 * (la_new - lc))
+            x_prev, la_prev = xa.copy(), la
+            xa = np.where(take[:, None], xp, xa)
+        la = la_new
+        keep = ~done
+        if not keep.all():
+            act, A0, Ai, xa, la = act[keep], A0[keep], Ai[keep], xa[keep], la[keep]
+            if predict:
+                x_prev, la_prev = x_prev[keep], la_prev[keep]
     return par.pblocks(best_x), par.gblocks(best_x), iters, conv
 
 
 def _lmi_derivs(F0, Fi, x):
     """Gradient and Hessian of -log det(F0 + sum x_i F_i), batched."""
-    F = F0 + np.einsum("fp,fpab->fab", x, Fi)
+    nf, p, n = Fi.shape[0], Fi.shape[1], Fi.shape[2]
+    F = F0 + (x[:, None, :] @ Fi.reshape(nf, p, n * n)).reshape(nf, n, n)
     Finv = np.linalg.inv(F)
     U = Finv[:, None] @ Fi
     g = -np.trace(U, axis1=2, axis2=3).real
-    H = np.einsum("fiab,fjba->fij", U, U).real
+    # H_ij = Re tr(U_i U_j) = sum_ab U_i[a, b] U_j[b, a]: one batched matrix product
+    Ut = np.swapaxes(U, 2, 3).reshape(nf, p, n * n)
+    H = (U.reshape(nf, p, n * n) @ np.swapaxes(Ut, 1, 2)).real
     return g, H
 
 

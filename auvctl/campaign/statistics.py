@@ -4,7 +4,8 @@ samples, and the sensitivity of the metrics to each uncertain parameter.
 - Success rate: Wilson score interval at 95 % (Wilson 1927), which stays inside [0, 1]
   and is accurate for rates near 0 or 1 where the normal approximation is not.
 - Sensitivity: Spearman rank correlation between each sampled parameter and a metric
-  (scipy.stats.spearmanr): monotone influence, robust to the metric's scale.
+  (the definition of scipy.stats.spearmanr, computed with numpy): monotone influence,
+  robust to the metric's scale.
 """
 
 from __future__ import annotations
@@ -12,11 +13,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
 
 from .worker import METRIC_NAMES
 
-__all__ = ["wilson_interval", "summarise"]
+__all__ = ["wilson_interval", "summarise", "spearman"]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054):
@@ -66,7 +66,25 @@ def summarise(metrics, values, indices, scenarios, controllers, parameter_names,
                 if np.ptp(x) == 0 or np.ptp(y) == 0:
                     sens[p] = None
                 else:
-                    sens[p] = float(stats.spearmanr(x, y).statistic)
+                    sens[p] = spearman(x, y)
             entry["sensitivity_spearman_iae"] = sens
             out.setdefault(sc, {})[ctrl] = entry
     return out
+
+
+def _average_ranks(x):
+    """Ranks 1..n of ``x``, ties given their average rank (as ``scipy.stats.rankdata``)."""
+    _, inv, counts = np.unique(x, return_inverse=True, return_counts=True)
+    ends = np.cumsum(counts)
+    return ((ends - (counts - 1) / 2.0))[inv.ravel()]
+
+
+def spearman(x, y) -> float:
+    """Spearman rank correlation: the Pearson correlation of the average ranks.
+
+    The definition ``scipy.stats.spearmanr`` computes (numpy only here: importing
+    scipy.stats costs about 0.5 s of every campaign command).
+    """
+    rx, ry = _average_ranks(np.asarray(x, float)), _average_ranks(np.asarray(y, float))
+    rx, ry = rx - rx.mean(), ry - ry.mean()
+    return float(np.dot(rx, ry) / np.sqrt(np.dot(rx, rx) * np.dot(ry, ry)))

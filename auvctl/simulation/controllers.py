@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import cont2discrete
 
 __all__ = ["SmcController", "LtiController"]
 
@@ -90,6 +89,8 @@ class LtiController:
         if A.size == 0:  # static gain
             n_u, n_e = D.shape
             return cls(np.zeros((0, 0)), np.zeros((0, n_e)), np.zeros((n_u, 0)), D, dt, name)
+        from scipy.signal import cont2discrete  # here: scipy.signal costs ~0.3 s to import
+
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), dt, method="zoh")
         return cls(*(np.ascontiguousarray(m) for m in (Ad, Bd, Cd, Dd)), dt=dt, name=name)
 

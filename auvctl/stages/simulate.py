@@ -31,16 +31,22 @@ from ..simulation.scenario import Scenario
 from ..spec import Study
 from ..vehicle.compiled import pack
 from ..vehicle.model import build_model
-from . import design_lqr as lqr_stage
-from . import design_smc as smc_stage
 from . import linearize as linearize_stage
 
 __all__ = ["KIND", "MANIFEST", "run", "load_controllers", "scenarios_from_spec", "settings_from_spec"]
 
 KIND = "simulation"
 MANIFEST = "simulate.yaml"
+# the design stages' artifact names, here so that simulate and campaign import no design module
+# (they import python-control, scipy.signal and matplotlib); tests/test_campaign_imports.py checks
+# that they agree with the stage modules
 MU_MANIFEST = "design_mu.yaml"
 MU_KIND = "mu_design"
+SMC_MANIFEST = "design_smc.yaml"
+SMC_KIND = "smc_design"
+LQR_MANIFEST = "design_lqr.yaml"
+LQR_KIND = "lqr_design"
+LQR_SECTION = "design_lqr"
 
 
 def scenarios_from_spec(sim: dict) -> list[Scenario]:
@@ -65,15 +71,15 @@ def load_controllers(out_dir: Path, names) -> tuple[list, list[Path]]:
     controllers, parents = [], []
     for name in names:
         if name == "smc":
-            path = Path(out_dir) / smc_stage.MANIFEST
-            art = read_artifact(path, kind=smc_stage.KIND)
+            path = Path(out_dir) / SMC_MANIFEST
+            art = read_artifact(path, kind=SMC_KIND)
             controllers.append(SmcController.from_arrays(art.arrays, name="smc"))
         elif name == "lqr":  # the LQI baseline: already sampled (discrete Kalman filter + integrators)
-            path = Path(out_dir) / lqr_stage.MANIFEST
+            path = Path(out_dir) / LQR_MANIFEST
             if not path.exists():
                 raise ArtifactError(f"simulate.controllers lists lqr but {path} does not exist: run "
                                     f"'auvctl design lqr' first, or remove lqr from simulate.controllers")
-            z = read_artifact(path, kind=lqr_stage.KIND).arrays
+            z = read_artifact(path, kind=LQR_KIND).arrays
             controllers.append(LtiController(*(np.ascontiguousarray(z[k], float)
                                                for k in ("Kd_A", "Kd_B", "Kd_C", "Kd_D")),
                                              dt=float(z["sample_time"]), name="lqr",
@@ -100,8 +106,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
     lin_path = Path(out_dir) / linearize_stage.MANIFEST
     lin = read_artifact(lin_path, kind=linearize_stage.KIND)
     names = controllers or sim["controllers"]
-    if "lqr" in names and study.spec.get(lqr_stage.SECTION) is None:  # never a baseline of another spec
-        raise SpecError(study.path, lqr_stage.SECTION, "a design_lqr section (simulate -c lqr runs the LQI "
+    if "lqr" in names and study.spec.get(LQR_SECTION) is None:  # never a baseline of another spec
+        raise SpecError(study.path, LQR_SECTION, "a design_lqr section (simulate -c lqr runs the LQI "
                         "baseline it designs)", "nothing")
     ctrls, parents = load_controllers(out_dir, names)
     model = build_model(study.vehicle)
