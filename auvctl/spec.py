@@ -18,7 +18,6 @@ from __future__ import annotations
 import os
 import stat
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import yaml
@@ -27,6 +26,7 @@ from . import limits
 from . import schema as s
 from .artifacts import canonical_hash
 from .errors import SpecError
+from .package_data import data_folder
 from .vehicle.hydrodynamics import parse_term
 
 __all__ = [
@@ -513,28 +513,9 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def _specs_folder() -> Path | None:
-    """The folder of the built-in specs of the auvctl that is running.
-
-    - Installed from a wheel: ``auvctl/specs`` inside the package (pyproject.toml maps
-      the top-level ``specs/`` to the package ``auvctl.specs``).
-    - A clone of the repository (``auvctl/`` imported from the source tree: cwd = clone,
-      ``PYTHONPATH``, or an editable install of that tree): the top-level ``specs/`` next
-      to the package. The mapped package ``auvctl.specs`` does not exist there unless an
-      editable install provides it, and an editable install of *another* tree would
-      provide that tree's specs (issue 14: ``load_study('study')`` failed with
-      ModuleNotFoundError from the clone).
-    - Otherwise what ``importlib.resources`` finds for ``auvctl.specs``; None if nothing.
-    """
-    package = Path(__file__).resolve().parent
-    if (package / "specs" / "__init__.py").is_file():
-        return package / "specs"
-    root = package.parent
-    if (root / "specs" / "__init__.py").is_file() and (root / "pyproject.toml").is_file():
-        return root / "specs"
-    try:
-        return Path(str(resources.files("auvctl.specs")))
-    except ModuleNotFoundError:
-        return None
+    """The folder of the built-in specs of the auvctl that is running (wheel, clone or
+    editable install: :func:`auvctl.package_data.data_folder`)."""
+    return data_folder("specs")
 
 
 def builtin_spec_path(name: str) -> Path | None:

@@ -194,6 +194,8 @@ import auvctl
 print(auvctl.__file__)
 for name in ("study", "study_actuator_aware", "remus100_study"):
     print(auvctl.load_study(name).path)
+from auvctl.report.render import environment
+env = environment(); env.get_template("report.html.j2"); print(env.loader._root())
 """
 
 
@@ -206,8 +208,10 @@ def test_load_study_from_a_clone(tmp_path, cwd):
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
     assert Path(lines[0]).resolve() == (ROOT / "auvctl" / "__init__.py").resolve()
-    assert [Path(p).resolve() for p in lines[1:]] == [(ROOT / "specs" / f"{n}.yaml").resolve() for n in (
+    assert [Path(p).resolve() for p in lines[1:4]] == [(ROOT / "specs" / f"{n}.yaml").resolve() for n in (
         "study", "study_actuator_aware", "remus100_study")]
+    # the report's templates the same way (the clone's templates/, not another tree's)
+    assert Path(lines[4]).resolve() == (ROOT / "templates").resolve()
 
 
 def test_the_specs_ship_in_the_wheel():

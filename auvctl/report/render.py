@@ -1,8 +1,9 @@
 """Jinja2 rendering of the report: environment, number filters, page assembly.
 
 Templates live in ``templates/`` (packaged as ``auvctl.templates``) and are
-found through :func:`importlib.resources.files`, so an installed auvctl (wheel,
-zip) finds them as well as a source checkout. The environment autoescapes
+found by :func:`auvctl.package_data.data_folder` (the wheel's package data, the
+clone's top-level folder) or else :func:`importlib.resources.files`, so an
+installed auvctl (wheel, zip) finds them as well as a source checkout. The environment autoescapes
 every template and uses :class:`jinja2.StrictUndefined`: a template that
 names a variable its context does not define raises instead of printing an
 empty string. Each chapter renders on its own, with exactly the variables its
@@ -25,6 +26,7 @@ from jinja2 import BaseLoader, Environment, StrictUndefined, TemplateNotFound
 from jinja2.loaders import split_template_path
 from markupsafe import Markup
 
+from ..package_data import data_folder
 from .section import RunData, Section, pole_text, poles_text
 
 __all__ = ["ResourceLoader", "environment", "render_chapter", "render_page", "stage_status", "num", "vec", "data_uri",
@@ -41,8 +43,13 @@ class ResourceLoader(BaseLoader):
     def __init__(self, package: str = "auvctl.templates"):
         self.package = package
 
+    def _root(self):
+        head, _, name = self.package.partition(".")
+        folder = data_folder(name) if head == "auvctl" and "." not in name else None
+        return folder if folder is not None else resources.files(self.package)
+
     def get_source(self, environment, template):
-        node = resources.files(self.package)
+        node = self._root()
         for piece in split_template_path(template):  # refuses '..' and absolute paths
             node = node.joinpath(piece)
         if not node.is_file():
@@ -50,7 +57,7 @@ class ResourceLoader(BaseLoader):
         return node.read_text(encoding="utf-8"), None, lambda: True
 
     def list_templates(self):
-        return sorted(p.name for p in resources.files(self.package).iterdir()
+        return sorted(p.name for p in self._root().iterdir()
                       if p.is_file() and p.name.endswith((".j2", ".css")))
 
 
