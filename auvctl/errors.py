@@ -39,6 +39,7 @@ class SpecError(AuvctlError, ValueError):
         self.key = key
         self.expected = expected
         self.received = received
+        self.detail = detail
         msg = f"{self.path}: {key}: expected {expected}"
         if received is not None:
             msg += f", got {received}"

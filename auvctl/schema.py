@@ -41,6 +41,7 @@ __all__ = [
     "Record",
     "MapOf",
     "Optional",
+    "Partial",
     "validate",
     "describe",
     "positive",
@@ -464,6 +465,8 @@ class MapOf(Node):
     doc: str = ""
     default: Any = None
     max_items: int = MAX_ITEMS
+    #: when set, :func:`describe` lists the keys of a Record value under ``<key_name>`` (e.g. ``variants.<name>.x``)
+    key_name: str | None = None
 
     def expected(self):
         return f"a mapping of names to {self.value.expected()} (at most {self.max_items})"
@@ -488,6 +491,53 @@ class MapOf(Node):
         return out
 
 
+@dataclass(frozen=True)
+class Partial(Node):
+    """Some keys of a :class:`Record`, each checked as the record checks it: an override.
+
+    A study variant overrides parts of a section (``variants.<name>.overrides.design_mu``):
+    the keys given are checked where they stand (unknown keys, wrong types and ranges are
+    reported with their key path under the override), a nested record is again partial,
+    and any other value (number, list, mapping of names) is checked whole, since it
+    replaces the value it overrides. A missing required key is not an error here: the
+    override is merged into the spec, and the merged spec is validated as a whole.
+    ``check`` returns the value as given (no defaults filled in), for the merge.
+    """
+
+    node: Node = None
+    doc: str = ""
+    default: Any = None
+
+    def _record(self) -> Record:
+        inner = self.node.node if isinstance(self.node, Optional) else self.node
+        if not isinstance(inner, Record):  # pragma: no cover - a schema-definition error
+            raise TypeError(f"Partial needs a Record, got {type(inner).__name__}")
+        return inner
+
+    def expected(self):
+        return "a mapping with some of the keys " + ", ".join(self._record().fields)
+
+    def check(self, value, path, file):
+        record = self._record()
+        if not isinstance(value, dict):
+            raise SpecError(file, path, self.expected(), _show(value))
+        errors = []
+        for key, item in value.items():
+            where = f"{path}.{key}" if path else str(key)
+            if key not in record.fields:
+                errors.append(SpecError(file, where, "no such key (allowed: " + ", ".join(record.fields) + ")",
+                                        None, detail="unknown key: typo?"))
+                continue
+            node = record.fields[key]
+            inner = node.node if isinstance(node, Optional) else node
+            if item is None and isinstance(node, Optional):
+                continue  # null: back to the default
+            child = Partial(inner) if isinstance(inner, Record) else inner
+            collect(errors, child.check, item, where, file)
+        raise_collected(errors, value)
+        return value
+
+
 def validate(node: Node, value, file, path: str = ""):
     """Validate ``value`` against ``node``; return the checked python value."""
     return node.check(value, path, file)
@@ -503,6 +553,8 @@ def describe(node: Node, path: str = "") -> list[tuple[str, str, str, str]]:
         return rows
     if isinstance(inner, ListOf) and isinstance(inner.item, Record):
         return describe(inner.item, f"{path}[i]")
+    if isinstance(inner, MapOf) and inner.key_name and isinstance(inner.value, Record):
+        return describe(inner.value, f"{path}.<{inner.key_name}>")
     unit = getattr(inner, "unit", "-")
     opt = " (optional)" if isinstance(node, Optional) else ""
     rows.append((path, inner.expected() + opt, unit, getattr(inner, "doc", "")))

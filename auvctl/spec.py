@@ -16,8 +16,9 @@ plain, checked dictionaries. Built-in specs ship inside the package
 from __future__ import annotations
 
 import os
+import re
 import stat
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from . import limits
 from . import schema as s
 from .artifacts import canonical_hash
 from .errors import SpecError
+from .overrides import STUDY_ROW, VARIANT_SECTIONS, variant_document, variant_error
 from .vehicle.hydrodynamics import parse_term
 
 __all__ = [
@@ -50,6 +52,7 @@ __all__ = [
     "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
     "SLUG_RULE",
+    "MAX_VARIANTS",
 ]
 
 DEFAULT_STUDY = "study"
@@ -464,6 +467,33 @@ _CAMPAIGN = s.Record({
     "parameters": s.ListOf(_UNCERTAIN, min_length=1, max_length=200, unique=False, doc="uncertain parameters"),
 })
 
+#: most variants of a study (each runs the pipeline from linearize to compare once more)
+MAX_VARIANTS = 8
+
+
+def _variant_name(name: str) -> str | None:
+    """Why ``name`` cannot name a variant (it becomes the folder variants/<name>), or None."""
+    if not re.fullmatch(SLUG_PATTERN, name):
+        return f"a variant name of {SLUG_RULE}"
+    if name == STUDY_ROW:
+        return f"a variant name other than {STUDY_ROW!r} (the name of the study's own rows beside its variants)"
+    return None
+
+
+_SECTION_NODES = {"design_smc": _DESIGN_SMC, "design_mu": _DESIGN_MU, "design_lqr": _DESIGN_LQR,
+                  "simulate": _SIMULATE}
+
+#: variants.<name>: overrides deep-merged into the study spec (auvctl.overrides), run by the variants stage
+_VARIANT = s.Record({
+    "description": s.Optional(s.Text(doc="what the variant changes and why", max_length=500), ""),
+    "overrides": s.Record({
+        section: s.Optional(s.Partial(_SECTION_NODES[section],
+                                      doc=f"keys of {section} to override, deep-merged into the study's "
+                                          f"{section} (mappings key by key; a list or any other value replaces "
+                                          f"the study's; null restores the default)"), None)
+        for section in VARIANT_SECTIONS}),
+})
+
 STUDY_SCHEMA = s.Record({
     "kind": s.Choice(("study",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="study spec schema version"),
@@ -479,6 +509,9 @@ STUDY_SCHEMA = s.Record({
     "design_lqr": s.Optional(_DESIGN_LQR, None),
     "simulate": s.Optional(_SIMULATE, None),
     "campaign": s.Optional(_CAMPAIGN, None),
+    "variants": s.Optional(s.MapOf(_VARIANT, key_check=_variant_name, max_items=MAX_VARIANTS, key_name="name",
+                                   doc="study variants by name: each runs linearize .. compare again in "
+                                       "<run folder>/variants/<name>/ with its overrides merged in"), None),
 })
 
 
@@ -967,6 +1000,7 @@ class Study:
     spec : dict  the validated study spec
     vehicle : dict  the validated vehicle spec
     sha256 : str  hash of the canonical content of both (study + vehicle)
+    variants : dict  name -> Study of each variant (its overrides merged in, no variants of its own)
     """
 
     path: Path
@@ -974,6 +1008,7 @@ class Study:
     vehicle_path: Path
     vehicle: dict
     sha256: str
+    variants: dict = field(default_factory=dict)
 
     def section(self, name) -> dict:
         return self.spec.get(name) or {}
@@ -1010,6 +1045,38 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
                 vehicle = _vehicle(vraw, vehicle_path, errors)
     if not isinstance(spec, dict) or not isinstance(vehicle, dict):
         s.raise_collected(errors)
+    _complete(spec, vehicle, path, errors)
+    variants = {}
+    if not errors:  # a variant is the study with its overrides merged in: checked once the study is valid
+        for name, variant in (spec.get("variants") or {}).items():
+            variants[name] = _variant_study(raw, spec, name, variant["overrides"], path, vehicle, vehicle_path,
+                                            errors)
+    s.raise_collected(errors)
+    digest = canonical_hash({"study": spec, "vehicle": vehicle})
+    return Study(path=path, spec=spec, vehicle_path=vehicle_path, vehicle=vehicle, sha256=digest, variants=variants)
+
+
+def _variant_study(raw: dict, study: dict, name: str, overrides: dict, path, vehicle, vehicle_path, errors: list):
+    """The Study of variant ``name`` of the validated ``study`` (None if its merged spec has errors,
+    which go to ``errors``)."""
+    found = []
+    spec = s.collect(found, s.validate, STUDY_SCHEMA, variant_document(raw, study, overrides), path)
+    if isinstance(spec, dict):
+        _complete(spec, vehicle, path, found)
+    errors += [variant_error(name, overrides, e) for e in _flat(found)]
+    if found:
+        return None
+    digest = canonical_hash({"study": spec, "vehicle": vehicle})
+    return Study(path=path, spec=spec, vehicle_path=vehicle_path, vehicle=vehicle, sha256=digest)
+
+
+def _complete(spec: dict, vehicle: dict, path, errors: list) -> None:
+    """Fill the default sections and append the cross-field and budget errors of a schema-checked spec.
+
+    ``errors`` holds the schema errors found so far (of the study and its vehicle); the
+    cross-field checks of a section with schema errors are made where they can be, and
+    none repeats a key already reported.
+    """
     schema_errors = list(_flat(errors))
     dirty = {e.key.split(".")[0].split("[")[0] for e in schema_errors if e.path == str(path)}
     if any(e.path != str(path) for e in schema_errors):
@@ -1041,9 +1108,6 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
     errors += [e for e in cross if not _inside(e.key, reported)]
     if not errors:
         limits.check_budget(spec, vehicle, path, errors)
-    s.raise_collected(errors)
-    digest = canonical_hash({"study": spec, "vehicle": vehicle})
-    return Study(path=path, spec=spec, vehicle_path=vehicle_path, vehicle=vehicle, sha256=digest)
 
 
 def check_campaign_samples(study: Study, samples: int, key: str = "--samples") -> None:
