@@ -7,7 +7,10 @@ Order comes from :class:`graphlib.TopologicalSorter` (no framework). ``campaign`
 is a stage too (its record and checks are the same) but ``auvctl run`` does not
 run it: it is a separate, longer command. ``design lqr`` (the classical baseline) is
 optional: it runs only when the spec has its ``design_lqr`` section, and an artifact
-of it left in the folder by an earlier spec is then neither read nor checked.
+of it left in the folder by an earlier spec is then neither read nor checked; so is
+``variants`` (the spec's ``variants`` section), which runs linearize .. compare
+again for each study variant in ``variants/<name>/`` through :func:`run_pipeline`
+(:mod:`auvctl.stages.variants`).
 
 Inputs record (as DVC separates the stage definition from its lock entry): a
 stage's :func:`inputs_record` is the hash of each spec section it reads, of the
@@ -38,6 +41,7 @@ killed run is released by the kernel and its temporaries are removed, so the nex
 
 from __future__ import annotations
 
+import contextvars
 import importlib
 import time
 from dataclasses import dataclass
@@ -50,7 +54,7 @@ from .atomic import run_folder_lock
 from .errors import ArtifactError, IntegrityError, ParentMismatchError, SpecError
 from .spec import Study, canonical_hash
 
-__all__ = ["Stage", "STAGES", "CAMPAIGN", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
+__all__ = ["Stage", "STAGES", "CAMPAIGN", "FORCE", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
            "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
 
 
@@ -118,12 +122,20 @@ STAGES = (
     Stage("simulate", "simulate", ("simulate",), True, ("linearize",), ("design smc", "design mu", "design lqr"),
           options=("controllers",)),
     Stage("compare", "compare", (), False, ("design smc", "design mu"), ("analyze", "simulate")),
+    # the study's variants (auvctl.stages.variants): each runs linearize .. compare in variants/<name>/; the
+    # stage reads every section those stages read, as merged into each variant's spec
+    Stage("variants", "variants", ("variants", "operating_point", "linearize", "design_smc", "design_mu",
+                                   "design_lqr", "simulate"), True, ("linearize", "design smc", "design mu", "compare"),
+          ("design lqr", "analyze", "simulate"), only_with_section="variants"),
     Stage("report", "report", ("name", "description"), True, (),
-          ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "campaign")),
+          ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "variants",
+           "campaign")),
 )
 #: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
 CAMPAIGN = Stage("campaign", "campaign", ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
 _BY_NAME = {s.name: s for s in (*STAGES, CAMPAIGN)}
+#: True while :func:`run_pipeline` runs with ``force`` (the variants stage passes it on to its variants' pipelines)
+FORCE: contextvars.ContextVar = contextvars.ContextVar("auvctl_force", default=False)
 
 
 def stage(name: str) -> Stage:
@@ -308,28 +320,36 @@ class StageOutcome:
 
 def run_pipeline(study: Study, out_dir: Path, *, force=False, only=None, command="auvctl run",
                  log=None, progress=None) -> list[StageOutcome]:
-    """Run the stages in dependency order, skipping those that are up to date."""
+    """Run the stages in dependency order, skipping those that are up to date.
+
+    With ``force`` every stage runs (and :data:`FORCE` is set while they do, so the
+    variants stage forces its variants' pipelines too).
+    """
     say = log or (lambda msg: None)
     out_dir = Path(out_dir)
     order = [s for s in stage_order() if only is None or s.name in only]
     outcomes = []
-    with run_folder_lock(out_dir):
-        for k, st in enumerate(order, 1):
-            head = f"[{k}/{len(order)}] {st.name}"
-            if not st.active(study):
-                say(f"{head}: not asked for (no {st.only_with_section} section in the spec), skipped")
-                outcomes.append(StageOutcome(st.name, False, "not in the spec", 0.0, out_dir / st.manifest))
-                continue
-            reason = "forced (--force)" if force else why_stale(st, study, out_dir)
-            if reason is None:
-                say(f"{head}: up to date, skipped (inputs unchanged)")
-                outcomes.append(StageOutcome(st.name, False, "up to date", 0.0, out_dir / st.manifest))
-                continue
-            say(f"{head}: running ({reason})")
-            check_parents(st, study, out_dir)
-            t0 = time.perf_counter()
-            path = _run(st, study, out_dir, command, progress, {})
-            dt = time.perf_counter() - t0
-            say(f"{head}: done in {dt:.1f} s")
-            outcomes.append(StageOutcome(st.name, True, reason, dt, path))
+    token = FORCE.set(bool(force))
+    try:
+        with run_folder_lock(out_dir):
+            for k, st in enumerate(order, 1):
+                head = f"[{k}/{len(order)}] {st.name}"
+                if not st.active(study):
+                    say(f"{head}: not asked for (no {st.only_with_section} section in the spec), skipped")
+                    outcomes.append(StageOutcome(st.name, False, "not in the spec", 0.0, out_dir / st.manifest))
+                    continue
+                reason = "forced (--force)" if force else why_stale(st, study, out_dir)
+                if reason is None:
+                    say(f"{head}: up to date, skipped (inputs unchanged)")
+                    outcomes.append(StageOutcome(st.name, False, "up to date", 0.0, out_dir / st.manifest))
+                    continue
+                say(f"{head}: running ({reason})")
+                check_parents(st, study, out_dir)
+                t0 = time.perf_counter()
+                path = _run(st, study, out_dir, command, progress, {})
+                dt = time.perf_counter() - t0
+                say(f"{head}: done in {dt:.1f} s")
+                outcomes.append(StageOutcome(st.name, True, reason, dt, path))
+    finally:
+        FORCE.reset(token)
     return outcomes
