@@ -125,3 +125,31 @@ campaign:
     - {name: body.zg, distribution: uniform, low: 0.8, high: 1.2}       # metacentric height
     - {name: current.speed, distribution: uniform, low: 0.0, high: 0.5, mode: absolute}         # m/s
     - {name: current.direction_deg, distribution: uniform, low: 0.0, high: 360.0, mode: absolute}
+
+# Study variants (stage variants): each runs linearize .. compare again in runs/<name>/variants/<variant>/
+# with its overrides deep-merged into the sections above (mappings key by key, lists replaced); the
+# study's artifacts it would make identically (here linearize and design lqr) are copied, not recomputed.
+# The report's chapter "Variants beside the study" puts its controllers beside the study's.
+variants:
+  fin_aware:
+    description: >-
+      designs that respect the fins: actuator-aware mu weights with the model-recovery anti-windup
+      (as specs/study_actuator_aware.yaml) and the SMC with integral action (as examples/07_smc_integral)
+    overrides:
+      design_smc:
+        integral_action:           # integrators of the measured attitude error in the surface
+          enabled: true
+          Q_diagonal: [4.0, 4.0, 4.0]   # q_I = q omega_I^2: integral poles near -0.2 1/s (q = 100)
+      design_mu:
+        weights: actuator_aware
+        actuator_aware:            # the settings of specs/study_actuator_aware.yaml
+          reference_scenario: A    # 0.1 rad ramps at 0.1 rad/s
+          angle_margin: 1.0        # the M_o bound allows the whole angle limit ...
+          rate_margin: 1.0         # ... and the whole rate limit
+          rolloff_factor: 1.0      # roll-off from 1 / actuator_time_constant = 20 rad/s
+          rolloff_order: 1
+          floor_db: -20.0
+          fin_bias_deg: 1.0        # the fin bias of the analysis (rudder pair, 1 deg)
+          corner_rule: fin_demand  # largest S_o corner whose linear loop stays within demand_margin of the limits
+          demand_margin: 0.9
+        anti_windup: model_recovery   # the default, stated: the simulator runs it with the fin limits

@@ -129,18 +129,20 @@ def render_page(run: RunData, sections: Sequence[Section], *, pipeline: Sequence
         Library versions of the renderer (jinja2, matplotlib).
     """
     env = env or environment()
-    chapters, key_numbers, first_screen = [], [], None
+    chapters, key_numbers, first_screen, first_screen_lines = [], [], None, []
     for number, section in enumerate(sections, 1):
         html, ctx = render_chapter(env, section, run)
         chapters.append({"number": number, "key": section.key, "title": section.title,
                          "stage": section.stage, "html": html})
         key_numbers.extend(ctx.get("key_numbers", []))
         first_screen = ctx.get("first_screen", first_screen)
+        first_screen_lines.extend(ctx.get("first_screen_lines", []))
     stages = stage_status(pipeline, registered, [s.stage for s in sections])
     return env.get_template("report.html.j2").render(
         study_name=run.study.spec["name"], study_description=run.study.spec.get("description", ""),
         spec_path=str(run.study.path), spec_sha256=run.study.sha256,
         vehicle_name=run.study.vehicle["name"], created=created, version=version,
-        chapters=chapters, key_numbers=key_numbers, first_screen=first_screen, stages=stages,
+        chapters=chapters, key_numbers=key_numbers, first_screen=first_screen,
+        first_screen_lines=first_screen_lines, stages=stages,
         provenance=provenance, renderer=renderer, appendix_number=len(chapters) + 1,
         csp=CONTENT_SECURITY_POLICY)

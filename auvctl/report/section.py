@@ -5,7 +5,8 @@ run folder (each is read and verified by the report stage first); otherwise it
 is left out. Its ``context`` function receives a :class:`RunData` (the study
 and the verified artifacts) and returns the variables of its template; the
 optional key ``key_numbers`` (a list of ``(label, value)`` strings) feeds the
-summary box at the top of the report. See ``auvctl/report/__init__.py`` for how
+summary box at the top of the report, the optional ``first_screen_lines`` (dicts
+with ``text``, ``href``, ``chapter``) a line each on its first screen. See ``auvctl/report/__init__.py`` for how
 a stage adds its section.
 """
 

@@ -1,0 +1,117 @@
+"""Report chapter "Variants beside the study", from the ``variants`` artifact (nothing is computed here).
+
+Every number comes from ``variants.yaml``, written by the ``variants`` stage
+(:mod:`auvctl.stages.variants`), which read it from the artifacts of the study's and
+each variant's run folder. This module orders the rows (the study's first), leaves
+out the rows of a variant whose design is the study's own (marked
+``same_design_as_study``: the same controller), formats the cells, marks each mu
+number with its bound (the cell's class and its column heading), and draws the case bars (:mod:`auvctl.report.variants_figure`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..artifacts import fval
+from ..stages import variants as variants_stage
+from .section import RunData, Section
+from .variants_figure import case_bars
+
+__all__ = ["SECTION", "variants_context"]
+
+SECTION_TITLE = "Variants beside the study"
+#: the cases of the table, the comparison's roles (auvctl.comparison.case_roles)
+CASES = ("A", "B", "C")
+
+
+def _num(v, spec=".3g") -> str:
+    x = fval(v)
+    return "n/a" if not math.isfinite(x) else format(x + 0.0, spec)
+
+
+def _pct(v, spec=".3g") -> str:
+    x = fval(v)
+    return "n/a" if not math.isfinite(x) else format(100.0 * x + 0.0, spec)
+
+
+def _mu(v) -> str | None:
+    """A mu bound for a cell whose class and column heading name the bound (None: not computed)."""
+    x = fval(v)
+    return None if not math.isfinite(x) else format(x + 0.0, ".4g")
+
+
+def _range(r) -> str:
+    if not r or r.get("largest_passing_rad") is None:
+        return "n/a" if not r else "none passed"
+    lo, hi = r["largest_passing_rad"], r.get("smallest_failing_rad")
+    return f"{_num(lo, '.4g')} (fails at {_num(hi, '.4g')})" if hi is not None else f"{_num(lo, '.4g')} (the largest tried)"
+
+
+def _fin_bias(fb) -> tuple[str, str, str]:
+    """(heading error at the first horizon, at the last one, time back within 0.01 rad) as text."""
+    if not fb or not fb.get("error_at_s"):
+        return "n/a", "n/a", "n/a"
+    horizons = sorted(fb["error_at_s"], key=fval)
+    first, last = horizons[0], horizons[-1]
+    t = fval(fb.get("time_within_0p01_rad_s"))
+    within = f"never in {_num(last, 'g')} s" if math.isnan(t) else _num(t, ".3g")
+    return (f"{_num(fb['error_at_s'][first], '.2g')} at {_num(first, 'g')} s",
+            f"{_num(fb['error_at_s'][last], '.2g')} at {_num(last, 'g')} s", within)
+
+
+def _row(r: dict, shown_cases) -> dict:
+    cases = []
+    for c in shown_cases:
+        m = r["cases"].get(c)
+        cases.append({"iae": _num(m["iae_sum"], ".3g") if m else "n/a",
+                      "overshoot": _num(m["overshoot_max_pct"], ".3g") if m else "n/a",
+                      "limits": f"{_pct(m['angle_limit_fraction'])} / {_pct(m['rate_limit_fraction'])}" if m else "n/a",
+                      "status": m["status"] if m else None})
+    bias_first, bias_last, within = _fin_bias(r.get("fin_bias"))
+    return {"variant": "the study" if r["variant"] == "study" else r["variant"], "label": r["label"],
+            "note": r["design"]["note"], "weights": {"study": "study's", "actuator_aware": "actuator-aware"}.get(
+                r.get("analysis_weights"), r.get("analysis_weights") or "n/a"),
+            "mu_upper": _mu(r.get("mu_upper_bound")), "mu_lower": _mu(r.get("mu_lower_bound")),
+            "order": r["design"]["order"], "cases": cases, "range": _range(r.get("range")),
+            "bias_first": bias_first, "bias_last": bias_last, "bias_within": within,
+            "study": r["variant"] == "study"}
+
+
+def variants_context(run: RunData) -> dict:
+    s = run[variants_stage.MANIFEST].summary
+    shown = [r for r in s["rows"] if not r["same_design_as_study"]]
+    same = [f"{r['label']} of {r['variant']}" for r in s["rows"] if r["same_design_as_study"]]
+    cases = [c for c in CASES if any(c in r["cases"] for r in shown)]
+    rows = [_row(r, cases) for r in shown]
+    svg = None
+    if cases and shown:
+        labels = [f"{'study' if r['variant'] == 'study' else r['variant']}: {r['label']}" for r in shown]
+        svg = case_bars(labels, cases, {c: [(r["cases"].get(c) or {}).get("iae_sum") for r in shown] for c in cases},
+                        {c: [100.0 * fval((r["cases"].get(c) or {}).get("rate_limit_fraction")) for r in shown]
+                         for c in cases})
+    variants = [{"name": n, "description": v["description"], "folder": v["folder"],
+                 "overrides": _overrides_text(v["overrides"]),
+                 "stages": [f"{k}: {w}" for k, w in v["stages"].items()]} for n, v in s["variants"].items()]
+    line = {"text": "The study's variants, run beside it: "
+                    + "; ".join(f"{v['name']} ({v['description'] or v['overrides']})" for v in variants) + ".",
+            "href": "#variants", "chapter": SECTION_TITLE}
+    return {"rows": rows, "cases": cases, "variants": variants, "same": same, "svg": svg,
+            "definitions": s.get("definitions") or {}, "first_screen_lines": [line],
+            "key_numbers": [("study variants", ", ".join(v["name"] for v in variants))]}
+
+
+def _overrides_text(overrides: dict, prefix: str = "") -> str:
+    """``design_mu.weights = actuator_aware; ...`` (the leaves of the overrides)."""
+    parts = []
+    for k, v in overrides.items():
+        key = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, dict) and v:
+            parts.append(_overrides_text(v, key))
+        else:
+            parts.append(f"{key} = {v}")
+    return "; ".join(parts)
+
+
+SECTION = Section(key="variants", title=SECTION_TITLE, stage="variants",
+                  requires=((variants_stage.MANIFEST, variants_stage.KIND),),
+                  template="section_variants.j2", context=variants_context)
