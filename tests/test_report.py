@@ -142,7 +142,8 @@ def test_every_stage_section_and_the_appendix(run_dir, html):
     doc = read_artifact(run_dir / report.MANIFEST, kind=report.KIND)
     assert doc.summary["sections"] == rendered
     assert doc.summary["stages_present"] == ["linearize", "design smc"]
-    assert doc.summary["stages_missing"] == ["design mu", "analyze", "simulate", "compare", "campaign"]
+    # the default study has variants, so their stage is expected too
+    assert doc.summary["stages_missing"] == ["design mu", "analyze", "simulate", "compare", "variants", "campaign"]
     # every pipeline stage has a report section now
     assert doc.summary["stages_without_section"] == []
     for stage in ("design mu", "analyze", "simulate"):
@@ -234,7 +235,8 @@ def test_autoescape_and_subset_of_stages(tmp_path):
     assert "design smc (not in this run folder)" in html
     art = read_artifact(manifest)
     assert [p["kind"] for p in art.provenance["parents"]] == [linearize.KIND]
-    assert art.summary["stages_missing"] == ["design smc", "design mu", "analyze", "simulate", "compare", "campaign"]
+    assert art.summary["stages_missing"] == ["design smc", "design mu", "analyze", "simulate", "compare", "variants",
+                                             "campaign"]
 
 
 def test_environment_is_strict_and_escapes():
@@ -377,11 +379,11 @@ def test_figures_are_pure_svg():
 def test_registry_is_consistent():
     keys = [s.key for s in SECTIONS]
     assert len(keys) == len(set(keys)) and all(re.fullmatch(r"[a-z0-9-]+", k) for k in keys)
-    from auvctl.stages import analyze, campaign, compare, design_mu, simulate
+    from auvctl.stages import analyze, campaign, compare, design_mu, simulate, variants
     assert required_artifacts() == {linearize.MANIFEST: linearize.KIND, design_smc.MANIFEST: design_smc.KIND,
                                     design_mu.MANIFEST: design_mu.KIND, analyze.MANIFEST: analyze.KIND,
                                     simulate.MANIFEST: simulate.KIND, compare.MANIFEST: compare.KIND,
-                                    campaign.MANIFEST: campaign.KIND}
+                                    variants.MANIFEST: variants.KIND, campaign.MANIFEST: campaign.KIND}
     assert all(s.stage in PIPELINE for s in SECTIONS)
 
 

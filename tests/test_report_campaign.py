@@ -48,6 +48,7 @@ def run_dir(tmp_path_factory):
     data["simulate"] = FAST_SIM
     data["campaign"]["samples"] = 12
     data["campaign"]["chunk_size"] = 4
+    data.pop("variants", None)  # not this file's subject (tests/test_variants.py)
     (d / "study.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     study = load_study(d / "study.yaml")
     out = d / "run"
@@ -87,7 +88,7 @@ def _svgs(text):
 def test_chapter_renders_after_the_simulation(run_dir, html, chapter):
     # registry order (auvctl.report.SECTIONS) and the report's own record of what it rendered
     ids = re.findall(r'<section id="([a-z0-9-]+)" class="chapter', html)
-    assert ids == [s.key for s in SECTIONS] + ["provenance"]
+    assert ids == [s.key for s in SECTIONS if s.key != "variants"] + ["provenance"]  # this spec has no variants
     assert ids.index("campaign") == ids.index("comparison") + 1 == ids.index("simulation") + 2
     doc = read_artifact(run_dir / report.MANIFEST, kind=report.KIND)
     assert "campaign" in doc.summary["sections"] and doc.summary["stages_missing"] == []

@@ -52,6 +52,10 @@ def run_dir(tmp_path_factory):
     data["design_mu"] = FAST_MU
     data["simulate"] = FAST_SIM
     data.pop("campaign", None)  # it names scenarios of the full study
+    # a cheap variant (only its simulate and compare run; tests/test_variants.py tests the stage): the page
+    # then has every chapter but the campaign's
+    data["variants"] = {"short_window": {"description": "a shorter steady-state window",
+                                         "overrides": {"simulate": {"final_window": 1.5}}}}
     (d / "study.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     out = d / "run"
     run_pipeline(load_study(d / "study.yaml"), out)
@@ -355,6 +359,7 @@ def test_sections_degrade_to_what_exists(run_dir, study, tmp_path):
     for name in ("analyze", "simulate"):
         for ext in (".yaml", ".npz"):
             (d / f"{name}{ext}").unlink()
+    (d / "variants.yaml").unlink()  # made from the compare.yaml rerun here: stale, the report would refuse it
     compare.run(study, d)
     report.run(study, d)
     page = (d / report.HTML).read_text(encoding="utf-8")
