@@ -131,7 +131,8 @@ def _out_dir(study, out_dir):
 def main():
     """Robust attitude control design for autonomous underwater vehicles.
 
-    Pipeline: linearize -> design smc | design mu -> analyze -> simulate -> report.
+    Pipeline: linearize -> design smc | design mu | design lqr -> analyze -> simulate -> compare
+    -> variants -> report.
     SPEC is a study spec (YAML) or the name of a built-in one; the default is the
     built-in study of the NPS AUV II at 3 m/s. Numerical libraries run single-threaded
     (AUVCTL_THREADS=N to change; 0 keeps their defaults).
@@ -406,9 +407,10 @@ def show(artifact):
 @click.option("--force", is_flag=True, help="Rerun every stage, even those that are up to date.")
 @domain_errors
 def run(spec, out_dir, force):
-    """Run the whole pipeline on SPEC: linearize, design smc, design mu, analyze, simulate, report.
+    """Run the whole pipeline on SPEC: linearize, the designs, analyze, simulate, compare, variants, report.
 
-    Stages whose inputs (spec sections, vehicle, parent artifacts, auvctl version) are
+    The variants stage (when SPEC has variants) runs linearize .. compare once more per
+    variant, in <run folder>/variants/<name>/. Stages whose inputs (spec sections, vehicle, parent artifacts, auvctl version) are
     unchanged are skipped; the log says why each stage ran or was skipped.
     """
     import time as _time
@@ -438,8 +440,31 @@ def run(spec, out_dir, force):
     if "compare" in by:
         for c in read_artifact(by["compare"].manifest).summary["conclusions"]:
             click.echo(f"  {c['headline']}")
+    if "variants" in by and by["variants"].reason != "not in the spec":
+        _print_variants_summary(read_artifact(by["variants"].manifest).summary)
     if "report" in by:
         click.echo(f"report: {by['report'].manifest.with_suffix('.html')}")
+
+
+def _print_variants_summary(s):
+    """The variants beside the study: one line per (variant, controller), case A (variants.yaml)."""
+    from .artifacts import fval
+    click.echo(f"{'variant':<12}{'controller':<30}{'mu upper':>9}{'mu lower':>9}{'order':>6}{'A: IAE sum':>11}"
+               f"{'overshoot':>10}{'angle lim':>10}{'rate lim':>9}{'range':>8}  fin bias within 0.01 rad")
+    for r in s["rows"]:
+        if r["same_design_as_study"]:
+            continue
+        a = r["cases"].get("A") or {}
+        rng = (r.get("range") or {}).get("largest_passing_rad")
+        within = (r.get("fin_bias") or {}).get("time_within_0p01_rad_s")
+        within = ("n/a" if within is None else "never" if _num(within) == "nan" else
+                  "at once (0 s)" if fval(within) == 0 else f"after {_num(within, '.3g')} s")
+        click.echo(f"{r['variant']:<12}{r['label']:<30}{_num(r['mu_upper_bound'], '.4g'):>9}"
+                   f"{_num(r['mu_lower_bound'], '.4g'):>9}{r['design']['order']:>6}{_num(a.get('iae_sum'), '.4f'):>11}"
+                   f"{_num(a.get('overshoot_max_pct'), '.1f'):>9}%{_num(100 * fval(a.get('angle_limit_fraction')), '.1f'):>9}%"
+                   f"{_num(100 * fval(a.get('rate_limit_fraction')), '.1f'):>8}%{_num(rng, '.3g'):>8}  {within}")
+    click.echo("(mu: robust-performance upper and lower bounds with each run folder's weights; case A; range: largest "
+               "passing amplitude [rad]; rows of a variant that keeps the study's design are not repeated)")
 
 
 @main.command(context_settings=CONTEXT)
@@ -622,6 +647,10 @@ def spec_reference():
             f"messages never echo a file's content beyond the offending key and value (cut to 60 characters).",
             f"- A number without its own range: |x| <= {DEFAULT_MAGNITUDE:g}; a list or mapping: at most "
             f"{MAX_ITEMS} items; a text: at most {MAX_TEXT} characters; a boolean is not a number.",
+            f"- `variants`: at most {S.MAX_VARIANTS}; a name: {S.SLUG_RULE}, not `study`. A variant's spec is the "
+            f"study's with its overrides deep-merged into the study's sections (defaults filled in; mappings key by "
+            f"key, lists replaced) and is checked like a study spec; an error is named at "
+            f"`variants.<name>.overrides.<key>` when it lies in an overridden key, else `variants.<name>: <key>`.",
             f"- Sample times: {S.SAMPLE_TIME_RANGE[0]:g} to {S.SAMPLE_TIME_RANGE[1]:g} s; times and durations "
             f"at most {S.MAX_TIME_S:g} s; a scenario at least one sample of each controller long.",
             f"- The simulate stage: at most {L.MAX_SIMULATION_MEMORY_BYTES / 2**30:g} GiB estimated memory and "

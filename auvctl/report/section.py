@@ -63,6 +63,10 @@ class Section:
         Template file in ``auvctl.templates`` (autoescaped, StrictUndefined).
     context : callable
         ``context(run: RunData) -> dict`` of template variables.
+    spec_section : str or None
+        The chapter of an optional stage that runs only when the spec has this
+        section (``variants``): for a spec without it the chapter is not expected
+        (not listed as missing) and an artifact left by an earlier spec is not read.
     """
 
     key: str
@@ -71,6 +75,11 @@ class Section:
     requires: tuple
     template: str
     context: Callable
+    spec_section: str | None = None
+
+    def asked(self, study) -> bool:
+        """Whether ``study`` asks for the stage of this chapter (see ``spec_section``)."""
+        return self.spec_section is None or study.spec.get(self.spec_section) is not None
 
     def available(self, out_dir: Path) -> bool:
         """True if every required manifest exists in ``out_dir`` (not yet verified)."""

@@ -54,7 +54,7 @@ def _fin_bias(fb) -> tuple[str, str, str]:
     horizons = sorted(fb["error_at_s"], key=fval)
     first, last = horizons[0], horizons[-1]
     t = fval(fb.get("time_within_0p01_rad_s"))
-    within = f"never in {_num(last, 'g')} s" if math.isnan(t) else _num(t, ".3g")
+    within = (f"never in {_num(last, 'g')} s" if math.isnan(t) else "at once (0)" if t == 0 else _num(t, ".3g"))
     return (f"{_num(fb['error_at_s'][first], '.2g')} at {_num(first, 'g')} s",
             f"{_num(fb['error_at_s'][last], '.2g')} at {_num(last, 'g')} s", within)
 
@@ -80,7 +80,7 @@ def _row(r: dict, shown_cases) -> dict:
 def variants_context(run: RunData) -> dict:
     s = run[variants_stage.MANIFEST].summary
     shown = [r for r in s["rows"] if not r["same_design_as_study"]]
-    same = [f"{r['label']} of {r['variant']}" for r in s["rows"] if r["same_design_as_study"]]
+    same = [f"{r['label']} of {r['variant']}" for r in s["rows"] if r["same_design_as_study"]]  # numbers: variants.yaml
     cases = [c for c in CASES if any(c in r["cases"] for r in shown)]
     rows = [_row(r, cases) for r in shown]
     svg = None
@@ -114,4 +114,4 @@ def _overrides_text(overrides: dict, prefix: str = "") -> str:
 
 SECTION = Section(key="variants", title=SECTION_TITLE, stage="variants",
                   requires=((variants_stage.MANIFEST, variants_stage.KIND),),
-                  template="section_variants.j2", context=variants_context)
+                  template="section_variants.j2", context=variants_context, spec_section="variants")
