@@ -115,7 +115,8 @@ def _bad_number(node):
 def _mutations(node, value, required):
     """(label, new value or DELETE) for one key."""
     out = []
-    wrong = {s.Text: 12345, s.Choice: {"not": "an option"}, s.Record: ["a list"], s.MapOf: ["a list"]}
+    wrong = {s.Text: 12345, s.Choice: {"not": "an option"}, s.Record: ["a list"], s.MapOf: ["a list"],
+             s.Partial: ["a list"]}
     out.append(("wrong-type", next((v for t, v in wrong.items() if isinstance(node, t)), "not-a-value")))
     if isinstance(node, (s.Number, s.Integer)):
         out.append(("non-finite", math.nan))
@@ -138,7 +139,7 @@ def _mutations(node, value, required):
         out.append(("out-of-range", [copy.deepcopy(item)] * (node.max_length + 1)))
     elif isinstance(node, s.MapOf):
         out.append(("out-of-range", {f"k{i}": 0.0 for i in range(node.max_items + 1)}))
-    elif isinstance(node, s.Record):
+    elif isinstance(node, (s.Record, s.Partial)):  # a partial record (an override) refuses unknown keys too
         out.append(("out-of-range", {**(value if isinstance(value, dict) else {}), "no_such_key_zz": 1}))
     if required:
         out.append(("deletion", "DELETE"))
@@ -210,7 +211,10 @@ def test_corpus_covers_every_key():
         by_key.setdefault(spec_key, set()).add(label)
     for spec, schema in (("study", STUDY_SCHEMA), ("vehicle", VEHICLE_SCHEMA)):
         for path, expected, unit, doc in s.describe(schema):
-            labels = by_key.get(f"{spec}:{path.replace('[i]', '[0]')}")
+            # a named entry (variants.<name>) is broken in the base spec's first entry of that mapping
+            first = next(iter(BASE[spec].get("variants") or {"-": 0}))
+            named = path.replace("[i]", "[0]").replace("variants.<name>", f"variants.{first}")
+            labels = by_key.get(f"{spec}:{named}")
             assert labels and "wrong-type" in labels, (spec, path)
             if not expected.startswith("true or false"):  # a boolean has no range
                 assert "out-of-range" in labels, (spec, path)

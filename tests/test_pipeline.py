@@ -24,6 +24,7 @@ def spec_dir(tmp_path_factory):
     data["design_mu"] = FAST_MU
     data["simulate"] = FAST_SIM
     data.pop("campaign", None)  # it names scenarios of the full study
+    data.pop("variants", None)  # the variants stage has its own tests (tests/test_variants.py)
     (d / "study.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     return d
 
@@ -108,7 +109,8 @@ def test_design_mu_and_analyze_artifacts(spec_dir):
 def test_run_command_reports_why(spec_dir):
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
-    assert "[1/8] linearize: running (no artifact yet)" in res.output
+    assert "[1/9] linearize: running (no artifact yet)" in res.output
+    assert "[8/9] variants: not asked for (no variants section in the spec), skipped" in res.output
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
     assert res.output.count("up to date, skipped") == 8
