@@ -227,8 +227,10 @@ def test_chapter_formats_variants_yaml(run):
         assert f'<td class="n mu-upper">{r["mu_upper_bound"]:.4g}</td>' in html
         assert f'<td class="n mu-lower">{r["mu_lower_bound"]:.4g}</td>' in html
         assert f'<td class="n">{r["cases"]["A"]["iae_sum"]:.3g}</td>' in html
-    assert "<th>robust performance, mu upper bound</th>" in html and "<th>case A: sum of IAE [rad s]</th>" in html
-    assert "<th>case B" not in html  # only the cases the run has
+    assert '<th rowspan="2">robust performance, mu upper bound</th>' in html
+    assert '<th colspan="3">case A</th>' in html and "<th>sum of IAE [rad s]</th>" in html
+    assert "case B" not in html  # only the cases the run has
+    assert "<th>heading error at 100 s [rad]</th><th>heading error at 3000 s [rad]</th>" in html
     assert html.count("<img src=\"data:image/svg+xml;base64,") == 1
     assert ctx["first_screen_lines"][0]["href"] == "#variants"
 

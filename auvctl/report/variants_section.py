@@ -47,19 +47,24 @@ def _range(r) -> str:
     return f"{_num(lo, '.4g')} (fails at {_num(hi, '.4g')})" if hi is not None else f"{_num(lo, '.4g')} (the largest tried)"
 
 
-def _fin_bias(fb) -> tuple[str, str, str]:
-    """(heading error at the first horizon, at the last one, time back within 0.01 rad) as text."""
+def _horizons(rows) -> list[str]:
+    """The fin-bias horizons [s] of the rows (the analysis's), in increasing order."""
+    found = {h for r in rows for h in ((r.get("fin_bias") or {}).get("error_at_s") or {})}
+    return sorted(found, key=fval)
+
+
+def _fin_bias(fb, horizons) -> tuple[list[str], str]:
+    """(heading error at each horizon, time after which every attitude error stays within 0.01 rad) as text."""
     if not fb or not fb.get("error_at_s"):
-        return "n/a", "n/a", "n/a"
-    horizons = sorted(fb["error_at_s"], key=fval)
-    first, last = horizons[0], horizons[-1]
+        return ["n/a"] * len(horizons), "n/a"
+    errors = [_num(fb["error_at_s"].get(h), ".2g") for h in horizons]
     t = fval(fb.get("time_within_0p01_rad_s"))
-    within = (f"never in {_num(last, 'g')} s" if math.isnan(t) else "at once (0)" if t == 0 else _num(t, ".3g"))
-    return (f"{_num(fb['error_at_s'][first], '.2g')} at {_num(first, 'g')} s",
-            f"{_num(fb['error_at_s'][last], '.2g')} at {_num(last, 'g')} s", within)
+    last = horizons[-1] if horizons else "n/a"
+    within = f"never in {_num(last, 'g')} s" if math.isnan(t) else "at once (0)" if t == 0 else _num(t, ".3g")
+    return errors, within
 
 
-def _row(r: dict, shown_cases) -> dict:
+def _row(r: dict, shown_cases, horizons) -> dict:
     cases = []
     for c in shown_cases:
         m = r["cases"].get(c)
@@ -67,14 +72,14 @@ def _row(r: dict, shown_cases) -> dict:
                       "overshoot": _num(m["overshoot_max_pct"], ".3g") if m else "n/a",
                       "limits": f"{_pct(m['angle_limit_fraction'])} / {_pct(m['rate_limit_fraction'])}" if m else "n/a",
                       "status": m["status"] if m else None})
-    bias_first, bias_last, within = _fin_bias(r.get("fin_bias"))
+    bias, within = _fin_bias(r.get("fin_bias"), horizons)
     return {"variant": "the study" if r["variant"] == "study" else r["variant"], "label": r["label"],
-            "note": r["design"]["note"], "weights": {"study": "study's", "actuator_aware": "actuator-aware"}.get(
+            "short": r["design"].get("short") or r["design"]["note"], "note": r["design"]["note"],
+            "weights": {"study": "study's", "actuator_aware": "actuator-aware"}.get(
                 r.get("analysis_weights"), r.get("analysis_weights") or "n/a"),
             "mu_upper": _mu(r.get("mu_upper_bound")), "mu_lower": _mu(r.get("mu_lower_bound")),
             "order": r["design"]["order"], "cases": cases, "range": _range(r.get("range")),
-            "bias_first": bias_first, "bias_last": bias_last, "bias_within": within,
-            "study": r["variant"] == "study"}
+            "bias": bias, "bias_within": within, "study": r["variant"] == "study"}
 
 
 def variants_context(run: RunData) -> dict:
@@ -82,7 +87,8 @@ def variants_context(run: RunData) -> dict:
     shown = [r for r in s["rows"] if not r["same_design_as_study"]]
     same = [f"{r['label']} of {r['variant']}" for r in s["rows"] if r["same_design_as_study"]]  # numbers: variants.yaml
     cases = [c for c in CASES if any(c in r["cases"] for r in shown)]
-    rows = [_row(r, cases) for r in shown]
+    horizons = _horizons(shown)
+    rows = [_row(r, cases, horizons) for r in shown]
     svg = None
     if cases and shown:
         labels = [f"{'study' if r['variant'] == 'study' else r['variant']}: {r['label']}" for r in shown]
@@ -95,7 +101,7 @@ def variants_context(run: RunData) -> dict:
     line = {"text": "The study's variants, run beside it: "
                     + "; ".join(f"{v['name']} ({v['description'] or v['overrides']})" for v in variants) + ".",
             "href": "#variants", "chapter": SECTION_TITLE}
-    return {"rows": rows, "cases": cases, "variants": variants, "same": same, "svg": svg,
+    return {"rows": rows, "cases": cases, "horizons": horizons, "variants": variants, "same": same, "svg": svg,
             "definitions": s.get("definitions") or {}, "first_screen_lines": [line],
             "key_numbers": [("study variants", ", ".join(v["name"] for v in variants))]}
 

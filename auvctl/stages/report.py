@@ -4,7 +4,8 @@ Reads every artifact a report section needs that exists in the run folder,
 verifying each (data-file hashes and parents, recursively) with
 :func:`auvctl.artifacts.read_artifact`, and checks that each was made from the
 study given (same vehicle); renders the chapters whose artifacts are all
-present (``auvctl.report.SECTIONS``); writes ``report.html`` and its manifest
+present (``auvctl.report.SECTIONS``; the chapter of an optional stage, ``variants``,
+only when the spec asks for that stage); writes ``report.html`` and its manifest
 ``report.yaml`` (parents: the artifacts used) as one artifact.
 
 The page is a data file of the artifact: its sha256 is in ``report.yaml``'s
@@ -104,7 +105,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
     """
     say = progress or (lambda msg: None)
     out_dir = Path(out_dir)
-    needed = required_artifacts(SECTIONS)
+    asked = [s for s in SECTIONS if s.asked(study)]  # an optional stage's chapter only if the spec asks for it
+    needed = required_artifacts(asked)
     artifacts = {}
     for manifest, kind in needed.items():
         path = out_dir / manifest
@@ -116,19 +118,20 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
     if not artifacts:
         raise ArtifactError(f"{out_dir}: no artifact to report (looked for {', '.join(needed)}); "
                             f"run `auvctl linearize` (or `auvctl run`) first")
-    sections = [s for s in SECTIONS if all(m in artifacts for m, _ in s.requires)]
+    sections = [s for s in asked if all(m in artifacts for m, _ in s.requires)]
     used_names = {m for s in sections for m, _ in s.requires}
     used = [artifacts[m] for m in needed if m in used_names]
     say("sections: " + ", ".join(s.key for s in sections))
     created = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     renderer = renderer_versions()
-    registered = [s.stage for s in SECTIONS]
-    html = render_page(RunData(study, out_dir, artifacts), sections, pipeline=PIPELINE, registered=registered,
+    registered = [s.stage for s in asked]
+    pipeline = [p for p in PIPELINE if p in registered or p not in {s.stage for s in SECTIONS}]
+    html = render_page(RunData(study, out_dir, artifacts), sections, pipeline=pipeline, registered=registered,
                        created=created, version=__version__,
                        provenance=provenance_rows([a.path for a in used], out_dir), renderer=renderer)
     data = html.encode("utf-8")
     html_path = out_dir / HTML
-    status = {row["name"]: row["status"] for row in stage_status(PIPELINE, registered, [s.stage for s in sections])}
+    status = {row["name"]: row["status"] for row in stage_status(pipeline, registered, [s.stage for s in sections])}
     summary = {
         "html": HTML,
         "html_sha256": hashlib.sha256(data).hexdigest(),

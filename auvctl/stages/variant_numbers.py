@@ -54,7 +54,9 @@ def _smc_design(art) -> dict:
             "order": int(s["n_states"]) + int(s.get("n_integrators") or 0),
             "integral_action": enabled, "integral_Q_diagonal": q,
             "note": (f"integrators of the measured attitude error in the surface, Q_I = "
-                     f"[{', '.join(format(v, 'g') for v in q)}]" if enabled else "no integral action")}
+                     f"[{', '.join(format(v, 'g') for v in q)}]" if enabled else "no integral action"),
+            "short": f"integral action, Q_I = [{', '.join(format(v, 'g') for v in q)}]" if enabled
+            else "no integral action"}
 
 
 def _mu_design(art, s_corner) -> dict:
@@ -78,6 +80,8 @@ def _mu_design(art, s_corner) -> dict:
                         f"{base['m_bound']['rolloff_rad_s']:.3g} rad/s), fin-bias channel "
                         f"{base['fin_bias_channel_deg']:.3g} deg; anti-windup {aw}; order {base['order']} of "
                         f"{base['full_order']}")
+        base["short"] = (f"actuator-aware: S_o corner {base['s_corner_rad_s']:.3g} rad/s, M_o from the fin limits, "
+                         f"{base['fin_bias_channel_deg']:.3g} deg fin-bias channel; anti-windup {aw}")
     else:
         cb = w["control_bound"]
         base.update(label="mu (study bounds)", m_bound={"level_db": fval(cb["level_db"]),
@@ -85,6 +89,8 @@ def _mu_design(art, s_corner) -> dict:
         base["note"] = (f"the study's bounds: S_o corner {base['s_corner_rad_s']:.3g} rad/s, M_o bound "
                         f"{base['m_bound']['level_db']:.3g} dB; anti-windup {aw}; order {base['order']} of "
                         f"{base['full_order']}")
+        base["short"] = (f"study's bounds: S_o corner {base['s_corner_rad_s']:.3g} rad/s, M_o "
+                         f"{base['m_bound']['level_db']:.3g} dB; anti-windup {aw}")
     return base
 
 
@@ -95,7 +101,8 @@ def _lqr_design(art) -> dict:
     return {"label": "LQI baseline", "order": int(s["controller_order"]),
             "fin_fraction": fval(b["fin_fraction"]), "anti_windup_time_s": fval(tt),
             "note": (f"LQI, Bryson weights (fins to {fval(b['fin_fraction']):g} of their angle limit), the SMC's "
-                     f"Kalman estimator; integrator back-calculation {fval(tt):g} s")}
+                     f"Kalman estimator; integrator back-calculation {fval(tt):g} s"),
+            "short": f"Bryson weights, fins to {fval(b['fin_fraction']):g} of the angle limit"}
 
 
 def _fin_bias(side: dict | None, outputs) -> dict | None:
