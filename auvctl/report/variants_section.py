@@ -98,12 +98,31 @@ def variants_context(run: RunData) -> dict:
     variants = [{"name": n, "description": v["description"], "folder": v["folder"],
                  "overrides": _overrides_text(v["overrides"]),
                  "stages": [f"{k}: {w}" for k, w in v["stages"].items()]} for n, v in s["variants"].items()]
-    line = {"text": "The study's variants, run beside it: "
-                    + "; ".join(f"{v['name']} ({v['description'] or v['overrides']})" for v in variants) + ".",
-            "href": "#variants", "chapter": SECTION_TITLE}
+    line = {"text": _first_screen_text(shown), "href": "#variants", "chapter": SECTION_TITLE}
     return {"rows": rows, "cases": cases, "horizons": horizons, "variants": variants, "same": same, "svg": svg,
             "definitions": s.get("definitions") or {}, "first_screen_lines": [line],
             "key_numbers": [("study variants", ", ".join(v["name"] for v in variants))]}
+
+
+def _first_screen_text(rows) -> str:
+    """One sentence: case A of each variant's controllers beside the study's controller of the same kind."""
+    study = {r["controller"]: r for r in rows if r["variant"] == "study"}
+
+    def case_a(r):
+        a = r["cases"].get("A")
+        return None if a is None else (f"{_num(a['iae_sum'])} rad s, {_pct(a['rate_limit_fraction'], '.2g')} %")
+
+    parts = []
+    for r in rows:
+        if r["variant"] == "study" or case_a(r) is None:
+            continue
+        ref = study.get(r["controller"])
+        beside = f" (the study's {ref['label']}: {case_a(ref)})" if ref is not None and case_a(ref) else ""
+        parts.append(f"{r['variant']}, {r['label']}: {case_a(r)}{beside}")
+    if not parts:
+        return "The study's variants run beside it."
+    return ("The study's variants beside it, case A (sum of IAE; time with a fin at its rate limit): "
+            + "; ".join(parts) + ".")
 
 
 def _overrides_text(overrides: dict, prefix: str = "") -> str:
