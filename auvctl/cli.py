@@ -152,6 +152,8 @@ def check(spec):
     study = _load(spec)
     click.echo(f"{study.path}: valid study '{study.spec['name']}' "
                f"(vehicle {study.vehicle['name']} from {study.vehicle_path}), sha256 {study.sha256[:12]}")
+    if study.variants:
+        click.echo(f"  variants (each valid with its overrides merged): {', '.join(study.variants)}")
 
 
 @main.command(context_settings=CONTEXT)

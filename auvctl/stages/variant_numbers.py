@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 
 from ..artifacts import fval, read_artifact
+from ..errors import ArtifactError
 from . import analyze as analyze_stage
 from . import compare as compare_stage
 from . import design_lqr as lqr_stage
@@ -132,7 +133,8 @@ def folder_rows(folder) -> tuple[list[dict], dict]:
     used: dict = {}
     cmp = _read(folder, compare_stage.MANIFEST, compare_stage.KIND, used)
     if cmp is None:
-        raise FileNotFoundError(folder / compare_stage.MANIFEST)
+        raise ArtifactError(f"{folder / compare_stage.MANIFEST}: no such artifact; the variants stage reads the "
+                            f"comparison of every run folder (run `auvctl compare`, or `auvctl run`)")
     inputs = cmp.summary["inputs"]
     designs = {c: _read(folder, m, k, used) for c, (m, k) in DESIGN_MANIFESTS.items()}
     ana = _read(folder, analyze_stage.MANIFEST, analyze_stage.KIND, used)

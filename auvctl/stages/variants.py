@@ -35,9 +35,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..artifacts import file_sha256, load_manifest, make_provenance, write_artifact
-from ..atomic import write_files
-from ..errors import ArtifactError
+from ..atomic import run_folder_lock, write_files
+from ..errors import SpecError
 from ..overrides import STUDY_ROW
+from ..simulation.metrics import LIMIT_TOLERANCE
 from ..spec import Study
 from .variant_numbers import DESIGN_MANIFESTS, folder_rows
 
@@ -105,7 +106,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
     say = progress or (lambda msg: None)
     out_dir = Path(out_dir)
     if not study.spec.get("variants"):
-        raise ArtifactError(f"{study.path}: no variants section: nothing for the variants stage to run")
+        raise SpecError(study.path, "variants", "a variants section (the variants stage runs it)", "nothing")
     force = FORCE.get()
     rows, used = folder_rows(out_dir)
     parents = {p.resolve(): None for p in (a.path for a in used.values())}
@@ -116,10 +117,10 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
         vstudy = study.variants[name]
         vdir = variant_folder(out_dir, name)
         prefix = lambda msg, name=name: say(f"[{name}] {msg}")
-        vdir.mkdir(parents=True, exist_ok=True)
-        copied = [] if force else seed(study, out_dir, vstudy, vdir, prefix)
-        outcomes = run_pipeline(vstudy, vdir, force=force, only=VARIANT_STAGES, command=command,
-                                log=prefix, progress=lambda msg, name=name: say(f"[{name}]   {msg}"))
+        with run_folder_lock(vdir):  # the variant's folder is locked while it is seeded and run (re-entrant)
+            copied = [] if force else seed(study, out_dir, vstudy, vdir, prefix)
+            outcomes = run_pipeline(vstudy, vdir, force=force, only=VARIANT_STAGES, command=command,
+                                    log=prefix, progress=lambda msg, name=name: say(f"[{name}]   {msg}"))
         stages = {o.name: ("copied from the study" if o.name in copied else "ran" if o.ran else o.reason)
                   for o in outcomes}
         vrows, vused = folder_rows(vdir)
@@ -146,7 +147,8 @@ _DEFINITIONS = {
     "mu_lower_bound": "robust-performance mu lower bound, as mu_upper_bound",
     "cases": "per case role A, B, C of the comparison: iae_sum = sum over the channels of the IAE [rad s], "
              "overshoot_max_pct = largest overshoot of the channels [%], angle_limit_fraction and "
-             "rate_limit_fraction = fraction of the run with a fin within 1 % of its angle or rate limit",
+             f"rate_limit_fraction = fraction of the run with a fin within {100 * LIMIT_TOLERANCE:g} % of its angle or "
+             f"rate limit (auvctl.simulation.metrics)",
     "range": "working range of the range search [rad]: largest amplitude that passed, smallest that failed, "
              "and the bracket between them (the search's resolution)",
     "fin_bias": "constant fin bias of the analysis (linear loop): heading (psi) error at each horizon [rad], and "
