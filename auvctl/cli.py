@@ -283,10 +283,10 @@ def check(spec, strict):
     if warnings and strict:
         raise click.ClickException(f"{study.path}: {len(warnings)} warning(s), and --strict fails on warnings")
     tail = f"; {len(warnings)} warning(s)" if warnings else ""
+    if study.variants:
+        click.echo(f"variants (each valid with its overrides merged): {', '.join(study.variants)}")
     click.echo(f"{study.path}: valid study '{study.spec['name']}' "
                f"(vehicle {study.vehicle['name']} from {study.vehicle_path}), sha256 {study.sha256[:12]}{tail}")
-    if study.variants:
-        click.echo(f"  variants (each valid with its overrides merged): {', '.join(study.variants)}")
 
 
 @main.command(context_settings=CONTEXT)

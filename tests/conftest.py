@@ -42,6 +42,7 @@ def small_run(tmp_path_factory):
     data["design_mu"] = {"frequency": {"min": 1e-3, "max": 1e3, "points": 30}, "max_iterations": 1,
                          "verification_points": 40}
     data.pop("campaign", None)
+    data.pop("variants", None)  # the default study's fin_aware variant would double the run
     data["simulate"]["range_search"] = None
     (d / "study.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     out = d / "out"

@@ -36,9 +36,10 @@ def test_every_key_is_written_with_a_comment(tmp_path):
     assert list(raw) == list(STUDY_SCHEMA.fields)
     assert set(raw["design_mu"]) == set(STUDY_SCHEMA.fields["design_mu"].node.fields)
     # every key line carries a comment; the comments give unit and default
-    # only the channel names of the references (free keys of a mapping) have no comment of their own
+    # only the channel names of the references and the variant names (free keys of a mapping) have no
+    # comment of their own
     bare = [l.strip() for l in text.splitlines() if l.strip() and not l.startswith("#") and "  # " not in l]
-    assert set(bare) == {"psi:", "theta:", "phi:"}, bare
+    assert set(bare) == {"psi:", "theta:", "phi:", "fin_aware:"}, bare
     assert "  rho: 0.3  # [rad] unit vector gain (2-norm of the switched virtual input); default: 0.1" in text
     assert "    k_u: 0.2  # relative fin-effectiveness error bound ||D|| (< 1); default: 0.0 (0.2 when " \
            "uncertainty is absent)" in text
