@@ -4,9 +4,11 @@
   control sensitivity K S_o (the study's M_o), their singular values over frequency;
 - closed-loop poles of the interconnection (python-control ``feedback``);
 - loop-at-a-time margins at the plant output: loop i broken with the others
-  closed; classical gain and phase margins (python-control ``stability_margins`` on
-  the loop's frequency response over a dense grid, interpolated)
-  and the balanced (symmetric, sigma = 0) disk margin
+  closed; classical gain and phase margins at the exact crossover frequencies of the
+  loop's state-space model (:func:`crossover_frequencies`: imaginary-axis zeros of
+  L(s) L(-s) - 1 and of L(s) - L(-s), each polished by root finding on L(jw), plus the
+  sign changes of the sampled response), with python-control ``stability_margins``'s
+  choice among several crossings; and the balanced (symmetric, sigma = 0) disk margin
   alpha_i = 2 / ||S_i - T_i||_inf of that SISO loop (Seiler, Packard & Gahinet,
   "An introduction to disk margins", IEEE Control Systems 2020), with the gain
   and phase variations it guarantees: gain in [(2 - a)/(2 + a), (2 + a)/(2 - a)],
@@ -28,13 +30,15 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+import scipy.linalg
+from scipy.optimize import brentq
 
 from .blocks import BlockStructure
 from .mu import mu_frequency_response
 
 __all__ = ["LoopResponses", "loop_responses", "InputLoopResponses", "input_loop_responses",
            "closed_loop_poles", "loop_margins", "disk_margin_from_sensitivity", "multivariable_disk_margin",
-           "LoopMargin"]
+           "LoopMargin", "Crossovers", "crossover_frequencies", "classical_margins"]
 
 
 def _response(sys, omega):
@@ -155,31 +159,197 @@ def _disk_ranges(alpha):
     return ((2 - alpha) / (2 + alpha), (2 + alpha) / (2 - alpha)), float(np.degrees(2 * np.arctan(alpha / 2)))
 
 
+@dataclass(frozen=True)
+class Crossovers:
+    """Crossover frequencies of a SISO loop L(s) inside a band [rad/s], sorted.
+
+    gain: |L(jw)| = 1; phase: L(jw) real and negative (phase -180 deg mod 360),
+    the frequencies python-control calls wgc and wpc.
+    """
+
+    gain: np.ndarray
+    phase: np.ndarray
+
+
+def _siso_response(A, B, C, D, w):
+    """L(jw) of a SISO state-space model, batched over ``w`` (nw,)."""
+    w = np.atleast_1d(np.asarray(w, float))
+    if A.shape[0] == 0:
+        return np.full(w.shape, complex(D[0, 0]))
+    X = np.linalg.solve(1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None],
+                        np.broadcast_to(B, (w.size,) + B.shape))
+    return (C[None] @ X)[:, 0, 0] + D[0, 0]
+
+
+def _imaginary_zeros(A, B, C, D, lo, hi, rtol=1e-6):
+    """w in [lo, hi] where the SISO (A, B, C, D) has a zero s = j w (candidates, unpolished).
+
+    The invariant zeros are the finite generalized eigenvalues of the Rosenbrock pencil
+    ([[A, B], [C, D]], diag(I, 0)) (Emami-Naeini & Van Dooren, Automatica 18(4) 1982);
+    those within ``rtol`` |s| of the imaginary axis are kept.
+    """
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros(0)
+    M = np.block([[A, B], [C, D]])
+    Nm = np.zeros_like(M)
+    Nm[:n, :n] = np.eye(n)
+    with np.errstate(all="ignore"):
+        z = scipy.linalg.eigvals(M, Nm)
+    z = z[np.isfinite(z)]
+    w = np.abs(z.imag)
+    keep = (np.abs(z.real) <= rtol * np.abs(z)) & (w >= lo) & (w <= hi)
+    return np.unique(w[keep])
+
+
+def _polish(f, w0, lo, hi):
+    """Root of ``f`` near ``w0`` by Brent's method on the smallest sign-changing bracket."""
+    f0 = f(w0)
+    if f0 == 0.0:
+        return w0
+    for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-2):
+        a, b = max(w0 * (1 - rel), lo), min(w0 * (1 + rel), hi)
+        fa, fb = f(a), f(b)
+        if fa == 0.0:
+            return a
+        if np.sign(fa) != np.sign(fb):
+            return brentq(f, a, b, xtol=1e-14 * w0, rtol=4 * np.finfo(float).eps)
+    return None
+
+
+def _dedupe(w, rtol=1e-7):
+    w = np.sort(np.asarray(w, float))
+    if w.size == 0:
+        return w
+    keep = np.concatenate([[True], np.diff(w) > rtol * w[1:]])
+    return w[keep]
+
+
+def crossover_frequencies(L, lo, hi, omega=None, tol=1e-8) -> Crossovers:
+    """Exact gain and phase crossover frequencies of a SISO state-space loop in [lo, hi] rad/s.
+
+    Candidates: (i) the imaginary-axis zeros of L(s) L(-s) - 1 (|L(jw)|^2 = 1) and of
+    L(s) - L(-s) (= 2j Im L(jw) on the axis), from the generalized eigenvalues of their
+    Rosenbrock pencils; (ii) the sign changes of log|L| and Im L between the points of
+    ``omega`` (a safeguard for ill-conditioned zeros). Each candidate is polished by
+    Brent's method on the exact L(jw) (a batched solve of the state-space model, no
+    interpolation) and kept when the residual (| |L| - 1 |, resp. |Im L| / |L|) is below
+    ``tol``; phase crossovers keep only Re L(jw) < 0.
+
+    Parameters
+    ----------
+    L : control.StateSpace (SISO)
+    lo, hi : float
+        Band searched [rad/s], 0 < lo < hi.
+    omega : array_like, optional
+        Sampled frequencies [rad/s] inside the band for the sign-change safeguard.
+    tol : float
+        Residual accepted at a crossover.
+
+    Examples
+    --------
+    >>> import control
+    >>> L = control.ss(control.tf([2.0], [1.0, 3.0, 2.0, 0.0]))   # 2 / (s (s + 1) (s + 2))
+    >>> c = crossover_frequencies(L, 1e-3, 1e3)
+    >>> round(float(c.phase[0]) ** 2, 12)   # Im L(jw) = 0 at w^2 = 2
+    2.0
+    """
+    A, B, C, D = (np.asarray(m, float) for m in control.ssdata(L))
+    if B.shape[1] != 1 or C.shape[0] != 1:
+        raise ValueError(f"crossover_frequencies needs a SISO loop, got {C.shape[0]} x {B.shape[1]}")
+    n = A.shape[0]
+    resp = lambda w: _siso_response(A, B, C, D, w)  # noqa: E731
+    # L(-s) = (-A, B, -C, D). Phi = L(s) L(-s) - 1: the series L(-s) -> L(s) minus 1
+    Ap = np.block([[A, -B @ C], [np.zeros((n, n)), -A]])
+    Bp = np.vstack([B * D[0, 0], B])
+    Cp = np.hstack([C, -D[0, 0] * C])
+    Dp = D * D - 1.0
+    # Psi = L(s) - L(-s)
+    Aq = np.block([[A, np.zeros((n, n))], [np.zeros((n, n)), -A]])
+    Bq, Cq, Dq = np.vstack([B, B]), np.hstack([C, C]), np.zeros((1, 1))
+
+    def fg(w):
+        return float(np.log(np.abs(resp(w)[0])))
+
+    def fp(w):
+        v = resp(w)[0]
+        return float(v.imag / max(abs(v), 1e-300))
+
+    out = []
+    for f, zeros, kind in ((fg, _imaginary_zeros(Ap, Bp, Cp, Dp, lo, hi), "gain"),
+                           (fp, _imaginary_zeros(Aq, Bq, Cq, Dq, lo, hi), "phase")):
+        found = []
+        for w0 in zeros:
+            w = _polish(f, float(w0), lo, hi)
+            if w is not None:
+                found.append(w)
+        if omega is not None:
+            ws = np.asarray(omega, float)
+            ws = ws[(ws >= lo) & (ws <= hi)]
+            if ws.size > 1:
+                Lw = resp(ws)
+                g = np.log(np.abs(Lw)) if kind == "gain" else Lw.imag
+                for k in np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0):
+                    found.append(brentq(f, ws[k], ws[k + 1], xtol=1e-14 * ws[k], rtol=4 * np.finfo(float).eps))
+        w = _dedupe(found)
+        if w.size:
+            Lw = resp(w)
+            res = np.abs(np.abs(Lw) - 1.0) if kind == "gain" else np.abs(Lw.imag) / np.maximum(np.abs(Lw), 1e-300)
+            keep = res <= tol
+            if kind == "phase":
+                keep &= Lw.real < 0
+            w = w[keep]
+        out.append(w)
+    return Crossovers(gain=out[0], phase=out[1])
+
+
+def classical_margins(L, lo, hi, omega=None):
+    """(gm, pm [deg], wpc, wgc [rad/s]) of a SISO loop from its exact crossovers in [lo, hi].
+
+    As python-control ``stability_margins``: gm = 1 / |L(j wpc)| at the phase crossover whose
+    |log gm| is smallest, pm = angle(L(j wgc)) mod 360 - 180 at the gain crossover whose |pm|
+    is smallest; inf (and frequency nan) when there is no such crossover in the band.
+    """
+    A, B, C, D = (np.asarray(m, float) for m in control.ssdata(L))
+    c = crossover_frequencies(L, lo, hi, omega)
+    gm, wpc, pm, wgc = np.inf, np.nan, np.inf, np.nan
+    if c.phase.size:
+        with np.errstate(divide="ignore"):
+            g = 1.0 / np.abs(_siso_response(A, B, C, D, c.phase))
+        if not np.all(np.isinf(g)):
+            k = int(np.argmin(np.abs(np.log(g))))
+            gm, wpc = float(g[k]), float(c.phase[k])
+    if c.gain.size:
+        p = np.remainder(np.angle(_siso_response(A, B, C, D, c.gain), deg=True), 360.0) - 180.0
+        k = int(np.argmin(np.abs(p)))
+        pm, wgc = float(p[k]), float(c.gain[k])
+    return gm, pm, wpc, wgc
+
+
 def loop_margins(G, K, omega, output_names=None) -> list[LoopMargin]:
-    """Loop-at-a-time margins at the plant outputs."""
+    """Loop-at-a-time margins at the plant outputs.
+
+    Classical margins at the exact crossovers inside [omega[0], omega[-1]]
+    (:func:`classical_margins`); the disk margin from ``omega``'s samples.
+    """
     ny = G.noutputs
     names = output_names or [f"y{i}" for i in range(ny)]
+    omega = np.asarray(omega, float)
     out = []
+    Lfull = G * K
     for i in range(ny):
         # loop i broken at the output: L_i(s) from the broken signal back to itself, with
         # the other loops closed: y = G K e; close every channel except i.
-        Lfull = G * K
         others = [j for j in range(ny) if j != i]
         if others:
-            # feedback on the other channels only
             Fb = np.zeros((ny, ny))
             for j in others:
                 Fb[j, j] = 1.0
-            closed = control.feedback(Lfull, Fb)
-            Li = closed[i, i]
+            Li = control.feedback(Lfull, Fb)[i, i]
         else:
             Li = Lfull
         Lw = _response(Li, omega)[:, 0, 0]
-        # margins from the frequency response on a dense grid: the polynomial method of
-        # stability_margins overflows for high-order loops (42-state mu controllers)
-        dense = np.geomspace(omega[0], omega[-1], max(4000, 10 * len(omega)))
-        frd = control.frd(_response(Li, dense)[:, 0, 0], dense)
-        gm, pm, _, wg, wp, _ = control.stability_margins(frd)
+        gm, pm, wg, wp = classical_margins(Li, float(omega[0]), float(omega[-1]), omega)
         S = 1.0 / (1.0 + Lw)
         T = Lw * S
         alpha = disk_margin_from_sensitivity(S, T)
