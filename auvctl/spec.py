@@ -327,6 +327,15 @@ _DESIGN_MU = s.Record({
     }), {"min": 1e-3, "max": 1e3, "points": 80}),
     "verification_points": s.Optional(s.Integer(minimum=20, maximum=20000,
                                                 doc="dense grid of the final mu check"), 320),
+    # the analyze stage reads design_mu (its weights) and this grid; design mu's final mu checks span
+    # at least [min, max] of it, so the analysis never sees a mu peak outside what the design verified
+    "analysis_frequency": s.Optional(s.Record({
+        "min": s.positive("rad/s", "lowest frequency of the analyze stage (and of design mu's final checks)",
+                          maximum=1e6),
+        "max": s.positive("rad/s", "highest frequency of the analyze stage (and of design mu's final checks)",
+                          maximum=1e6),
+        "points": s.Integer(minimum=20, maximum=20000, doc="log-spaced points of the analyze stage"),
+    }), {"min": 1e-4, "max": 1e4, "points": 400}),
     "max_iterations": s.Optional(s.Integer(minimum=1, maximum=50, doc="K steps at most"), 10),
     "d_order": s.Optional(s.Choice(("auto", 0, 1, 2, 3, 4), doc="order of the D-scale fits"), "auto"),
     "d_max_order": s.Optional(s.Integer(minimum=0, maximum=4, doc="highest D fit order tried by auto"), 4),
@@ -762,6 +771,9 @@ def _check_design_mu(spec: dict, vehicle: dict, path, errors: list):
     mu = spec["design_mu"]
     if mu["frequency"]["max"] <= mu["frequency"]["min"]:
         E("design_mu.frequency.max", f"> design_mu.frequency.min = {mu['frequency']['min']}", mu["frequency"]["max"])
+    af = mu["analysis_frequency"]
+    if af["max"] <= af["min"]:
+        E("design_mu.analysis_frequency.max", f"> design_mu.analysis_frequency.min = {af['min']}", af["max"])
     for key in ("performance_bound", "control_bound"):
         b = mu[key]
         n20 = abs(b["slope_db_per_decade"]) / 20.0

@@ -397,3 +397,22 @@ def test_show_a_folder_a_data_file_and_a_malformed_manifest(spec_dir):
                                       f"a list of mappings with path and sha256 (text)")
     res = _run(["show", spec_dir])  # a folder without any manifest
     assert res.exit_code == 1 and "a folder with no artifact manifest" in res.output
+
+
+def test_analysis_frequency_from_the_spec(spec_dir):
+    # design_mu.analysis_frequency is the analyze stage's grid [rad/s]; its default is the grid the
+    # stage used before it was a spec key (1e-4..1e4 rad/s, 400 log-spaced points), and design mu's
+    # final mu checks span it together with design_mu.frequency
+    from auvctl.spec import load_study
+    from auvctl.stages import design_mu
+    cfg = load_study(spec_dir / "study.yaml").spec["design_mu"]
+    np.testing.assert_array_equal(design_mu.analysis_grid(cfg), np.logspace(-4, 4, 400))
+    assert design_mu.verification_range(cfg) == (1e-4, 1e4)
+    cfg = dict(cfg, analysis_frequency={"min": 1e-6, "max": 10.0, "points": 50})
+    assert design_mu.verification_range(cfg) == (1e-6, cfg["frequency"]["max"])
+    _edit(spec_dir / "study.yaml", lambda d: d.setdefault("design_mu", {}).__setitem__(
+        "analysis_frequency", {"min": 10.0, "max": 1.0, "points": 100}))
+    res = _check(spec_dir)
+    assert res.exit_code == 1 and "Traceback" not in res.output
+    assert (f"{spec_dir / 'study.yaml'}: design_mu.analysis_frequency.max: expected > "
+            f"design_mu.analysis_frequency.min = 10.0") in res.output, res.output

@@ -21,6 +21,11 @@ For each controller on the linear attitude model G (from ``linearize``):
 - the input side (auvctl.analysis.input_side): S_i and S_o G, the response to a constant
   1 deg bias on the rudder pair and to a steady 0.5 m/s beam current, and closed-loop poles
   left on plant poles (cancellations) or slow, visible in those responses.
+
+Every frequency response is sampled on ``design_mu.analysis_frequency`` (rad/s, log-spaced;
+default 1e-4..1e4 rad/s, 400 points), a key of the design_mu section because design mu's
+final mu checks span it (:func:`auvctl.stages.design_mu.verification_range`); the classical
+margins are computed at the exact crossovers inside that band.
 """
 
 from __future__ import annotations
@@ -158,7 +163,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     lin_path = out_dir / linearize_stage.MANIFEST
     lin = read_artifact(lin_path, kind=linearize_stage.KIND)
     G = mu_stage.plant_from_artifact(lin)
-    omega = np.logspace(*np.log10(mu_stage.VERIFICATION_RANGE_RAD_S), 400)
+    omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s]
 
     controllers, parents = {}, [lin_path]
     smc_path = out_dir / smc_stage.MANIFEST
@@ -276,7 +281,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
         "performance_bound": study.spec["design_mu"]["performance_bound"],
         "control_bound": study.spec["design_mu"]["control_bound"],
         "weights": study.spec["design_mu"]["weights"],
-        "actuator_aware": study.spec["design_mu"]["actuator_aware"]}, "omega": [1e-4, 1e4, 400],
+        "actuator_aware": study.spec["design_mu"]["actuator_aware"]},
+        "omega": [float(omega[0]), float(omega[-1]), len(omega)],
         "input_side": {"fin_bias_group": FIN_BIAS_GROUP, "fin_bias_deg": FIN_BIAS_DEG,
                        "current_m_s": dict(zip(CURRENT_NAMES, CURRENT_M_S)),
                        "horizons_s": list(inside.DEFAULT_HORIZONS_S), "thresholds": dict(inside.THRESHOLDS)}},

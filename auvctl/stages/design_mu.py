@@ -41,12 +41,26 @@ from . import linearize as linearize_stage
 from . import mu_weights
 from .mu_weights import bounds_from_spec, generalized_plant  # noqa: F401  (the stage's API, used by analyze)
 
-__all__ = ["KIND", "MANIFEST", "run", "bounds_from_spec", "plant_from_artifact", "generalized_plant"]
+__all__ = ["KIND", "MANIFEST", "run", "bounds_from_spec", "plant_from_artifact", "generalized_plant", "analysis_grid",
+           "verification_range"]
 
 KIND = "mu_design"
 MANIFEST = "design_mu.yaml"
-#: frequencies [rad/s] every final mu check covers (the analyze stage's grid; design_mu.frequency may add more)
+#: frequencies [rad/s] every final mu check covers by default: the default of ``design_mu.analysis_frequency``
+#: (the analyze stage's grid); the final checks span that grid and design_mu.frequency
 VERIFICATION_RANGE_RAD_S = (1e-4, 1e4)
+
+
+def analysis_grid(cfg) -> np.ndarray:
+    """The analyze stage's frequency grid [rad/s] from the ``design_mu`` section (``analysis_frequency``)."""
+    a = cfg["analysis_frequency"]
+    return np.logspace(np.log10(a["min"]), np.log10(a["max"]), a["points"])
+
+
+def verification_range(cfg) -> tuple[float, float]:
+    """[rad/s] spanned by design mu's final mu checks: the design grid and the analyze grid."""
+    f, a = cfg["frequency"], cfg["analysis_frequency"]
+    return min(f["min"], a["min"]), max(f["max"], a["max"])
 
 
 def plant_from_artifact(lin) -> control.StateSpace:
@@ -74,7 +88,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
     omega = np.logspace(np.log10(f["min"]), np.log10(f["max"]), f["points"])
     # the final checks (reduction and the true-plant mu) cover at least the analysis grid: a reduced
     # controller's mu peak can sit outside the design grid (measured: 3.24 at high frequency vs 2.60 on it)
-    lo, hi = min(f["min"], VERIFICATION_RANGE_RAD_S[0]), max(f["max"], VERIFICATION_RANGE_RAD_S[1])
+    lo, hi = verification_range(cfg)
     wf = np.logspace(np.log10(lo), np.log10(hi), cfg["verification_points"])
     dw = mu_weights.design_weights(study, G, progress=say)
     P_syn = generalized_plant(G, dw.bound_S, dw.bound_M, cfg["integrator_shift"], dw.dist_level)
