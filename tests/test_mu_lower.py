@@ -296,3 +296,33 @@ def test_block_triangular_real_parameters(sizes):
     lb = mu_lower_bound(M, [[-1, 0]] * k, upper=ub)
     assert np.all(ref > 0)
     np.testing.assert_allclose(lb.lower, ref, rtol=1e-6)
+
+
+@pytest.mark.parametrize("desc", [[[2, 0], [1, 1], [2, 2]], [[3, 8], [3, 3]]])
+def test_staged_random_starts_change_nothing_beyond_the_closed_gap(desc, monkeypatch):
+    # Complex structures with an upper bound run the deterministic starts first and the
+    # random ones only where the gap stays open (mu_lower._staged). Reference: the same
+    # search with every start at every frequency (CLOSED_RTOL = -1 closes no frequency: the
+    # computation before staging). Where the staged search stops early its bound is within
+    # CLOSED_RTOL of the upper bound; elsewhere the two agree (same starts, same candidates,
+    # up to the rounding of batched LAPACK calls on another batch size). Half of the matrices
+    # are rank one (the gap closes there), half random (a repeated complex scalar leaves some open).
+    import auvctl.analysis.mu_lower as ml
+    rtol = ml.CLOSED_RTOL
+    rng = np.random.default_rng(SEED + 7)
+    bs = BlockStructure.from_matlab(desc)
+    no, ni = bs.m_shape
+    M = crandn(rng, 60, no, ni)
+    M[:30] = crandn(rng, 30, no, 1) @ crandn(rng, 30, 1, ni)
+    ub = mu_upper_bound(M, bs)
+    staged = mu_lower_bound(M, bs, upper=ub)
+    monkeypatch.setattr(ml, "CLOSED_RTOL", -1.0)
+    full = mu_lower_bound(M, bs, upper=ub)
+    closed = staged.lower >= ub.upper * (1 - rtol)
+    assert np.all(staged.lower[closed] >= full.lower[closed] * (1 - rtol))
+    np.testing.assert_allclose(staged.lower[~closed], full.lower[~closed], rtol=1e-9)
+    assert np.all(staged.lower <= ub.upper * (1 + ORDER_RTOL))
+    assert np.all(perturbation_certificate(M, staged.delta, bs, ub)[staged.verified] <= 1e-8)
+    assert np.count_nonzero(closed) >= 30
+    if desc[0] == [2, 0]:
+        assert np.count_nonzero(~closed) > 0   # both paths are exercised

@@ -45,6 +45,9 @@ from auvctl.analysis.mu_upper import pow2_scale
 __all__ = ["MuLowerBound", "mu_lower_bound", "perturbation_certificate", "ORDER_RTOL"]
 
 ORDER_RTOL = 1e-9     # lower may exceed upper by this relative rounding, no more
+#: complex structures: a frequency whose verified lower bound from the deterministic starts is
+#: within this of the upper bound gets no random starts (see :func:`_staged`)
+CLOSED_RTOL = 1e-7
 _REAL_IMAG = 1e-8     # |Im lambda| / |lambda| accepted as a real eigenvalue (rounded off)
 
 STATUS_VERIFIED = "verified"
@@ -143,12 +146,39 @@ def mu_lower_bound(M, blocks, *, restarts: int = 6, iterations: int = 40,
     zero = ~(np.abs(Mf).max(axis=(1, 2)) > 0)
     Mb, c, e = _balanced(Mf, bs, upper)
     # candidates (nf, C, ni, no) structured Q with ||Q|| = 1 and eigenvalue guesses
-    Qs, lams = _power_candidates(bs, Mb, restarts, iterations, seed, upper, e, c)
+    st, n_first = _start_vectors(bs, Mb, restarts, seed, upper, e)
+    if not bs.has_real and np.all(np.isfinite(up)) and len(st) > n_first:
+        return _staged(bs, Mb, c, st, n_first, iterations, up, tol, zero)
+    Qs, lams = _power_candidates(bs, Mb, st, iterations)
     if real_search and ni >= 2 and all(b.is_real and b.rows == 1 for b in bs.blocks):
         lams = _exact(bs, Mb, Qs, lams)[0]          # exact real eigenvalues: valid starts
         Qr, lr = _real_candidates(Mb, Qs, lams, up * c)
         Qs, lams = np.concatenate([Qs, Qr], 1), np.concatenate([lams, lr], 1)
     lower, delta, resid, status, nrej = _select(bs, Mb, c, Qs, lams, up, tol)
+    status[zero] = STATUS_ZERO
+    return MuLowerBound(lower=lower, delta=delta, residual=resid, verified=lower > 0,
+                        status=status, n_rejected=nrej, blocks=bs)
+
+
+def _staged(bs, Mb, c, st, k, iterations, up, tol, zero) -> MuLowerBound:
+    """Complex structures with an upper bound: the deterministic starts first, the random ones
+    only where the verified bound stays more than ``CLOSED_RTOL`` below the upper bound.
+
+    Each frequency's power iterations are independent of the others and the random starts are
+    drawn for every frequency as before, so a frequency that gets them has the same candidates
+    as with all starts at once; a frequency that does not has a verified lower bound within
+    ``CLOSED_RTOL`` of the upper bound, which more starts could raise by at most that much.
+    """
+    Qs, lams = _power_candidates(bs, Mb, st[:k], iterations)
+    lower, delta, resid, status, nrej = _select(bs, Mb, c, Qs, lams, up, tol)
+    rows = np.flatnonzero(~(lower >= up * (1 - CLOSED_RTOL)))
+    if rows.size:
+        Q2, l2 = _power_candidates(bs, Mb[rows], [v[rows] for v in st[k:]], iterations)
+        Qs, lams = np.concatenate([Qs[rows], Q2], 1), np.concatenate([lams[rows], l2], 1)
+        sel = _select(bs, Mb[rows], c[rows], Qs, lams, up[rows], tol)
+        for full, part in zip((lower, delta, resid, status, nrej), sel):
+            full[rows] = part
+    status = np.asarray(status).astype(str)
     status[zero] = STATUS_ZERO
     return MuLowerBound(lower=lower, delta=delta, residual=resid, verified=lower > 0,
                         status=status, n_rejected=nrej, blocks=bs)
@@ -199,7 +229,10 @@ def _balanced(Mf, bs, upper):
     return M2 * c1[:, None, None], c0 * c1, e
 
 
-def _power_candidates(bs, Mb, restarts, iterations, seed, upper, e, c):
+def _start_vectors(bs, Mb, restarts, seed, upper, e):
+    """(starts, k): start vectors of the power iteration (list of (nf, 1, ni)), the k deterministic
+    ones first (the dominant singular vector and, with an upper bound's scalings, its scaled
+    singular vector), then the seeded random ones."""
     nf = Mb.shape[0]
     extra = None
     Dl, Dr = getattr(upper, "D_left", None), getattr(upper, "D_right", None)
@@ -216,7 +249,12 @@ def _power_candidates(bs, Mb, restarts, iterations, seed, upper, e, c):
             extra = None
         if extra is not None and not np.all(np.isfinite(extra)):
             extra = None
-    st = power_starts(Mb, restarts, seed, extra)
+    return power_starts(Mb, restarts, seed, extra), 1 + (extra is not None)
+
+
+def _power_candidates(bs, Mb, st, iterations):
+    """Power-iteration candidates (Q, lambda) per frequency and start, Q with ||Q|| = 1."""
+    nf = Mb.shape[0]
     R = len(st)
     val, Q, lam = power_search(bs, Mb, st, iterations)
     qn = np.linalg.norm(Q, ord=2, axis=(1, 2))
