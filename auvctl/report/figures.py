@@ -8,7 +8,9 @@ the HTML stays one self-contained file.
 Print readability: every series differs by marker or line style as well as by
 colour (Okabe & Ito colour-blind safe palette), so the figures read in grey
 print; text is drawn as paths (``svg.fonttype = path``) so no font has to be
-installed where the report is opened; axes carry their units. Output is
+installed where the report is opened; axes carry their units. Log-axis tick labels are plain
+text with Unicode superscripts (no mathtext) and log axes wider than five decades carry major
+ticks only: together about a third of the drawing time (docs/benchmarks.md, Pipeline). Output is
 deterministic for the same data (fixed SVG id salt, no date in the metadata).
 
 Figures follow method.md section 2 (pole map, mode-shape bar charts, singular
@@ -28,7 +30,7 @@ import numpy as np
 from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter
+from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, NullLocator
 
 __all__ = ["pole_map", "mode_shapes", "singular_values", "design_bounds", "mu_bounds", "dscale_fits",
            "loop_gains", "attitude_responses", "fin_angles", "range_probes", "envelope", "PALETTE"]
@@ -65,7 +67,58 @@ def _new_figure(width_in: float, height_in: float) -> Figure:
     return fig
 
 
+_SUPERSCRIPT = str.maketrans("0123456789-+", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079\u207b\u207a")
+
+
+class _LogFormatterText(LogFormatterSciNotation):
+    """Log-axis tick labels as plain text with Unicode superscripts ("10\u207b\u2074", "2\u00d710\u00b3").
+
+    Same ticks and labels as matplotlib's default LogFormatterSciNotation, without mathtext:
+    each SVG renderer has its own mathtext parser cache, so every figure parsed its tick labels
+    again (about a third of the report's drawing time). DejaVu Sans, the font drawn, has the glyphs.
+    """
+
+    def __call__(self, x, pos=None):
+        return _math_to_text(super().__call__(x, pos))
+
+
+def _math_to_text(label: str) -> str:
+    if not (label.startswith("$") and label.endswith("$")):
+        return label
+    body = label[1:-1]
+    if body.startswith("\\mathdefault{") and body.endswith("}"):
+        body = body[len("\\mathdefault{"):-1]
+    body = body.replace("\\times", "\u00d7").replace("{", "").replace("}", "")
+    head, _, exp = body.partition("^")
+    text = head.replace("-", "\u2212") + exp.translate(_SUPERSCRIPT)
+    if "\\" in text or "^" in text:   # anything else: keep matplotlib's mathtext label
+        return label
+    return text
+
+
+#: log axes spanning more decades than this get no minor ticks (8 per decade, each a tick object
+#: with its lines and label: a fifth of the report's drawing time; the major ticks and their grid stay)
+MINOR_TICKS_MAX_DECADES = 5.0
+
+
+def _log_ticks(fig: Figure) -> None:
+    """Log-axis ticks: labels without mathtext (:class:`_LogFormatterText`) and no minor ticks
+    on axes wider than :data:`MINOR_TICKS_MAX_DECADES` decades."""
+    for ax in fig.axes:
+        for axis, lim in ((ax.xaxis, ax.get_xlim()), (ax.yaxis, ax.get_ylim())):
+            for get, put in ((axis.get_major_formatter, axis.set_major_formatter),
+                             (axis.get_minor_formatter, axis.set_minor_formatter)):
+                f = get()
+                if type(f) is LogFormatterSciNotation:
+                    put(_LogFormatterText(base=f._base, labelOnlyBase=f.labelOnlyBase,
+                                          minor_thresholds=f.minor_thresholds, linthresh=f._linthresh))
+            lo, hi = sorted(lim)
+            if axis.get_scale() == "log" and lo > 0 and np.log10(hi / lo) > MINOR_TICKS_MAX_DECADES:
+                axis.set_minor_locator(NullLocator())
+
+
 def _to_svg(fig: Figure) -> str:
+    _log_ticks(fig)
     buf = io.StringIO()
     fig.savefig(buf, format="svg", metadata={"Date": None})
     return buf.getvalue()
