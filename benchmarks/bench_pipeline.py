@@ -14,19 +14,26 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 import tempfile
 import time
 
 
-def _timed(args, env=None) -> float:
+_STAGE_TIMES = {}   # stage -> wall times [s] of the cold runs, from the CLI's "[k/n] stage: done in X s"
+
+
+def _timed(args, env=None, stages=False) -> float:
     e = {**os.environ, **(env or {})}
     t0 = time.perf_counter()
     res = subprocess.run([sys.executable, "-m", "auvctl", *args], env=e, capture_output=True, text=True)
     dt = time.perf_counter() - t0
     if res.returncode != 0:
         raise SystemExit(f"auvctl {' '.join(args)} failed:\n{res.stderr[-2000:]}")
+    if stages:
+        for name, t in re.findall(r"\] ([a-z ]+): done in ([0-9.]+) s", res.stdout + res.stderr):
+            _STAGE_TIMES.setdefault(name, []).append(float(t))
     return dt
 
 
@@ -50,11 +57,13 @@ def main() -> None:
             _timed(["design", "mu", "-o", out], {"AUVCTL_THREADS": "0"}))
         _timed(["run", "-o", out])  # bring the folder up to date again
         rows["run, nothing changed"].append(_timed(["run", "-o", out]))
-        rows["run --force (cold, warm compile cache)"].append(_timed(["run", "--force", "-o", out]))
+        rows["run --force (cold, warm compile cache)"].append(_timed(["run", "--force", "-o", out], stages=True))
     print(f"load average (1 min) during the runs: {min(loads):.2f}..{max(loads):.2f}")
     w = max(map(len, rows))
     for name, ts in rows.items():
         print(f"{name:<{w}}  min {min(ts):6.2f} s  (all: {', '.join(f'{t:.2f}' for t in ts)})")
+    for name, ts in _STAGE_TIMES.items():
+        print(f"  cold run, stage {name:<12} min {min(ts):6.2f} s  (all: {', '.join(f'{t:.2f}' for t in ts)})")
     single, multi = min(rows["design mu, AUVCTL_THREADS=1 (default)"]), min(
         rows["design mu, AUVCTL_THREADS=0 (library threads)"])
     print(f"design mu: library threads / single thread = {multi / single:.2f}")

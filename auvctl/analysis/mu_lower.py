@@ -13,7 +13,9 @@ Every value returned is ``1 / ||Delta||`` for a structured ``Delta`` that makes
 2. Candidates ``(Q, lambda)`` with structured ``||Q|| = 1``: the power iterations
    of :mod:`auvctl.analysis.mu_power` (complex: Packard, Fan & Doyle 1988;
    mixed: Young & Doyle 1990/1997) and, for real scalar parameters, the exact
-   two-parameter solves of :mod:`auvctl.analysis.mu_real`.
+   two-parameter solves of :mod:`auvctl.analysis.mu_real`. For complex structures
+   with an upper bound, the seeded random starts run only at the frequencies where
+   the deterministic starts leave the gap above ``CLOSED_RTOL`` (:func:`_staged`).
 3. Exact perturbation. ``lambda`` is recomputed as an eigenvalue of ``M_b Q``
    (the real one nearest the candidate's, for structures with real blocks),
    and ``Delta_b = Q / lambda``.
