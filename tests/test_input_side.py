@@ -176,6 +176,26 @@ def test_time_within_band_rules():
     assert list(g) == [0.0, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0, 3000.0]
 
 
+def test_time_within_band_first_order_loop():
+    # A static plant G = 1 under the pure integral controller K = k_i / s: the input disturbance
+    # reaches the output through S_o G = s / (s + k_i), so a constant d0 from t = 0 gives the
+    # first-order decay y(t) = d0 exp(-k_i t) (closed form), which enters the band at
+    # t = ln(d0 / band) / k_i: 16.094 s for d0 = 0.05 rad, band 0.01 rad, k_i = 0.1 1/s.
+    d0, ki = 0.05, 0.1
+    G = control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
+    K = control.ss([[0.0]], [[1.0]], [[ki]], [[0.0]])
+    cl = disturbance_loop(G, K)
+    assert cl.poles().real == pytest.approx([-ki], rel=1e-12)
+    r = constant_input_response(cl, [d0], horizons=(100.0,), points_per_segment=401)
+    assert np.max(np.abs(r.y[:, 0] - d0 * np.exp(-ki * r.t))) < 1e-12
+    assert r.final_value == pytest.approx([0.0], abs=1e-15)
+    # linear interpolation between grid points: within 1e-4 of the closed form on this grid
+    assert r.time_within_band_s == pytest.approx(np.log(d0 / SETTLE_BAND_RAD) / ki, rel=1e-4)
+    # a disturbance that never leaves the band: 0 s (the 1 deg fin bias of the studies' integral designs)
+    r_small = constant_input_response(cl, [0.5 * SETTLE_BAND_RAD], horizons=(100.0,))
+    assert r_small.time_within_band_s == 0.0
+
+
 def test_fin_group_by_orientation_not_index():
     # columns are fins; rows v, w, q, r. A vertical aft fin: side force with the opposite yaw
     # acceleration; a vertical bow fin: same sign; a horizontal aft fin: heave and pitch same sign.
