@@ -299,8 +299,13 @@ _ACTUATOR_AWARE = s.Record({
     "corner_rule": s.Optional(s.Choice(("fin_demand", "gamma"), doc="fin_demand: largest S_o corner whose "
                                        "H-infinity loop keeps the linear fin peaks within demand_margin of the "
                                        "limits; gamma: largest with the S/KS/SoG gamma <= 1"), "fin_demand"),
-    "demand_margin": s.Optional(s.positive("-", "fraction of the fin limits the fin_demand rule allows",
+    "demand_margin": s.Optional(s.positive("-", "fraction of the fin limits the fin_demand rule allows (the "
+                                                "angle limit, and the rate limit unless rate_demand_margin is set)",
                                            maximum=1.0), 0.9),
+    "rate_demand_margin": s.Optional(s.positive("-", "fraction of the fin rate limit the fin_demand rule allows the "
+                                                     "linear loop (above 1: the demand at the ramps' corners may "
+                                                     "exceed the rate limit for a few samples); default: "
+                                                     "demand_margin", maximum=2.0), None),
     "corner_min": s.Optional(s.positive("rad/s", "lower end of the corner search", maximum=1e4), 0.01),
     "corner_tolerance": s.Optional(s.positive("-", "relative width at which the corner bisection stops",
                                               maximum=1.0), 0.02),
@@ -313,7 +318,7 @@ _DESIGN_MU = s.Record({
     "actuator_aware": s.Optional(_ACTUATOR_AWARE, {
         "reference_scenario": None, "angle_margin": 1.0, "rate_margin": 1.0, "rolloff_factor": 1.0,
         "rolloff_order": 1, "floor_db": -20.0, "fin_bias_deg": 1.0, "corner_rule": "fin_demand",
-        "demand_margin": 0.9, "corner_min": 0.01, "corner_tolerance": 0.02}),
+        "demand_margin": 0.9, "rate_demand_margin": None, "corner_min": 0.01, "corner_tolerance": 0.02}),
     "performance_bound": s.Optional(_BOUND, {"log10_corner_freq": 1.29, "level_db": 3.0,
                                              "slope_db_per_decade": 20.0, "floor_db": -60.0}),
     "control_bound": s.Optional(_BOUND, {"log10_corner_freq": 1.3, "level_db": 50.0,

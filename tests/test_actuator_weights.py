@@ -123,6 +123,35 @@ def test_search_corner_agrees_with_a_sweep():
     assert all(p.passed == (p.gamma <= 1.0) for p in res.points)
 
 
+def test_search_corner_separate_rate_margin():
+    # fin_demand rule with a demand that is known in closed form: angle ratio w/10, rate ratio w/5 of
+    # the corner w tried (a stand-in FinDemand). The largest passing corner is then
+    # min(m_angle * 10, m_rate * 5): 4.5 rad/s with one margin of 0.9 (the rate binds), 6 rad/s with
+    # the rate margin 1.2 (still the rate), 9 rad/s with the rate margin 2 (now the angle binds).
+    from auvctl.design.corner_search import FinDemand
+    G = control.ss(control.tf([1.0], [1.0, 1.0, 0.5]), inputs=["u0"], outputs=["y0"])
+    Wu = control.ss(control.tf([1.0, 1.0], [1.0, 10.0]))
+    tried = []
+
+    def make(w):
+        tried.append(w)
+        return mixed_sensitivity_plant(G, diagonal_weight(AsymptoteBound(w, 6.0, 20.0, -40.0), 1), Wu,
+                                       uncertainty_channel=False)
+
+    def demand(K):
+        w = tried[-1]
+        return FinDemand(0.0, 0.0, w / 10.0, w / 5.0, np.zeros(1))
+
+    for rate_margin, expected in ((None, 4.5), (1.2, 6.0), (2.0, 9.0)):
+        res = search_corner(make, rule="fin_demand", lo=0.1, hi=100.0, rel_tol=0.005, demand=demand,
+                            demand_margin=0.9, rate_demand_margin=rate_margin)
+        assert res.corner == pytest.approx(expected, rel=0.006) and res.corner <= expected
+        assert all(p.passed == (p.angle_ratio <= 0.9 and p.rate_ratio <= (rate_margin or 0.9))
+                   for p in res.points)
+    with pytest.raises(DesignError, match="rate_demand_margin must be a finite number > 0, got -1"):
+        search_corner(make, rule="fin_demand", lo=0.1, hi=100.0, demand=demand, rate_demand_margin=-1.0)
+
+
 def test_fin_demand_of_a_static_gain_on_a_first_order_plant():
     # G = 1/(s+1), K = k, no servo: fin u = k (r - y); for a step of size A the peak fin is k A at t = 0+
     # and, for a ramp r = R t (t <= T), the fin rate at 0+ is k R (closed loop y' = -(1+k) y + k r).

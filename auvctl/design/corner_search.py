@@ -12,10 +12,14 @@ D = I; one synthesis per step). Two rules (``rule``):
   every bound at once, in the frequency domain.
 * ``"fin_demand"``: the largest ``w_S`` whose H-infinity controller, on the linear
   loop with the fin servo ``1 / (tau s + 1)`` and the scenario's references, keeps every
-  fin's peak angle and peak rate within ``margin`` times its limits (exact
-  ``forced_response`` of the continuous loop). This reads the fin limits in time, where
-  they act; the gamma rule reads them through the sinusoidal worst case, which is
-  conservative for ramps.
+  fin's peak angle within ``demand_margin`` and peak rate within ``rate_demand_margin``
+  times its limits (exact ``forced_response`` of the continuous loop). This reads the fin
+  limits in time, where they act; the gamma rule reads them through the sinusoidal worst
+  case, which is conservative for ramps. A rate margin above 1 lets the linear loop ask
+  for more than the rate limit at the ramps' corners, where the demand peaks for a few
+  samples: the servo then runs at its limit briefly (measured on the default vehicle,
+  case A: 1.2 gives 1.0 to 1.6 % of the time rate-limited), whereas the angle limit
+  stays a hard bound (``demand_margin`` <= 1 keeps the fins off it).
 
 Both predicates are assumed monotone in ``w_S`` (a faster S_o bound asks more of the
 fins); the search records every point it evaluated so that the assumption can be
@@ -164,7 +168,8 @@ class CornerSearch:
 
 def search_corner(make_plant: Callable[[float], GeneralizedPlant], *, rule: str, lo: float, hi: float,
                   rel_tol: float = 0.02, demand: Callable | None = None,
-                  demand_margin: float = DEFAULT_DEMAND_MARGIN, max_steps: int = 40) -> CornerSearch:
+                  demand_margin: float = DEFAULT_DEMAND_MARGIN, rate_demand_margin: float | None = None,
+                  max_steps: int = 40) -> CornerSearch:
     """Bisection on ``log w_S`` for the largest corner the rule accepts.
 
     Parameters
@@ -179,7 +184,10 @@ def search_corner(make_plant: Callable[[float], GeneralizedPlant], *, rule: str,
     demand : callable, optional
         ``K -> FinDemand`` (needed by ``"fin_demand"``).
     demand_margin : float
-        Allowed fraction of the limits for ``"fin_demand"``.
+        Allowed fraction of the angle limits for ``"fin_demand"`` (and of the rate limits
+        when ``rate_demand_margin`` is None).
+    rate_demand_margin : float, optional
+        Allowed fraction of the rate limits for ``"fin_demand"`` (default: ``demand_margin``).
     """
     if rule not in ("gamma", "fin_demand"):
         raise DesignError(f"corner rule must be 'gamma' or 'fin_demand', got {rule!r}")
@@ -187,6 +195,10 @@ def search_corner(make_plant: Callable[[float], GeneralizedPlant], *, rule: str,
         raise DesignError("the fin_demand rule needs a demand function")
     if not (0 < lo < hi) or not math.isfinite(hi):
         raise DesignError(f"corner bracket must satisfy 0 < lo < hi, got lo={lo!r}, hi={hi!r}")
+    rate_margin = demand_margin if rate_demand_margin is None else rate_demand_margin
+    for name, m in (("demand_margin", demand_margin), ("rate_demand_margin", rate_margin)):
+        if not (isinstance(m, (int, float)) and math.isfinite(m) and m > 0):
+            raise DesignError(f"{name} must be a finite number > 0, got {m!r}")
     points = []
 
     def evaluate(w):
@@ -200,7 +212,7 @@ def search_corner(make_plant: Callable[[float], GeneralizedPlant], *, rule: str,
         else:
             try:
                 d = demand(res.controller)
-                ok = d.angle_ratio <= demand_margin and d.rate_ratio <= demand_margin
+                ok = d.angle_ratio <= demand_margin and d.rate_ratio <= rate_margin
                 p = CornerPoint(w, res.gamma_opt, d.angle_ratio, d.rate_ratio, bool(ok))
             except DesignError:  # an unstable loop with the servo does not pass
                 p = CornerPoint(w, res.gamma_opt, math.inf, math.inf, False)

@@ -213,7 +213,8 @@ def design_weights(study: Study, G, progress=None) -> DesignWeights:
         raise SpecError(study.path, "design_mu.actuator_aware.corner_min",
                         f"< the corner of design_mu.performance_bound ({hi:.4g} rad/s)", lo)
     search = cs.search_corner(stacked, rule=aa["corner_rule"], lo=lo, hi=hi, rel_tol=aa["corner_tolerance"],
-                              demand=demand, demand_margin=aa["demand_margin"])
+                              demand=demand, demand_margin=aa["demand_margin"],
+                              rate_demand_margin=aa["rate_demand_margin"])
     corner = search.corner
     bS = AsymptoteBound(corner, bound_S.level_db, bound_S.slope_db_per_decade, bound_S.floor_db)
     P_stacked = stacked(corner)
@@ -224,7 +225,9 @@ def design_weights(study: Study, G, progress=None) -> DesignWeights:
         f"({len(search.points)} syntheses); gammas {', '.join(f'{k} {v:.3g}' for k, v in sub.items())}")
     derivation = {
         "reference_scenario": sc["name"], "servo_time_constant_s": tau,
-        "margins": {"angle": aa["angle_margin"], "rate": aa["rate_margin"], "demand": aa["demand_margin"]},
+        "margins": {"angle": aa["angle_margin"], "rate": aa["rate_margin"], "demand": aa["demand_margin"],
+                    "rate_demand": aa["demand_margin"] if aa["rate_demand_margin"] is None
+                    else aa["rate_demand_margin"]},
         "fin_bias_rad": math.radians(aa["fin_bias_deg"]),
         "corner_rule": search.rule, "corner_rad_s": corner, "corner_at_upper_limit": search.at_upper_limit,
         "corner_bracket_rad_s": [lo, hi],
