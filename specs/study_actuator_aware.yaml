@@ -1,12 +1,13 @@
-# The second default study: specs/study.yaml (same vehicle, operating point, SMC design,
-# scenarios and campaign) with actuator-aware mu weights (design_mu.weights: actuator_aware,
+# The second default study: specs/study.yaml (same vehicle, operating point, scenarios and
+# campaign) with designs that respect the fins: a fin-aware sliding mode tuning with integral
+# action (design_smc, below) and actuator-aware mu weights (design_mu.weights: actuator_aware,
 # docs: auvctl/design/actuator_weights.py and corner_search.py). The bound on M_o comes from
 # the fins' angle and rate limits (25 deg, 40 deg/s) at the amplitude and rate of case A's
 # ramps (0.1 rad at 0.1 rad/s) and rolls off from the servo bandwidth (1 / 0.05 s); the S_o
 # bound keeps the study's shape (+20 dB/decade, +3 dB, -60 dB floor) with its corner chosen
 # by a rule (the largest whose H-infinity loop keeps the linear fin peaks within 90 % of the
-# limits); a 1 deg fin-bias channel at the plant input gives the design integral action and
-# keeps it from cancelling the slow plant poles.
+# angle limit and 120 % of the rate limit); a fin-bias channel at the plant input gives the
+# design (near-)integral action and keeps it from cancelling the slow plant poles.
 kind: study
 schema_version: 1
 name: nps_auv2_3ms_actuator_aware
@@ -29,34 +30,71 @@ linearize:
   slow_modes: 3
 
 design_smc:
+  # Fin-aware tuning of the sliding mode controller, with integral action (the study_actuator_aware
+  # and fin_aware choice; specs/study.yaml keeps the study's numbers). Measured on the nonlinear
+  # vehicle, case A (0.1 rad ramps), against the study's tuning (Q 100 on the attitude, phi_lambda 2,
+  # V 0.1; no integrators / with integrators Q_I 4):
+  #   this tuning:            IAE 0.272 rad s, overshoot 2.3 %, angle limit 0 %, rate-limited 1.8 %
+  #   study's, no integrator: IAE 0.177,       overshoot 1.9 %, angle limit 0.2 %, rate-limited 9.6 %
+  #   study's, integrators:   IAE 0.164,       overshoot 4.4 %, angle limit 0.7 %, rate-limited 11.3 %
+  # The rate limit is hit at the ramps' corners: the fin rate there grows with the attitude gain
+  # (linear part and rho/delta of the boundary layer) times the 0.1 rad/s ramp rate. Over 384
+  # (Q, phi_lambda, rho, delta, Q_I) designs the smallest case-A IAE with under 2 % rate-limited is
+  # 0.26 rad s with integrators (0.235 without): issue 12's "IAE within +20 %" and "rate-limited
+  # under 2 %" exclude each other for this law and these ramps (trade curve in docs/fin_targets.md).
   allocation: svd            # 8 fins span 5 directions: minimum-norm allocation on range(B)
   surface: lqr               # quadratic minimisation of int x'Qx
-  Q_diagonal: [100, 100, 100, 1, 1, 1, 1, 1, 1]
-  # Range-space dynamics Phi = -phi_lambda I. The default of design_smc (the
-  # fastest sliding pole, 10 1/s here) makes the loop limit-cycle in yaw against
-  # the 40 deg/s fin rate limit on the nonlinear vehicle (case A, measured: yaw
-  # IAE 0.85 rad s); 2 1/s keeps the fin rates in range (yaw IAE about 0.06).
-  phi_lambda: 2.0            # 1/s
+  # attitude weight 25 (sliding poles -2.5 instead of -10) and rate weight 4 (damping): lower
+  # attitude gains, so the ramps' corners ask less fin rate
+  Q_diagonal: [25, 25, 25, 1, 1, 1, 4, 4, 4]
+  phi_lambda: 0.75           # 1/s (2 in the study's tuning: 9.6 % of case A at the rate limit)
   rho: 0.3                   # rad (2-norm of the switched fin vector)
   delta: 0.01
+  # the reference feed-forward -pinv(B_v) A x_ref holds the restoring moments of a commanded roll
+  # and pitch: without it the low gains leave large amplitudes unsettled (working range 0.50 rad
+  # instead of 0.82; case A IAE 0.267 instead of 0.272)
+  feedforward: true
   sample_time: 0.01          # s (100 Hz controller and estimator)
   estimator:
     W_diagonal: [100, 100, 100, 10, 10, 10, 10, 10, 10]
-    V_diagonal: [0.1, 0.1, 0.1]
+    # V 300 instead of the study's 0.1: attitude estimator poles -2.9 rad/s instead of -31.6. With
+    # V 0.1 case C's measurement noise alone (power 1e-6, zero reference) keeps a fin at its rate
+    # limit 99 % of the time; with V 300, 0 % (case C with the ramps: 2.3 %; case A IAE +0.01)
+    V_diagonal: [300, 300, 300]
   uncertainty: {k_u: 0.2, alpha: 0.0, beta: 0.0}   # 20 % fin-effectiveness error for the rho bound
+  integral_action:
+    enabled: true
+    # the rule of examples/07: q_I = q omega_I^2 with omega_I = phi_lambda / 10 = 0.075 1/s, q = 25
+    Q_diagonal: [0.14, 0.14, 0.14]
 
 design_mu:
   weights: actuator_aware
+  # Measured on the nonlinear vehicle, case A (IAE rad s / max overshoot / time rate-limited), with
+  # the model-recovery anti-windup (design_mu.anti_windup default); the study's bounds: 0.223 / 9.9 %
+  # / 17.0 %. Corner rule with one margin 0.9 and a 1 deg bias channel (the earlier setting): corner
+  # 3.21 rad/s, 0.381 / 5.5 % / 0 %. Rate margin 1.2: corner 5.0, 0.322 / 4.7 % / 1.0 %; with a
+  # 0.5 deg bias channel as well: 0.296 / 2.8 % / 1.4 %; with the second-order roll-off too (this
+  # setting): 0.298 / 2.8 % / 1.4 %, and case C's noise alone (zero reference) puts a fin at its rate
+  # limit 1.7 % of the time instead of 18 %. Rate margin 1.5: 0.282 / 4.1 % / 4.8 %. The +20 % IAE
+  # target (0.267) is not reached with under 2 % rate-limited (trade curve in docs/fin_targets.md).
   actuator_aware:
     reference_scenario: A    # 0.1 rad ramps at 0.1 rad/s
     angle_margin: 1.0        # the M_o bound allows the whole angle limit ...
     rate_margin: 1.0         # ... and the whole rate limit (sinusoidal worst case: conservative for ramps)
     rolloff_factor: 1.0      # roll-off from 1 / actuator_time_constant = 20 rad/s
-    rolloff_order: 1
+    # -40 dB/decade above 20 rad/s: the controller's gain from measurement noise to fin rate falls
+    # faster (first order: 18 % of case C's noise-only run at the rate limit; second order: 1.7 %)
+    rolloff_order: 2
     floor_db: -20.0
-    fin_bias_deg: 1.0        # the fin bias of the analysis (rudder pair, 1 deg)
-    corner_rule: fin_demand  # largest S_o corner whose linear loop stays within demand_margin of the limits
-    demand_margin: 0.9
+    # the plant-input (fin-bias) channel sized for 0.5 deg: with 1 deg the loop trades ramp tracking
+    # for bias rejection (case A IAE 0.322 vs 0.296, overshoot 4.7 vs 2.8 %); the 1 deg rudder-pair
+    # bias of analyze then peaks at 8.2 mrad and ends at 0.98 mrad (1 deg channel: 8.6 and 0.36 mrad)
+    fin_bias_deg: 0.5
+    corner_rule: fin_demand  # largest S_o corner whose linear loop stays within the margins of the limits
+    demand_margin: 0.9       # of the angle limit: the linear loop stays off it
+    # of the rate limit: the linear loop may ask for 1.2 x 40 deg/s at the ramps' corners, which the
+    # servo delivers as a few samples at its limit (1.4 % of case A)
+    rate_demand_margin: 1.2
   # the performance bound's corner (10^1.29 rad/s) is the upper end of the corner search
 
 simulate:

@@ -201,9 +201,12 @@ def test_variant_weights_are_the_derived_ones(variant):
     assert dw.option == "actuator_aware"
     assert dw.bound_M.angle_level == pytest.approx(math.radians(25) / 0.1)   # specs/nps_auv2.yaml fins, case A
     assert dw.bound_M.rolloff_freq == pytest.approx(1 / 0.05)               # simulate.actuator_time_constant
-    assert dw.dist_level == pytest.approx(math.radians(1.0) / 0.1)
+    assert dw.dist_level == pytest.approx(math.radians(0.5) / 0.1)          # fin_bias_deg 0.5, case A amplitude
     d = dw.derivation
-    assert d["corner_rule"] == "fin_demand" and d["corner_fin_demand"]["fin_rate_ratio"] <= 0.9
+    # the margins of specs/study_actuator_aware.yaml: 0.9 of the angle limit, 1.2 of the rate limit
+    assert d["margins"]["demand"] == 0.9 and d["margins"]["rate_demand"] == 1.2
+    assert d["corner_rule"] == "fin_demand" and d["corner_fin_demand"]["fin_rate_ratio"] <= 1.2
+    assert d["corner_fin_demand"]["fin_angle_ratio"] <= 0.9
     # the chosen corner passed, the next evaluated one above it failed (bisection bracket)
     above = [p for p in d["corner_points"] if p["corner_rad_s"] > d["corner_rad_s"]]
     assert above and not any(p["passed"] for p in above)
