@@ -40,6 +40,17 @@ design_smc:
   integral_action:
     enabled: true
     Q_diagonal: [4.0, 4.0, 4.0]
+  # Fin-aware alternative (issue 12; used by specs/study_actuator_aware.yaml and the fin_aware
+  # variant), measured on the nonlinear vehicle: replace the keys above by
+  #   Q_diagonal: [25, 25, 25, 1, 1, 1, 4, 4, 4]
+  #   phi_lambda: 0.75
+  #   feedforward: true
+  #   estimator: {W_diagonal: [100, 100, 100, 10, 10, 10, 10, 10, 10], V_diagonal: [300, 300, 300]}
+  #   integral_action: {enabled: true, Q_diagonal: [0.14, 0.14, 0.14]}   # q_I = 25 (0.75 / 10)^2
+  # case A: IAE 0.272 rad s (this spec: 0.164), overshoot 2.3 % (4.4 %), a fin at its angle limit
+  # 0 % (0.7 %) and at its rate limit 1.8 % (11.3 %) of the time; case C: rate-limited 2.4 %
+  # (99.7 %); working range 0.82 rad (0.82); 1 deg rudder-pair bias: heading back within 0.01 rad
+  # after 15.6 s, 0 at the end. README.md, section "Fin-aware tuning".
 
 simulate:
   controllers: [smc, mu]
