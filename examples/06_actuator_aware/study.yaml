@@ -39,10 +39,11 @@ design_smc:
   #   study's, no integrator: IAE 0.177,       overshoot 1.9 %, angle limit 0.2 %, rate-limited 9.6 %
   #   study's, integrators:   IAE 0.164,       overshoot 4.4 %, angle limit 0.7 %, rate-limited 11.3 %
   # The rate limit is hit at the ramps' corners: the fin rate there grows with the attitude gain
-  # (linear part and rho/delta of the boundary layer) times the 0.1 rad/s ramp rate. Over 384
-  # (Q, phi_lambda, rho, delta, Q_I) designs the smallest case-A IAE with under 2 % rate-limited is
-  # 0.26 rad s with integrators (0.235 without): issue 12's "IAE within +20 %" and "rate-limited
-  # under 2 %" exclude each other for this law and these ramps (trade curve in docs/fin_targets.md).
+  # (linear part and rho/delta of the boundary layer) times the 0.1 rad/s ramp rate. Over about
+  # 800 designs (Q, phi_lambda, rho, delta, Q_I, V, feed-forward) the smallest case-A IAE with under
+  # 2 % rate-limited is 0.257 rad s with integrators (0.235 without): issue 12's "IAE within +20 %"
+  # and "rate-limited under 2 %" exclude each other for this law and these ramps (trade curve in
+  # docs/fin_targets.md).
   allocation: svd            # 8 fins span 5 directions: minimum-norm allocation on range(B)
   surface: lqr               # quadratic minimisation of int x'Qx
   # attitude weight 25 (sliding poles -2.5 instead of -10) and rate weight 4 (damping): lower
@@ -76,8 +77,9 @@ design_mu:
   # 3.21 rad/s, 0.381 / 5.5 % / 0 %. Rate margin 1.2: corner 5.0, 0.322 / 4.7 % / 1.0 %; with a
   # 0.5 deg bias channel as well: 0.296 / 2.8 % / 1.4 %; with the second-order roll-off too (this
   # setting): 0.298 / 2.8 % / 1.4 %, and case C's noise alone (zero reference) puts a fin at its rate
-  # limit 1.7 % of the time instead of 18 %. Rate margin 1.5: 0.282 / 4.1 % / 4.8 %. The +20 % IAE
-  # target (0.267) is not reached with under 2 % rate-limited (trade curve in docs/fin_targets.md).
+  # limit 1.7 % of the time instead of 18 %. With the other weights of this setting, rate margin
+  # 1.3: 0.285 / 2.6 % / 2.8 %; 1.5: 0.260 / 2.2 % / 4.8 %. The +20 % IAE target (0.267) is not
+  # reached with under 2 % rate-limited (trade curve in docs/fin_targets.md).
   actuator_aware:
     reference_scenario: A    # 0.1 rad ramps at 0.1 rad/s
     angle_margin: 1.0        # the M_o bound allows the whole angle limit ...
