@@ -134,12 +134,22 @@ variants:
   fin_aware:
     description: >-
       designs that respect the fins: actuator-aware mu weights with the model-recovery anti-windup
-      (as specs/study_actuator_aware.yaml) and the SMC with integral action (as examples/07_smc_integral)
+      and the fin-aware SMC with integral action (the settings of specs/study_actuator_aware.yaml;
+      measurements and trade curves in docs/fin_targets.md)
     overrides:
       design_smc:
+        # lower attitude gains (sliding poles -2.5 instead of -10, phi_lambda 0.75 instead of 2) so the
+        # ramps' corners ask less fin rate; feed-forward holds the restoring moments of a commanded roll
+        # and pitch; estimator V 300 (attitude poles -2.9 rad/s instead of -31.6) so case C's noise does
+        # not drive the fins at their rate limit; integrators with q_I = q (phi_lambda / 10)^2
+        Q_diagonal: [25, 25, 25, 1, 1, 1, 4, 4, 4]
+        phi_lambda: 0.75           # 1/s
+        feedforward: true
+        estimator:
+          V_diagonal: [300, 300, 300]
         integral_action:           # integrators of the measured attitude error in the surface
           enabled: true
-          Q_diagonal: [4.0, 4.0, 4.0]   # q_I = q omega_I^2: integral poles near -0.2 1/s (q = 100)
+          Q_diagonal: [0.14, 0.14, 0.14]
       design_mu:
         weights: actuator_aware
         actuator_aware:            # the settings of specs/study_actuator_aware.yaml
@@ -147,9 +157,10 @@ variants:
           angle_margin: 1.0        # the M_o bound allows the whole angle limit ...
           rate_margin: 1.0         # ... and the whole rate limit
           rolloff_factor: 1.0      # roll-off from 1 / actuator_time_constant = 20 rad/s
-          rolloff_order: 1
+          rolloff_order: 2         # -40 dB/decade: less measurement noise at the fin rate
           floor_db: -20.0
-          fin_bias_deg: 1.0        # the fin bias of the analysis (rudder pair, 1 deg)
-          corner_rule: fin_demand  # largest S_o corner whose linear loop stays within demand_margin of the limits
-          demand_margin: 0.9
+          fin_bias_deg: 0.5        # the plant-input (fin-bias) channel, deg
+          corner_rule: fin_demand  # largest S_o corner whose linear loop stays within the margins of the limits
+          demand_margin: 0.9       # of the angle limit
+          rate_demand_margin: 1.2  # of the rate limit (a few samples at the limit at the ramps' corners)
         anti_windup: model_recovery   # the default, stated: the simulator runs it with the fin limits

@@ -121,16 +121,14 @@ def test_merged_spec_errors_name_the_override(tmp_path):
 
 
 def test_default_variant_has_the_settings_it_names():
-    # specs/study.yaml's fin_aware variant: the actuator-aware mu weights of specs/study_actuator_aware.yaml and
-    # the integral action of examples/07_smc_integral/study.yaml (the files it says it mirrors)
-    root = Path(__file__).resolve().parent.parent
+    # specs/study.yaml's fin_aware variant: the actuator-aware mu weights and the fin-aware SMC with integral
+    # action of specs/study_actuator_aware.yaml (the file it says it mirrors; tuned in docs/fin_targets.md)
     v = load_study("study").variants["fin_aware"].spec
-    aa = load_study("study_actuator_aware").spec["design_mu"]
-    example = load_study(root / "examples" / "07_smc_integral" / "study.yaml").spec["design_smc"]
-    assert v["design_mu"]["weights"] == aa["weights"] == "actuator_aware"
-    assert v["design_mu"]["actuator_aware"] == aa["actuator_aware"]
+    aa = load_study("study_actuator_aware").spec
+    assert v["design_mu"]["weights"] == aa["design_mu"]["weights"] == "actuator_aware"
+    assert v["design_mu"]["actuator_aware"] == aa["design_mu"]["actuator_aware"]
     assert v["design_mu"]["anti_windup"] == "model_recovery"
-    assert v["design_smc"]["integral_action"] == example["integral_action"] and example["integral_action"]["enabled"]
+    assert v["design_smc"] == aa["design_smc"] and v["design_smc"]["integral_action"]["enabled"]
     # everything else is the study's
     study = load_study("study").spec
     assert {k: v[k] for k in ("linearize", "design_lqr", "simulate")} == {k: study[k] for k in
