@@ -16,9 +16,9 @@ plain, checked dictionaries. Built-in specs ship inside the package
 from __future__ import annotations
 
 import os
+import re
 import stat
-from dataclasses import dataclass
-from importlib import resources
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
@@ -27,6 +27,8 @@ from . import limits
 from . import schema as s
 from .artifacts import canonical_hash
 from .errors import SpecError
+from .package_data import data_folder
+from .overrides import STUDY_ROW, VARIANT_SECTIONS, variant_document, variant_error
 from .vehicle.hydrodynamics import parse_term
 
 __all__ = [
@@ -54,6 +56,7 @@ __all__ = [
     "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
     "SLUG_RULE",
+    "MAX_VARIANTS",
 ]
 
 DEFAULT_STUDY = "study"
@@ -311,8 +314,13 @@ _ACTUATOR_AWARE = s.Record({
     "corner_rule": s.Optional(s.Choice(("fin_demand", "gamma"), doc="fin_demand: largest S_o corner whose "
                                        "H-infinity loop keeps the linear fin peaks within demand_margin of the "
                                        "limits; gamma: largest with the S/KS/SoG gamma <= 1"), "fin_demand"),
-    "demand_margin": s.Optional(s.positive("-", "fraction of the fin limits the fin_demand rule allows",
+    "demand_margin": s.Optional(s.positive("-", "fraction of the fin limits the fin_demand rule allows (the "
+                                                "angle limit, and the rate limit unless rate_demand_margin is set)",
                                            maximum=1.0), 0.9),
+    "rate_demand_margin": s.Optional(s.positive("-", "fraction of the fin rate limit the fin_demand rule allows the "
+                                                     "linear loop (above 1: the demand at the ramps' corners may "
+                                                     "exceed the rate limit for a few samples); default: "
+                                                     "demand_margin", maximum=2.0), None),
     "corner_min": s.Optional(s.positive("rad/s", "lower end of the corner search", maximum=1e4), 0.01),
     "corner_tolerance": s.Optional(s.positive("-", "relative width at which the corner bisection stops",
                                               maximum=1.0), 0.02),
@@ -325,7 +333,7 @@ _DESIGN_MU = s.Record({
     "actuator_aware": s.Optional(_ACTUATOR_AWARE, {
         "reference_scenario": None, "angle_margin": 1.0, "rate_margin": 1.0, "rolloff_factor": 1.0,
         "rolloff_order": 1, "floor_db": -20.0, "fin_bias_deg": 1.0, "corner_rule": "fin_demand",
-        "demand_margin": 0.9, "corner_min": 0.01, "corner_tolerance": 0.02}),
+        "demand_margin": 0.9, "rate_demand_margin": None, "corner_min": 0.01, "corner_tolerance": 0.02}),
     "performance_bound": s.Optional(_BOUND, {"log10_corner_freq": 1.29, "level_db": 3.0,
                                              "slope_db_per_decade": 20.0, "floor_db": -60.0}),
     "control_bound": s.Optional(_BOUND, {"log10_corner_freq": 1.3, "level_db": 50.0,
@@ -339,6 +347,15 @@ _DESIGN_MU = s.Record({
     }), {"min": 1e-3, "max": 1e3, "points": 80}),
     "verification_points": s.Optional(s.Integer(minimum=20, maximum=20000,
                                                 doc="dense grid of the final mu check"), 320),
+    # the analyze stage reads design_mu (its weights) and this grid; design mu's final mu checks span
+    # at least [min, max] of it, so the analysis never sees a mu peak outside what the design verified
+    "analysis_frequency": s.Optional(s.Record({
+        "min": s.positive("rad/s", "lowest frequency of the analyze stage (and of design mu's final checks)",
+                          maximum=1e6),
+        "max": s.positive("rad/s", "highest frequency of the analyze stage (and of design mu's final checks)",
+                          maximum=1e6),
+        "points": s.Integer(minimum=20, maximum=20000, doc="log-spaced points of the analyze stage"),
+    }), {"min": 1e-4, "max": 1e4, "points": 400}),
     "max_iterations": s.Optional(s.Integer(minimum=1, maximum=50, doc="K steps at most"), 10),
     "d_order": s.Optional(s.Choice(("auto", 0, 1, 2, 3, 4), doc="order of the D-scale fits"), "auto"),
     "d_max_order": s.Optional(s.Integer(minimum=0, maximum=4, doc="highest D fit order tried by auto"), 4),
@@ -531,6 +548,33 @@ _ROBUSTNESS = s.Record({
 #: are then not run)
 DEFAULTED_SECTIONS = ("linearize", "design_smc", "design_mu")
 
+#: most variants of a study (each runs the pipeline from linearize to compare once more)
+MAX_VARIANTS = 8
+
+
+def _variant_name(name: str) -> str | None:
+    """Why ``name`` cannot name a variant (it becomes the folder variants/<name>), or None."""
+    if not re.fullmatch(SLUG_PATTERN, name):
+        return f"a variant name of {SLUG_RULE}"
+    if name == STUDY_ROW:
+        return f"a variant name other than {STUDY_ROW!r} (the name of the study's own rows beside its variants)"
+    return None
+
+
+_SECTION_NODES = {"design_smc": _DESIGN_SMC, "design_mu": _DESIGN_MU, "design_lqr": _DESIGN_LQR,
+                  "simulate": _SIMULATE}
+
+#: variants.<name>: overrides deep-merged into the study spec (auvctl.overrides), run by the variants stage
+_VARIANT = s.Record({
+    "description": s.Optional(s.Text(doc="what the variant changes and why", max_length=500), ""),
+    "overrides": s.Record({
+        section: s.Optional(s.Partial(_SECTION_NODES[section],
+                                      doc=f"keys of {section} to override, deep-merged into the study's "
+                                          f"{section} (mappings key by key; a list or any other value replaces "
+                                          f"the study's; null restores the default)"), None)
+        for section in VARIANT_SECTIONS}),
+})
+
 STUDY_SCHEMA = s.Record({
     "kind": s.Choice(("study",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="study spec schema version"),
@@ -546,6 +590,9 @@ STUDY_SCHEMA = s.Record({
     "design_lqr": s.Optional(_DESIGN_LQR, None),
     "simulate": s.Optional(_SIMULATE, None),
     "campaign": s.Optional(_CAMPAIGN, None),
+    "variants": s.Optional(s.MapOf(_VARIANT, key_check=_variant_name, max_items=MAX_VARIANTS, key_name="name",
+                                   doc="study variants by name: each runs linearize .. compare again in "
+                                       "<run folder>/variants/<name>/ with its overrides merged in"), None),
     "robustness": s.Optional(_ROBUSTNESS, None),
 })
 
@@ -568,28 +615,9 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def _specs_folder() -> Path | None:
-    """The folder of the built-in specs of the auvctl that is running.
-
-    - Installed from a wheel: ``auvctl/specs`` inside the package (pyproject.toml maps
-      the top-level ``specs/`` to the package ``auvctl.specs``).
-    - A clone of the repository (``auvctl/`` imported from the source tree: cwd = clone,
-      ``PYTHONPATH``, or an editable install of that tree): the top-level ``specs/`` next
-      to the package. The mapped package ``auvctl.specs`` does not exist there unless an
-      editable install provides it, and an editable install of *another* tree would
-      provide that tree's specs (issue 14: ``load_study('study')`` failed with
-      ModuleNotFoundError from the clone).
-    - Otherwise what ``importlib.resources`` finds for ``auvctl.specs``; None if nothing.
-    """
-    package = Path(__file__).resolve().parent
-    if (package / "specs" / "__init__.py").is_file():
-        return package / "specs"
-    root = package.parent
-    if (root / "specs" / "__init__.py").is_file() and (root / "pyproject.toml").is_file():
-        return root / "specs"
-    try:
-        return Path(str(resources.files("auvctl.specs")))
-    except ModuleNotFoundError:
-        return None
+    """The folder of the built-in specs of the auvctl that is running (wheel, clone or
+    editable install: :func:`auvctl.package_data.data_folder`)."""
+    return data_folder("specs")
 
 
 def builtin_spec_path(name: str) -> Path | None:
@@ -860,6 +888,9 @@ def _check_design_mu(spec: dict, vehicle: dict, path, errors: list):
     mu = spec["design_mu"]
     if mu["frequency"]["max"] <= mu["frequency"]["min"]:
         E("design_mu.frequency.max", f"> design_mu.frequency.min = {mu['frequency']['min']}", mu["frequency"]["max"])
+    af = mu["analysis_frequency"]
+    if af["max"] <= af["min"]:
+        E("design_mu.analysis_frequency.max", f"> design_mu.analysis_frequency.min = {af['min']}", af["max"])
     for key in ("performance_bound", "control_bound"):
         b = mu[key]
         n20 = abs(b["slope_db_per_decade"]) / 20.0
@@ -1109,6 +1140,7 @@ class Study:
     spec : dict  the validated study spec
     vehicle : dict  the validated vehicle spec
     sha256 : str  hash of the canonical content of both (study + vehicle)
+    variants : dict  name -> Study of each variant (its overrides merged in, no variants of its own)
     """
 
     path: Path
@@ -1116,6 +1148,7 @@ class Study:
     vehicle_path: Path
     vehicle: dict
     sha256: str
+    variants: dict = field(default_factory=dict)
 
     def section(self, name) -> dict:
         return self.spec.get(name) or {}
@@ -1152,6 +1185,38 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
                 vehicle = _vehicle(vraw, vehicle_path, errors)
     if not isinstance(spec, dict) or not isinstance(vehicle, dict):
         s.raise_collected(errors)
+    _complete(spec, vehicle, path, errors)
+    variants = {}
+    if not errors:  # a variant is the study with its overrides merged in: checked once the study is valid
+        for name, variant in (spec.get("variants") or {}).items():
+            variants[name] = _variant_study(raw, spec, name, variant["overrides"], path, vehicle, vehicle_path,
+                                            errors)
+    s.raise_collected(errors)
+    digest = canonical_hash({"study": spec, "vehicle": vehicle})
+    return Study(path=path, spec=spec, vehicle_path=vehicle_path, vehicle=vehicle, sha256=digest, variants=variants)
+
+
+def _variant_study(raw: dict, study: dict, name: str, overrides: dict, path, vehicle, vehicle_path, errors: list):
+    """The Study of variant ``name`` of the validated ``study`` (None if its merged spec has errors,
+    which go to ``errors``)."""
+    found = []
+    spec = s.collect(found, s.validate, STUDY_SCHEMA, variant_document(raw, study, overrides), path)
+    if isinstance(spec, dict):
+        _complete(spec, vehicle, path, found)
+    errors += [variant_error(name, overrides, e) for e in _flat(found)]
+    if found:
+        return None
+    digest = canonical_hash({"study": spec, "vehicle": vehicle})
+    return Study(path=path, spec=spec, vehicle_path=vehicle_path, vehicle=vehicle, sha256=digest)
+
+
+def _complete(spec: dict, vehicle: dict, path, errors: list) -> None:
+    """Fill the default sections and append the cross-field and budget errors of a schema-checked spec.
+
+    ``errors`` holds the schema errors found so far (of the study and its vehicle); the
+    cross-field checks of a section with schema errors are made where they can be, and
+    none repeats a key already reported.
+    """
     schema_errors = list(_flat(errors))
     dirty = {e.key.split(".")[0].split("[")[0] for e in schema_errors if e.path == str(path)}
     if any(e.path != str(path) for e in schema_errors):
@@ -1185,9 +1250,6 @@ def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> S
     errors += [e for e in _flat(cross) if not _inside(e.key, reported)]
     if not errors:
         limits.check_budget(spec, vehicle, path, errors)
-    s.raise_collected(errors)
-    digest = canonical_hash({"study": spec, "vehicle": vehicle})
-    return Study(path=path, spec=spec, vehicle_path=vehicle_path, vehicle=vehicle, sha256=digest)
 
 
 def check_campaign_samples(study: Study, samples: int, key: str = "--samples") -> None:

@@ -106,4 +106,5 @@ def robustness_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="robustness", title="Robustness to real parameter uncertainty", stage="robustness",
-                  requires=((MANIFEST, KIND),), template="section_robustness.j2", context=robustness_context)
+                  requires=((MANIFEST, KIND),), template="section_robustness.j2", context=robustness_context,
+                  spec_section="robustness")
