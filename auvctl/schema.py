@@ -543,7 +543,7 @@ class Partial(Node):
             where = f"{path}.{key}" if path else str(key)
             if key not in record.fields:
                 errors.append(SpecError(file, where, "no such key (allowed: " + ", ".join(record.fields) + ")",
-                                        None, detail="unknown key: typo?"))
+                                        None, detail=unknown_key_hint(key, record.fields)))
                 continue
             node = record.fields[key]
             inner = node.node if isinstance(node, Optional) else node

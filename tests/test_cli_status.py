@@ -40,6 +40,7 @@ def _write(path, corner):
     data["simulate"] = FAST_SIM
     data["campaign"] = CAMPAIGN
     data.pop("design_lqr")
+    data.pop("variants", None)
     path.write_text(yaml.safe_dump(data, sort_keys=False))
 
 
@@ -61,8 +62,8 @@ def runs(tmp_path_factory):
 def test_run_json_summary(runs):
     d, s = runs
     assert [x["stage"] for x in s["stages"]] == ["linearize", "design smc", "design mu", "design lqr", "analyze",
-                                                 "simulate", "compare", "report"]
-    assert all(x["ran"] for x in s["stages"] if x["stage"] != "design lqr")
+                                                 "simulate", "compare", "variants", "report"]
+    assert all(x["ran"] for x in s["stages"] if x["stage"] not in ("design lqr", "variants"))
     mu = yaml.safe_load((d / "a" / "design_mu.yaml").read_text())["summary"]
     assert s["mu"]["mu_upper_bound_peak"] == mu["mu_true_plant"]["mu_upper_bound_peak"]
     assert s["mu"]["controller_order"] == mu["controller_order"]

@@ -87,9 +87,10 @@ def test_schema_errors_all_at_once(tmp_path):
         f"design_lqr, simulate) (unknown key: typo?)",
         f"{path}: variants.typo.overrides.design_mu.wieghts: expected no such key (allowed: "
         + ", ".join(yaml.safe_load("[weights, actuator_aware, performance_bound, control_bound, integrator_shift, "
-                                   "frequency, verification_points, max_iterations, d_order, d_max_order, tolerance, "
-                                   "patience, reduce_order, reduction, anti_windup, anti_windup_limits, "
-                                   "anti_windup_weight, sample_time]")) + ") (unknown key: typo?)",
+                                   "frequency, verification_points, analysis_frequency, max_iterations, d_order, "
+                                   "d_max_order, tolerance, patience, reduce_order, reduction, anti_windup, "
+                                   "anti_windup_limits, anti_windup_weight, sample_time]"))
+        + ") (unknown key: did you mean 'weights'?)",
         f"{path}: variants.typo.overrides.design_mu.max_iterations: expected an integer >= 1, got 0",
         f"{path}: variants.no_overrides.overrides: expected a mapping with keys design_smc, design_mu, design_lqr, "
         f"simulate, got nothing (key missing)",
