@@ -15,19 +15,16 @@ plain, checked dictionaries. Built-in specs ship inside the package
 
 from __future__ import annotations
 
-import os
 import re
-import stat
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import yaml
 
 from . import limits
 from . import schema as s
 from .artifacts import canonical_hash
 from .errors import SpecError
 from .package_data import data_folder
+from .yaml_file import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, _read_bounded, read_yaml  # noqa: F401
 from .overrides import STUDY_ROW, VARIANT_SECTIONS, variant_document, variant_error
 from .vehicle.hydrodynamics import parse_term
 
@@ -543,20 +540,7 @@ STUDY_SCHEMA = s.Record({
 
 
 # ----------------------------------------------------------------------------------
-# Reading spec files: only regular files, at most MAX_SPEC_BYTES, nesting and size of the
-# parsed document bounded; messages never echo the file's content (only the offending
-# key and value of a YAML document that parsed, cut to 60 characters).
-
-#: largest spec file read [bytes] (1 MiB; the built-in NPS AUV II vehicle spec is 13 kB)
-MAX_SPEC_BYTES = 1 << 20
-#: deepest nesting of YAML collections in a spec (the schemas need 6)
-MAX_YAML_DEPTH = 32
-#: most YAML nodes (scalars and collections, aliases counted at each use) in a spec
-MAX_YAML_NODES = 200_000
-
-
-#: libyaml's safe loader when PyYAML has it (8x faster, same documents), else the Python one
-_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+# Reading spec files: auvctl.yaml_file (bounded, safe YAML reading; read_yaml and the limits re-exported here).
 
 
 def _specs_folder() -> Path | None:
@@ -582,97 +566,6 @@ def builtin_spec_folder() -> Path:
         raise SpecError("auvctl.specs", "(package data)", "the built-in specs shipped with auvctl",
                         "no specs folder in the installed package (reinstall auvctl)")
     return folder.resolve()
-
-
-def _file_kind(mode) -> str:
-    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
-                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a fifo (named pipe)"),
-                       (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return name
-    return "not a regular file"
-
-
-def _read_bounded(path: Path) -> bytes:
-    """The bytes of a regular file of at most MAX_SPEC_BYTES (checked on the open descriptor)."""
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        raise SpecError(path, "(file)", "an existing YAML file", "no such file") from None
-    except OSError as exc:
-        raise SpecError(path, "(file)", "a readable YAML file", exc.strerror or type(exc).__name__) from None
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise SpecError(path, "(file)", "a regular file", _file_kind(st.st_mode))
-        if st.st_size > MAX_SPEC_BYTES:
-            raise SpecError(path, "(file)", f"a spec file of at most {MAX_SPEC_BYTES} bytes (1 MiB)",
-                            f"{st.st_size} bytes")
-        with os.fdopen(fd, "rb", closefd=False) as fh:
-            data = fh.read(MAX_SPEC_BYTES + 1)
-    finally:
-        os.close(fd)
-    if len(data) > MAX_SPEC_BYTES:
-        raise SpecError(path, "(file)", f"a spec file of at most {MAX_SPEC_BYTES} bytes (1 MiB)",
-                        "a file that grew while it was read")
-    return data
-
-
-def _check_shape(data, path):
-    """Nesting depth and node count of a parsed document (iterative: no recursion)."""
-    stack, nodes = [(data, 1)], 0
-    while stack:
-        node, depth = stack.pop()
-        nodes += 1
-        if nodes > MAX_YAML_NODES:
-            raise SpecError(path, "(document)", f"at most {MAX_YAML_NODES} YAML nodes", "more")
-        if isinstance(node, (dict, list)):
-            if depth > MAX_YAML_DEPTH:
-                raise SpecError(path, "(document)", f"YAML collections nested at most {MAX_YAML_DEPTH} deep",
-                                "deeper nesting")
-            items = node.values() if isinstance(node, dict) else node
-            stack.extend((v, depth + 1) for v in items)
-
-
-def _kind_of(data) -> str:
-    """What a value is, without its content (for documents that are not a mapping)."""
-    if isinstance(data, str):
-        return f"a text string ({len(data)} characters)"
-    if isinstance(data, list):
-        return f"a list of {len(data)} items"
-    if data is None:
-        return "an empty document"
-    return f"a {type(data).__name__}"
-
-
-def read_yaml(path: Path):
-    """Read a YAML spec file safely (PyYAML's safe loader); every problem is a SpecError.
-
-    Only a regular file of at most :data:`MAX_SPEC_BYTES` is read (no device, fifo
-    or directory); the document must be a mapping nested at most
-    :data:`MAX_YAML_DEPTH` deep. Messages name the file, the line of a syntax
-    error and the kind of a wrong document, never its content.
-    """
-    path = Path(path)
-    raw = _read_bounded(path)
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise SpecError(path, "(file)", "UTF-8 text", f"undecodable bytes at offset {exc.start}") from None
-    try:
-        data = yaml.load(text, Loader=_LOADER)
-    except RecursionError:
-        raise SpecError(path, "(document)", f"YAML collections nested at most {MAX_YAML_DEPTH} deep",
-                        "deeper nesting") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "(document)"
-        problem = getattr(exc, "problem", None) or "malformed YAML"
-        raise SpecError(path, where, "well-formed YAML", f"a syntax error: {problem[:80]}") from None
-    _check_shape(data, path)
-    if not isinstance(data, dict):
-        raise SpecError(path, "(document)", "a YAML mapping at the top level", _kind_of(data))
-    return data
 
 
 def _resolve(name_or_path: str) -> Path:

@@ -82,7 +82,7 @@ def line_of(lines: dict[str, int], key: str) -> int | None:
 def file_key_lines(path) -> dict[str, int]:
     """:func:`key_lines` of a spec file ({} if it cannot be read as a bounded spec file)."""
     from .errors import SpecError
-    from .spec import _read_bounded
+    from .yaml_file import _read_bounded
     try:
         return key_lines(_read_bounded(Path(path)).decode("utf-8"))
     except (SpecError, UnicodeDecodeError, OSError):

@@ -210,7 +210,7 @@ def security_from(tls_ca_file=None, tls_cert=None, tls_key=None, config_file=Non
         raise AuvctlError("TLS options need dask.distributed: pip install 'auvctl[cluster]'") from exc
     settings = {}
     if config_file is not None:
-        from ..spec import read_yaml
+        from ..yaml_file import read_yaml
         settings = _flatten(read_yaml(Path(config_file)))
     explicit = {"tls_ca_file": tls_ca_file, "tls_client_cert": tls_cert, "tls_client_key": tls_key}
     explicit = {k: str(v) for k, v in explicit.items() if v is not None}

@@ -17,10 +17,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..artifacts import canonical_hash
 from ..simulation.metrics import run_metrics
 from ..simulation.runner import SimulationSettings, perturbed_model, simulate
 from ..simulation.scenario import CHANNELS
-from ..spec import canonical_hash
 from ..vehicle.compiled import pack
 from ..vehicle.model import STATE_NAMES, build_model, with_mass_properties
 from .sampling import draw, noise_seed

@@ -20,10 +20,8 @@ import math
 
 import numpy as np
 
+from .. import contract
 from ..artifacts import fval
-from ..stages import analyze as analyze_stage
-from ..stages import design_smc as smc_stage
-from ..stages import linearize as linearize_stage
 from markupsafe import Markup
 
 from . import figures
@@ -276,8 +274,8 @@ def _rs_block(s: dict, run: RunData) -> str:
         block = c["robust_stability"].get("uncertainty_block")
         if block:
             return f"{block[0]} x {block[1]}"
-    if linearize_stage.MANIFEST in run.artifacts:
-        B, C = run[linearize_stage.MANIFEST].arrays["B"], run[linearize_stage.MANIFEST].arrays["C"]
+    if contract.LINEARIZE.manifest in run.artifacts:
+        B, C = run[contract.LINEARIZE.manifest].arrays["B"], run[contract.LINEARIZE.manifest].arrays["C"]
         return f"{C.shape[0]} x {B.shape[1]}"
     return "ny x nu"
 
@@ -290,8 +288,8 @@ def smc_equivalent_text(run: RunData) -> list[str]:
            "u = T_alloc (L + (rho / delta) N) e. With the continuous Kalman estimator supplying the state "
            "from the three attitude measurements this is an LTI output-feedback controller K(s) "
            "(regulation, reference state zero), analysed in continuous time like the mu controller."]
-    if smc_stage.MANIFEST in run.artifacts:
-        s = run[smc_stage.MANIFEST].summary
+    if contract.DESIGN_SMC.manifest in run.artifacts:
+        s = run[contract.DESIGN_SMC.manifest].summary
         rho, delta = fval(s["rho"]), fval(s["delta"])
         out.append(f"Here rho = {rho:g} rad and delta = {delta:g}, so the switched part acts as a gain "
                    f"rho / delta = {rho / delta:.4g} on N e while ||M e|| stays well below {delta:g}; the "
@@ -304,14 +302,14 @@ def smc_equivalent_text(run: RunData) -> list[str]:
 
 
 def analysis_context(run: RunData) -> dict:
-    art = run[analyze_stage.MANIFEST]
+    art = run[contract.ANALYZE.manifest]
     s, z = art.summary, art.arrays
     omega = np.asarray(z["omega"], float)
     bS, bKS = np.asarray(z["bound_S"], float), np.asarray(z["bound_KS"], float)
     ctrls = [_controller(name, c, z, omega, bS, bKS) for name, c in s["controllers"].items()]
     open_loop = [complex(p["re"], p["im"]) for p in s["open_loop"]["poles"]]
-    if linearize_stage.MANIFEST in run.artifacts:
-        open_loop = list(np.asarray(run[linearize_stage.MANIFEST].arrays["poles"], complex))
+    if contract.LINEARIZE.manifest in run.artifacts:
+        open_loop = list(np.asarray(run[contract.LINEARIZE.manifest].arrays["poles"], complex))
     pole_svg = figures.pole_map([("open loop", open_loop)]
                                 + [(f"closed loop, {c['label']}", z[f"{c['name']}.poles"]) for c in ctrls],
                                 title="Closed-loop poles of the linear attitude model", symlog=True)
@@ -331,5 +329,5 @@ def analysis_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="analysis", title="Closed-loop analysis", stage="analyze",
-                  requires=((analyze_stage.MANIFEST, analyze_stage.KIND),),
+                  requires=(contract.ANALYZE.requires,),
                   template="section_analyze.j2", context=analysis_context)

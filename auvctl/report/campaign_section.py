@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 
+from .. import contract
 from ..simulation.scenario import CHANNELS
-from ..stages import campaign as campaign_stage
 from . import figures
 from .analysis_section import controller_label, fval
 from .section import RunData, Section
@@ -241,7 +241,7 @@ def _metric_column(z, name: str) -> int:
 
 
 def campaign_context(run: RunData) -> dict:
-    art = run[campaign_stage.MANIFEST]
+    art = run[contract.CAMPAIGN.manifest]
     s, z = art.summary, art.arrays
     sim = run.study.spec.get("simulate") or {}
     params = list(s["parameters"])
@@ -334,5 +334,5 @@ def campaign_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="campaign", title="Monte Carlo campaign", stage="campaign",
-                  requires=((campaign_stage.MANIFEST, campaign_stage.KIND),),
+                  requires=(contract.CAMPAIGN.requires,),
                   template="section_campaign.j2", context=campaign_context)

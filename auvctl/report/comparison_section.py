@@ -12,7 +12,7 @@ import math
 
 from markupsafe import Markup
 
-from ..stages import compare as compare_stage
+from .. import contract
 from .analysis_section import controller_label, fval
 from .mu_section import mu_span
 from .section import RunData, Section
@@ -51,7 +51,7 @@ def _groups(rows) -> list[dict]:
 
 
 def comparison_context(run: RunData) -> dict:
-    art = run[compare_stage.MANIFEST]
+    art = run[contract.COMPARE.manifest]
     s = art.summary
     kinds = {p.get("kind") for p in art.provenance.get("parents") or []}
     missing = [text for kind, text in _MISSING.items() if kind not in kinds]
@@ -72,5 +72,5 @@ def comparison_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="comparison", title="SMC and mu compared", stage="compare",
-                  requires=((compare_stage.MANIFEST, compare_stage.KIND),),
+                  requires=(contract.COMPARE.requires,),
                   template="section_comparison.j2", context=comparison_context)

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import contract
 from .. import reference_study as ref
-from ..stages import linearize as linearize_stage
 from . import figures
 from .section import RunData, Section, as_complex, pole_text, poles_text
 
@@ -20,7 +20,7 @@ __all__ = ["VEHICLE", "OPEN_LOOP", "vehicle_context", "open_loop_context", "inpu
            "dominant_states", "REFERENCE_LABEL"]
 
 REFERENCE_LABEL = "reference study (its own, unpublished vehicle)"
-_LIN = linearize_stage.MANIFEST
+_LIN = contract.LINEARIZE.manifest
 #: a state takes part in a mode when its normalised eigenvector magnitude is at least this
 DOMINANT = 0.3
 
@@ -248,8 +248,8 @@ def open_loop_context(run: RunData) -> dict:
 
 
 VEHICLE = Section(key="vehicle", title="Vehicle and trim", stage="linearize",
-                  requires=((linearize_stage.MANIFEST, linearize_stage.KIND),),
+                  requires=(contract.LINEARIZE.requires,),
                   template="section_vehicle.j2", context=vehicle_context)
 OPEN_LOOP = Section(key="open-loop", title="Open-loop analysis", stage="linearize",
-                    requires=((linearize_stage.MANIFEST, linearize_stage.KIND),),
+                    requires=(contract.LINEARIZE.requires,),
                     template="section_open_loop.j2", context=open_loop_context)

@@ -19,8 +19,8 @@ import numpy as np
 
 from markupsafe import Markup
 
+from .. import contract
 from ..design.weights import AsymptoteBound
-from ..stages import design_mu as mu_stage
 from . import figures
 from .section import RunData, Section
 
@@ -133,7 +133,7 @@ def _actuator_aware(s: dict, z) -> dict | None:
 
 
 def mu_context(run: RunData) -> dict:
-    art = run[mu_stage.MANIFEST]
+    art = run[contract.DESIGN_MU.manifest]
     s, z = art.summary, art.arrays
     w = s["weights"]
     n_out, n_fin = (int(v) for v in s["blocks"]["structure"][0])  # Delta_A is outputs x fins (see blocks below)
@@ -196,5 +196,5 @@ def mu_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="design-mu", title="mu synthesis", stage="design mu",
-                  requires=((mu_stage.MANIFEST, mu_stage.KIND),),
+                  requires=(contract.DESIGN_MU.requires,),
                   template="section_design_mu.j2", context=mu_context)

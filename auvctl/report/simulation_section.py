@@ -22,9 +22,9 @@ import math
 
 import numpy as np
 
+from .. import contract
 from ..simulation.metrics import fin_rates
 from ..simulation.scenario import CHANNELS, final_reference, measurement_floor
-from ..stages import simulate as simulate_stage
 from . import figures
 from .analysis_section import controller_label, fval
 from .section import RunData, Section
@@ -206,7 +206,7 @@ def _range(rs: dict) -> dict:
 
 
 def simulation_context(run: RunData) -> dict:
-    art = run[simulate_stage.MANIFEST]
+    art = run[contract.SIMULATE.manifest]
     s, z = art.summary, art.arrays
     params = scenario_params(art)
     fins = s["settings"]["fins"]
@@ -232,5 +232,5 @@ def simulation_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="simulation", title="Nonlinear simulation", stage="simulate",
-                  requires=((simulate_stage.MANIFEST, simulate_stage.KIND),),
+                  requires=(contract.SIMULATE.requires,),
                   template="section_simulate.j2", context=simulation_context)

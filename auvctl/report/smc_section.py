@@ -8,13 +8,13 @@ the stage verified.
 
 from __future__ import annotations
 
-from ..stages import design_smc as smc_stage
+from .. import contract
 from . import figures
 from .section import RunData, Section, poles_text, sorted_poles
 
 __all__ = ["SECTION", "smc_context"]
 
-_SMC = smc_stage.MANIFEST
+_SMC = contract.DESIGN_SMC.manifest
 
 _SURFACE = {"lqr": "quadratic minimisation (LQR on the reduced-order system)", "poles": "pole placement"}
 
@@ -86,5 +86,5 @@ def smc_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="design-smc", title="Sliding mode design", stage="design smc",
-                  requires=((smc_stage.MANIFEST, smc_stage.KIND),),
+                  requires=(contract.DESIGN_SMC.requires,),
                   template="section_design_smc.j2", context=smc_context)

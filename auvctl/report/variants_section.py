@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import math
 
+from .. import contract
 from ..artifacts import fval
-from ..stages import variants as variants_stage
 from .section import RunData, Section
 from .variants_figure import case_bars
 
@@ -83,7 +83,7 @@ def _row(r: dict, shown_cases, horizons) -> dict:
 
 
 def variants_context(run: RunData) -> dict:
-    s = run[variants_stage.MANIFEST].summary
+    s = run[contract.VARIANTS.manifest].summary
     shown = [r for r in s["rows"] if not r["same_design_as_study"]]
     same = [f"{r['label']} of {r['variant']}" for r in s["rows"] if r["same_design_as_study"]]  # numbers: variants.yaml
     cases = [c for c in CASES if any(c in r["cases"] for r in shown)]
@@ -138,5 +138,5 @@ def _overrides_text(overrides: dict, prefix: str = "") -> str:
 
 
 SECTION = Section(key="variants", title=SECTION_TITLE, stage="variants",
-                  requires=((variants_stage.MANIFEST, variants_stage.KIND),),
+                  requires=(contract.VARIANTS.requires,),
                   template="section_variants.j2", context=variants_context, spec_section="variants")

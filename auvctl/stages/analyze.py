@@ -35,6 +35,7 @@ from pathlib import Path
 import control
 import numpy as np
 
+from .. import contract
 from ..analysis import input_side as inside
 from ..analysis.loops import closed_loop_poles, loop_margins, loop_responses, multivariable_disk_margin
 from ..analysis.mu import mu_frequency_response
@@ -51,8 +52,8 @@ from . import mu_weights
 __all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller", "current_input_matrix",
            "FIN_BIAS_GROUP", "FIN_BIAS_DEG", "CURRENT_NAMES", "CURRENT_M_S"]
 
-KIND = "analysis"
-MANIFEST = "analyze.yaml"
+KIND = contract.ANALYZE.kind
+MANIFEST = contract.ANALYZE.manifest
 
 #: The fin bias of the input-side analysis: the rudder pair (vertical tail fins, found by
 #: orientation in the linear model's B, see input_side.fin_group), each fin 1 deg: a

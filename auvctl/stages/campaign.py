@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import contract
 from ..artifacts import file_sha256, make_provenance, read_artifact, write_artifact
 from ..campaign.executor import chunk_path, chunk_plan, run_chunks
 from ..campaign.statistics import summarise
@@ -32,8 +33,8 @@ from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
 
 __all__ = ["KIND", "MANIFEST", "run", "build_job"]
 
-KIND = "campaign"
-MANIFEST = "campaign.yaml"
+KIND = contract.CAMPAIGN.kind
+MANIFEST = contract.CAMPAIGN.manifest
 
 
 def build_job(study: Study, out_dir: Path):

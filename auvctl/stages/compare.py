@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .. import contract
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..comparison import EQUAL_BAND, compare
 from ..errors import ArtifactError
@@ -23,8 +24,8 @@ from . import simulate as simulate_stage
 
 __all__ = ["KIND", "MANIFEST", "run"]
 
-KIND = "comparison"
-MANIFEST = "compare.yaml"
+KIND = contract.COMPARE.kind
+MANIFEST = contract.COMPARE.manifest
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl compare", progress=None) -> Path:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import contract
 from ..artifacts import make_provenance, write_artifact
 from ..linearize import (
     dropped_coupling,
@@ -21,8 +22,8 @@ from ..vehicle.model import STATE_NAMES, build_model
 
 __all__ = ["KIND", "MANIFEST", "run"]
 
-KIND = "linear_model"
-MANIFEST = "linearize.yaml"
+KIND = contract.LINEARIZE.kind
+MANIFEST = contract.LINEARIZE.manifest
 
 
 def _mode_summary(modal, lin):

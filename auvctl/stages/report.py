@@ -23,6 +23,7 @@ import datetime as _dt
 import hashlib
 from pathlib import Path
 
+from .. import contract
 from .. import __version__
 from ..artifacts import make_provenance, provenance_chain, read_artifact, write_artifact
 from ..errors import ArtifactError, StaleArtifactError
@@ -32,9 +33,9 @@ from ..spec import Study
 
 __all__ = ["KIND", "MANIFEST", "HTML", "run", "provenance_rows", "renderer_versions"]
 
-KIND = "report"
-MANIFEST = "report.yaml"
-HTML = "report.html"
+KIND = contract.REPORT.kind
+MANIFEST = contract.REPORT.manifest
+HTML = contract.REPORT_HTML
 
 
 def renderer_versions() -> dict:

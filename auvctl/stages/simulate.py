@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import contract
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, SpecError
 from ..simulation.controllers import LtiController, SmcController
@@ -36,17 +37,13 @@ from . import linearize as linearize_stage
 
 __all__ = ["KIND", "MANIFEST", "run", "load_controllers", "scenarios_from_spec", "settings_from_spec"]
 
-KIND = "simulation"
-MANIFEST = "simulate.yaml"
-# the design stages' artifact names, here so that simulate and campaign import no design module
-# (they import python-control, scipy.signal and matplotlib); tests/test_campaign_imports.py checks
-# that they agree with the stage modules
-MU_MANIFEST = "design_mu.yaml"
-MU_KIND = "mu_design"
-SMC_MANIFEST = "design_smc.yaml"
-SMC_KIND = "smc_design"
-LQR_MANIFEST = "design_lqr.yaml"
-LQR_KIND = "lqr_design"
+KIND = contract.SIMULATE.kind
+MANIFEST = contract.SIMULATE.manifest
+# the design stages' artifact names (auvctl.contract), so that simulate and campaign import no design
+# module (they import python-control, scipy.signal and matplotlib)
+MU_MANIFEST, MU_KIND = contract.DESIGN_MU.requires
+SMC_MANIFEST, SMC_KIND = contract.DESIGN_SMC.requires
+LQR_MANIFEST, LQR_KIND = contract.DESIGN_LQR.requires
 LQR_SECTION = "design_lqr"
 
 

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .. import contract
 from ..artifacts import file_sha256, load_manifest, make_provenance, write_artifact
 from ..atomic import run_folder_lock, write_files
 from ..errors import SpecError
@@ -44,10 +45,10 @@ from .variant_numbers import DESIGN_MANIFESTS, folder_rows
 
 __all__ = ["KIND", "MANIFEST", "FOLDER", "VARIANT_STAGES", "run", "seed", "variant_folder"]
 
-KIND = "variants"
-MANIFEST = "variants.yaml"
+KIND = contract.VARIANTS.kind
+MANIFEST = contract.VARIANTS.manifest
 #: the variants' run folders are <run folder>/variants/<name>/
-FOLDER = "variants"
+FOLDER = contract.VARIANTS_FOLDER
 #: the stages a variant runs (in pipeline order)
 VARIANT_STAGES = ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare")
 
