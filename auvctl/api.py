@@ -27,6 +27,7 @@ import control
 import numpy as np
 
 from .artifacts import Artifact, canonical_hash, read_artifact
+from .records import SmcDesignRecord, read_record
 from .errors import ArtifactError, ParentMismatchError, SynthesisError
 from .pipeline import CAMPAIGN, STAGES, stage
 from .spec import Study, check_scenario, load_study
@@ -94,7 +95,7 @@ class SlidingModeController:
     states: tuple
     outputs: tuple
     fins: tuple
-    _arrays: dict = field(repr=False, default_factory=dict)
+    _arrays: SmcDesignRecord | None = field(repr=False, default=None)
 
     @property
     def G(self) -> np.ndarray:
@@ -304,12 +305,11 @@ class Run:
         self._check_name(name)
         inputs, fins = self._signal_names()
         if name == "smc":
-            art = self.artifact("design smc")
-            z = art.arrays
+            r = read_record(self.artifact("design smc"))
             return SlidingModeController(
-                self.sampled_controller("smc"), {k: z[k] for k in ("S", "L", "N", "M", "P2", "Phi", "T_alloc")
-                                                 if k in z},
-                tuple(_names(z["states"])), tuple(o[2:] for o in inputs), tuple(fins), dict(z))
+                self.sampled_controller("smc"), {"S": r.S, "L": r.L, "N": r.N, "M": r.M, "P2": r.P2, "Phi": r.Phi,
+                                                 "T_alloc": r.T_alloc},
+                r.states, tuple(o[2:] for o in inputs), tuple(fins), r)
         if discrete:
             c = self.sampled_controller(name)
             L = c.Lk
@@ -318,12 +318,11 @@ class Run:
             aw = [f"aw_{f}" for f in fins] if L.shape[1] else []
             return control.ss(c.Ak, B, c.Ck, D, c.dt, inputs=inputs + aw, outputs=fins, name=f"K_{name}_sampled")
         if name == "mu":
-            z = self.artifact("design mu").arrays
-            ins = _names(z["K_inputs"]) if "K_inputs" in z else inputs
-            outs = _names(z["K_outputs"]) if "K_outputs" in z else fins
-            return control.ss(z["K_A"], z["K_B"], z["K_C"], z["K_D"], inputs=ins, outputs=outs, name="K_mu")
-        z = self.artifact("design lqr").arrays
-        return control.ss(z["Kc_A"], z["Kc_B"], z["Kc_C"], z["Kc_D"], inputs=inputs, outputs=fins, name="K_lqr")
+            r = read_record(self.artifact("design mu"))
+            return control.ss(r.K_A, r.K_B, r.K_C, r.K_D, inputs=list(r.K_inputs), outputs=list(r.K_outputs),
+                              name="K_mu")
+        r = read_record(self.artifact("design lqr"))
+        return control.ss(r.Kc_A, r.Kc_B, r.Kc_C, r.Kc_D, inputs=inputs, outputs=fins, name="K_lqr")
 
     def continuous_controller(self, name: str) -> control.StateSpace:
         """The continuous LTI controller of ``name`` (``smc``: its small-signal equivalent)."""

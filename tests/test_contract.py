@@ -34,3 +34,42 @@ def test_report_sections_require_contract_artifacts():
     known = {a.manifest: a.kind for a in contract.ARTIFACTS}
     for manifest, kind in required_artifacts().items():
         assert known[manifest] == kind
+
+
+# --- typed records of the controller artifacts (auvctl/records.py) ---------------------------------------
+# Expected values: the artifact's own NPZ file as numpy.load reads it (the second reader): a record read
+# from it and written back must give the same keys and bit-identical arrays, and reading that again the
+# same record.
+
+@pytest.mark.parametrize("name", ["DESIGN_SMC", "DESIGN_MU", "DESIGN_LQR"])
+def test_record_round_trip_through_the_artifact(small_run, tmp_path, name):
+    import numpy as np
+
+    from auvctl.artifacts import read_artifact, write_artifact
+    from auvctl.records import RECORDS, read_record
+    out, _ = small_run
+    art_name = getattr(contract, name)
+    art = read_artifact(out / art_name.manifest, kind=art_name.kind)
+    rec = read_record(art)
+    assert type(rec) is RECORDS[art_name]
+    with np.load(out / art_name.npz) as z:
+        raw = {k: z[k] for k in z.files if k != "_provenance"}
+    arrays = rec.to_npz()
+    assert set(arrays) == set(raw)  # every key of the artifact is a field of its record, and no more
+    for k, v in raw.items():
+        assert arrays[k].dtype.kind == v.dtype.kind and np.array_equal(arrays[k], v), k
+    # through write_artifact/read_artifact again
+    path = write_artifact(tmp_path / art_name.manifest, art.provenance | {"parents": []}, art.summary, arrays)
+    assert read_record(read_artifact(path, kind=art_name.kind)) == rec
+
+
+def test_record_names_a_missing_array():
+    import numpy as np
+
+    from auvctl.errors import ArtifactError
+    from auvctl.records import MuControllerRecord
+    z = {"K_A": np.zeros((1, 1)), "K_B": np.zeros((1, 2)), "K_C": np.zeros((2, 1)), "sample_time": np.array(0.1)}
+    with pytest.raises(ArtifactError, match="x.npz: expected the arrays K_D of a MuControllerRecord"):
+        MuControllerRecord.from_npz(z, "x.npz")
+    z["K_D"] = np.zeros((2, 2))
+    assert MuControllerRecord.from_npz(z).aw_scheme is None and not MuControllerRecord.from_npz(z).has_anti_windup

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..records import LqrDesignRecord, MuControllerRecord, SmcLawRecord
+
 __all__ = ["SmcController", "LtiController"]
 
 
@@ -46,16 +48,19 @@ class SmcController:
     n_integrators: int = 0
 
     @classmethod
-    def from_arrays(cls, z, name="smc"):
-        F = np.asarray(z["law_F"], float)
+    def from_record(cls, r: SmcLawRecord, name="smc"):
+        """The controller of a ``design smc`` artifact's record."""
+        F = np.asarray(r.law_F, float)
         if not np.any(F):
             F = np.zeros((0, F.shape[1]))
-        ni = int(z["law_n_integrators"]) if "law_n_integrators" in z else 0
-        return cls(G=np.ascontiguousarray(z["law_G"], float), rho=float(z["law_rho"]),
-                   delta=float(z["law_delta"]), F_ff=np.ascontiguousarray(F),
-                   Ad=np.ascontiguousarray(z["estd_Ad"], float), Bd=np.ascontiguousarray(z["estd_Bd"], float),
-                   C=np.ascontiguousarray(z["estd_C"], float), M=np.ascontiguousarray(z["estd_M"], float),
-                   dt=float(z["estd_dt"]), name=name, n_integrators=ni)
+        c = lambda m: np.ascontiguousarray(m, float)
+        return cls(G=c(r.law_G), rho=r.law_rho, delta=r.law_delta, F_ff=c(F), Ad=c(r.estd_Ad), Bd=c(r.estd_Bd),
+                   C=c(r.estd_C), M=c(r.estd_M), dt=r.estd_dt, name=name, n_integrators=r.law_n_integrators)
+
+    @classmethod
+    def from_arrays(cls, z, name="smc"):
+        """The controller of a ``design smc`` artifact's arrays (:class:`~auvctl.records.SmcLawRecord`)."""
+        return cls.from_record(SmcLawRecord.from_npz(z), name=name)
 
     @property
     def n_states(self) -> int:
@@ -95,24 +100,32 @@ class LtiController:
         return cls(*(np.ascontiguousarray(m) for m in (Ad, Bd, Cd, Dd)), dt=dt, name=name)
 
     @classmethod
-    def from_artifact(cls, z, name="mu"):
-        """The controller of a ``design mu`` artifact's arrays ``z``, with its anti-windup.
+    def from_record(cls, r: MuControllerRecord, name="mu"):
+        """The controller of a ``design mu`` artifact's record, with its anti-windup.
 
-        Keys (:data:`auvctl.design.anti_windup.ARTIFACT_KEYS`): ``K_A``..``K_D`` and
-        ``sample_time``; when ``aw_scheme`` is present and not ``'none'``, the discrete
-        controller with anti-windup ``aw_Ak``, ``aw_Bk``, ``aw_Ck``, ``aw_Dk``, ``aw_L``
-        (designed at ``sample_time``) is used instead of discretising ``K_A``..``K_D``,
-        with the fin limits ``aw_limits`` (``'angle'`` or ``'angle_and_rate'``).
+        Without anti-windup (``aw_scheme`` absent or ``'none'``): ``K_A``..``K_D`` discretised
+        (zero-order hold) at ``sample_time``; with one, the discrete controller ``aw_Ak``..
+        ``aw_Dk`` with gain ``aw_L`` (designed at ``sample_time``) and the fin limits
+        ``aw_limits`` (``'angle'`` or ``'angle_and_rate'``).
         """
-        dt = float(z["sample_time"])
-        keys = getattr(z, "files", None) or list(z.keys())
-        scheme = str(z["aw_scheme"]) if "aw_scheme" in keys else "none"
-        if scheme == "none":
-            return cls.from_continuous(z["K_A"], z["K_B"], z["K_C"], z["K_D"], dt, name=name)
-        m = [np.ascontiguousarray(np.atleast_2d(np.asarray(z[k], float)))
-             for k in ("aw_Ak", "aw_Bk", "aw_Ck", "aw_Dk", "aw_L")]
-        rate = "aw_limits" in keys and str(z["aw_limits"]) == "angle_and_rate"
-        return cls(*m[:4], dt=dt, name=name, L=m[4], anti_windup=scheme, aw_rate_limit=rate)
+        if not r.has_anti_windup:
+            return cls.from_continuous(r.K_A, r.K_B, r.K_C, r.K_D, r.sample_time, name=name)
+        m = [np.ascontiguousarray(np.atleast_2d(np.asarray(k, float))) for k in (r.aw_Ak, r.aw_Bk, r.aw_Ck, r.aw_Dk, r.aw_L)]
+        return cls(*m[:4], dt=r.sample_time, name=name, L=m[4], anti_windup=r.aw_scheme,
+                   aw_rate_limit=r.aw_limits == "angle_and_rate")
+
+    @classmethod
+    def from_artifact(cls, z, name="mu"):
+        """The controller of a ``design mu`` artifact's arrays ``z`` (:class:`~auvctl.records.MuControllerRecord`)."""
+        return cls.from_record(MuControllerRecord.from_npz(z), name=name)
+
+    @classmethod
+    def from_lqr_record(cls, r: LqrDesignRecord, name="lqr"):
+        """The sampled LQI baseline of a ``design lqr`` artifact (discrete Kalman filter + integrators),
+        with its conditioning anti-windup on the angle-clipped command (``design_lqr.anti_windup``)."""
+        c = lambda m: np.ascontiguousarray(m, float)
+        return cls(c(r.Kd_A), c(r.Kd_B), c(r.Kd_C), c(r.Kd_D), dt=r.sample_time, name=name, L=c(r.Kd_Kaw),
+                   anti_windup="conditioning")
 
     @property
     def n_states(self) -> int:

@@ -36,6 +36,7 @@ import control
 import numpy as np
 
 from .. import contract
+from ..records import SmcLinearRecord, read_record
 from ..analysis import input_side as inside
 from ..analysis.loops import closed_loop_poles, loop_margins, loop_responses, multivariable_disk_margin
 from ..analysis.mu import mu_frequency_response
@@ -89,7 +90,7 @@ def current_input_matrix(lin_arrays, path="linearize.npz"):
     return red.B
 
 
-def smc_equivalent_controller(z) -> control.StateSpace:
+def smc_equivalent_controller(z: SmcLinearRecord | dict) -> control.StateSpace:
     """Small-signal LTI equivalent of the SMC + continuous Kalman estimator (u = K(s)(r - y)).
 
     Inside the boundary layer the law is u = K_a [x_I; x_hat] with
@@ -100,14 +101,14 @@ def smc_equivalent_controller(z) -> control.StateSpace:
     z' = (A + B K_x - L_k C) z - B K_i x_I + L_k e, x_I' = e, u = -K_x z + K_i x_I,
     so the controller has p poles at s = 0 and the loop's S_o(0) = 0.
     """
-    A, B, C = z["A"], z["B"], z["C"]
-    delta, rho = float(z["delta"]), float(z["rho"])
-    T = z["T_alloc"]
-    gain = z["L"] + (rho / delta) * z["N"] if delta > 0 else z["L"]
-    Ka = T @ gain
-    ni = int(z["n_integrators"]) if "n_integrators" in z else 0
+    r = z if isinstance(z, SmcLinearRecord) else SmcLinearRecord.from_npz(z)
+    A, B, C = r.A, r.B, r.C
+    delta, rho = r.delta, r.rho
+    gain = r.L + (rho / delta) * r.N if delta > 0 else r.L
+    Ka = r.T_alloc @ gain
+    ni = r.n_integrators
     Ki, Kx = Ka[:, :ni], Ka[:, ni:]
-    Lk = z["est_L"]
+    Lk = r.est_L
     n, p = A.shape[0], C.shape[0]
     Ak = np.block([[A + B @ Kx - Lk @ C, -B @ Ki], [np.zeros((ni, n)), np.zeros((ni, ni))]])
     Bk = np.vstack([Lk, np.eye(ni, p)])
@@ -169,14 +170,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     controllers, parents = {}, [lin_path]
     smc_path = out_dir / smc_stage.MANIFEST
     if smc_path.exists():
-        controllers["smc"] = smc_equivalent_controller(read_artifact(smc_path, kind=smc_stage.KIND).arrays)
+        controllers["smc"] = smc_equivalent_controller(read_record(read_artifact(smc_path, kind=smc_stage.KIND)))
         parents.append(smc_path)
     mu_path = out_dir / mu_stage.MANIFEST
     mu_art = None
     if mu_path.exists():
         mu_art = read_artifact(mu_path, kind=mu_stage.KIND)
-        z = mu_art.arrays
-        controllers["mu"] = control.ss(z["K_A"], z["K_B"], z["K_C"], z["K_D"], name="K_mu")
+        r = read_record(mu_art)
+        controllers["mu"] = control.ss(r.K_A, r.K_B, r.K_C, r.K_D, name="K_mu")
         parents.append(mu_path)
     # the weights of the mu design as it recorded them (so the robust-performance mu here is the design's);
     # without a mu design, the weights the spec asks for
@@ -186,8 +187,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     P = mu_stage.generalized_plant(G, bound_S, bound_M, None, dw.dist_level)
     lqr_path = out_dir / lqr_stage.MANIFEST
     if study.spec.get(lqr_stage.SECTION) is not None and lqr_path.exists():  # the optional baseline
-        z = read_artifact(lqr_path, kind=lqr_stage.KIND).arrays
-        controllers["lqr"] = control.ss(z["Kc_A"], z["Kc_B"], z["Kc_C"], z["Kc_D"], name="K_lqr")
+        r = read_record(read_artifact(lqr_path, kind=lqr_stage.KIND))
+        controllers["lqr"] = control.ss(r.Kc_A, r.Kc_B, r.Kc_C, r.Kc_D, name="K_lqr")
         parents.append(lqr_path)
 
     def mag(tf):

@@ -20,6 +20,8 @@ from pathlib import Path
 import control
 import numpy as np
 
+from .. import contract
+from ..records import LqrDesignRecord
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..design.estimator import kalman_continuous, kalman_discrete
 from ..design.lqr import (bryson_weights, closed_loop_poles, design_lqi, lqi_controller,
@@ -30,8 +32,8 @@ from . import linearize as linearize_stage
 
 __all__ = ["KIND", "MANIFEST", "SECTION", "run", "lqr_keys", "weights_from_spec"]
 
-KIND = "lqr_design"
-MANIFEST = "design_lqr.yaml"
+KIND = contract.DESIGN_LQR.kind
+MANIFEST = contract.DESIGN_LQR.manifest
 #: the spec section the stage reads; without it the pipeline does not run the stage
 SECTION = "design_lqr"
 
@@ -170,15 +172,12 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design lqr", progres
         "verification": checks,
         "design_time_s": design_time,
     }
-    arrays = {
-        "K": design.K, "Kx": design.Kx, "Ki": design.Ki, "S": design.S, "Q": design.Q, "R": design.R,
-        "poles": design.poles, "est_L": est.L, "est_P": est.P, "est_poles": est.poles,
-        "estd_Ad": est_d.Ad, "estd_Bd": est_d.Bd, "estd_C": est_d.C, "estd_L": est_d.L, "estd_M": est_d.M,
-        "estd_poles": est_d.poles,
-        "Kc_A": Kc.A, "Kc_B": Kc.B, "Kc_C": Kc.C, "Kc_D": Kc.D,
-        "Kd_A": Kd.Ak, "Kd_B": Kd.Bk, "Kd_C": Kd.Ck, "Kd_D": Kd.Dk, "Kd_Kaw": Kd.Kaw,
-        "sample_time": np.array(dt), "A": A, "B": B, "C": C, "states": np.array(states),
-    }
+    arrays = LqrDesignRecord(
+        K=design.K, Kx=design.Kx, Ki=design.Ki, S=design.S, Q=design.Q, R=design.R, poles=design.poles,
+        est_L=est.L, est_P=est.P, est_poles=est.poles, estd_Ad=est_d.Ad, estd_Bd=est_d.Bd, estd_C=est_d.C,
+        estd_L=est_d.L, estd_M=est_d.M, estd_poles=est_d.poles, Kc_A=Kc.A, Kc_B=Kc.B, Kc_C=Kc.C, Kc_D=Kc.D,
+        Kd_A=Kd.Ak, Kd_B=Kd.Bk, Kd_C=Kd.Ck, Kd_D=Kd.Dk, Kd_Kaw=Kd.Kaw, sample_time=dt, A=A, B=B, C=C,
+        states=tuple(states)).to_npz()
     prov = make_provenance(KIND, command, study, {SECTION: cfg, "fin_max_angle_deg": {
         f"delta_{f['name']}": f["max_angle_deg"] for f in study.vehicle["fins"]}}, parents=[parent])
     path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, arrays)

@@ -24,11 +24,14 @@ that controller at ``sample_time`` and stored as the arrays
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import control
 import numpy as np
 
+from .. import contract
+from ..records import DFitRecord, MuDesignRecord
 from ..analysis.blocks import MuError
 from ..analysis.mu import mu_frequency_response
 from ..artifacts import make_provenance, read_artifact, write_artifact
@@ -44,8 +47,8 @@ from .mu_weights import bounds_from_spec, generalized_plant  # noqa: F401  (the 
 __all__ = ["KIND", "MANIFEST", "run", "bounds_from_spec", "plant_from_artifact", "generalized_plant", "analysis_grid",
            "verification_range"]
 
-KIND = "mu_design"
-MANIFEST = "design_mu.yaml"
+KIND = contract.DESIGN_MU.kind
+MANIFEST = contract.DESIGN_MU.manifest
 #: frequencies [rad/s] every final mu check covers by default: the default of ``design_mu.analysis_frequency``
 #: (the analyze stage's grid); the final checks span that grid and design_mu.frequency
 VERIFICATION_RANGE_RAD_S = (1e-4, 1e4)
@@ -69,11 +72,18 @@ def plant_from_artifact(lin) -> control.StateSpace:
                       outputs=[str(s) for s in z["outputs"]], states=[str(s) for s in z["states"]], name="G")
 
 
-def _bound_arrays(dw, omega) -> dict:
+@dataclass(frozen=True)
+class _Bounds:
+    omega: np.ndarray  # rad/s
+    S: np.ndarray  # |bound of S_o|, rad/rad
+    M: np.ndarray  # |bound of K S_o|, rad/rad
+
+
+def _bound_arrays(dw, omega) -> _Bounds:
     """The bounds the design used, over the verification grid (magnitudes, rad/rad)."""
     def mag(tf):
         return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
-    return {"bound_omega": omega, "bound_S": mag(dw.bound_S.bound()), "bound_M": mag(dw.bound_M.bound())}
+    return _Bounds(omega, mag(dw.bound_S.bound()), mag(dw.bound_M.bound()))
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress=None) -> Path:
@@ -183,22 +193,20 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
                          "generalized_loop_max_real_pole": max_re},
         "sample_time_s": cfg["sample_time"],
     }
-    arrays = {
-        "K_A": K.A, "K_B": K.B, "K_C": K.C, "K_D": K.D, "sample_time": np.array(cfg["sample_time"]),
-        "K_full_A": K_dk.A, "K_full_B": K_dk.B, "K_full_C": K_dk.C, "K_full_D": K_dk.D, **aw.to_arrays(),
-        "K_inputs": np.array(list(P_syn.controller_inputs)), "K_outputs": np.array(list(P_syn.controller_outputs)),
-        "mu_omega": mu_true.omega, "mu_upper": mu_true.upper, "mu_lower": mu_true.lower,
-        "mu_synthesis_omega": res.omega, "mu_synthesis_upper": res.mu_upper, "mu_synthesis_lower": res.mu_lower,
-        "iteration_mu_upper_peak": np.array([r.mu_upper_peak for r in res.iterations]),
-        "iteration_gamma": np.array([r.gamma for r in res.iterations]),
-        **_bound_arrays(dw, wf),
-    }
-    for k, d in enumerate(res.d_fits):
-        arrays[f"dfit{k}_omega"] = d.omega
-        arrays[f"dfit{k}_samples"] = d.d_samples
-        arrays[f"dfit{k}_fitted"] = d.d_fitted
-        arrays[f"dfit{k}_orders"] = np.array(d.orders)
-        arrays[f"dfit{k}_errors"] = np.array(d.errors)
+    bounds = _bound_arrays(dw, wf)
+    arrays = MuDesignRecord(
+        K_A=K.A, K_B=K.B, K_C=K.C, K_D=K.D, sample_time=cfg["sample_time"],
+        K_full_A=K_dk.A, K_full_B=K_dk.B, K_full_C=K_dk.C, K_full_D=K_dk.D,
+        aw_scheme=aw.scheme, aw_limits=aw.limits, aw_Ak=aw.Ak, aw_Bk=aw.Bk, aw_Ck=aw.Ck, aw_Dk=aw.Dk, aw_L=aw.L,
+        aw_K=aw.K_aw,
+        K_inputs=tuple(P_syn.controller_inputs), K_outputs=tuple(P_syn.controller_outputs),
+        mu_omega=mu_true.omega, mu_upper=mu_true.upper, mu_lower=mu_true.lower,
+        mu_synthesis_omega=res.omega, mu_synthesis_upper=res.mu_upper, mu_synthesis_lower=res.mu_lower,
+        iteration_mu_upper_peak=np.array([r.mu_upper_peak for r in res.iterations]),
+        iteration_gamma=np.array([r.gamma for r in res.iterations]),
+        bound_omega=bounds.omega, bound_S=bounds.S, bound_M=bounds.M,
+        d_fits=tuple(DFitRecord(omega=d.omega, samples=d.d_samples, fitted=d.d_fitted, orders=np.array(d.orders),
+                                errors=np.array(d.errors)) for d in res.d_fits)).to_npz()
     prov = make_provenance(KIND, command, study, {"design_mu": cfg}, parents=[parent])
     path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, arrays)
     say(f"wrote {path}")

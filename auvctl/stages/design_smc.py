@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import contract
+from ..records import SmcDesignRecord
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..design.estimator import kalman_continuous, kalman_discrete, match_poles, separation_check
 from ..design.smc import MatchedUncertainty, design_smc, reaching_analysis
@@ -29,8 +31,8 @@ from . import linearize as linearize_stage
 
 __all__ = ["KIND", "MANIFEST", "run", "smc_keys"]
 
-KIND = "smc_design"
-MANIFEST = "design_smc.yaml"
+KIND = contract.DESIGN_SMC.kind
+MANIFEST = contract.DESIGN_SMC.manifest
 
 #: spec key of each design_smc() parameter, for error messages
 smc_keys = {
@@ -180,18 +182,20 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
         "verification": checks,
         "design_time_s": design_time,
     }
-    arrays = {
-        **design.to_arrays(),
-        "law_G": design.law.G, "law_rho": np.array(design.rho), "law_delta": np.array(design.delta),
+    record = SmcDesignRecord(
+        T_alloc=design.T_alloc, B_v=design.B_v, Tr=design.Tr, B2=design.B2, S=design.S, S_regular=design.S_regular,
+        K_surface=design.K_surface, L=design.L, M=design.M, N=design.N, P2=design.P2, Phi=design.Phi,
+        sliding_poles=design.sliding_poles, closed_loop_poles=design.closed_loop_poles, F_ff=design.F_ff,
+        singular_values_B=design.singular_values_B, rho=design.rho, delta=design.delta,
+        n_integrators=design.n_integrators, Q=design.Q,
+        law_G=design.law.G, law_rho=design.rho, law_delta=design.delta,
         # the feed-forward acts on x_ref of the plant states (its integrator columns are zero)
-        "law_F": design.law.F_fins[:, ni:] if design.law.F_fins is not None else np.zeros((m, n)),
-        "law_n_integrators": np.array(ni),
-        "K_fins": K_fins, "K_integral": K_int,
-        "est_L": est.L, "est_P": est.P, "est_poles": est.poles,
-        "estd_Ad": est_d.Ad, "estd_Bd": est_d.Bd, "estd_C": est_d.C, "estd_L": est_d.L,
-        "estd_M": est_d.M, "estd_dt": np.array(dt), "estd_poles": est_d.poles,
-        "A": A, "B": B, "C": C, "states": np.array(states),
-    }
+        law_F=design.law.F_fins[:, ni:] if design.law.F_fins is not None else np.zeros((m, n)),
+        law_n_integrators=ni, K_fins=K_fins, K_integral=K_int,
+        est_L=est.L, est_P=est.P, est_poles=est.poles,
+        estd_Ad=est_d.Ad, estd_Bd=est_d.Bd, estd_C=est_d.C, estd_L=est_d.L, estd_M=est_d.M, estd_dt=dt,
+        estd_poles=est_d.poles, A=A, B=B, C=C, states=tuple(states))
+    arrays = record.to_npz()
     prov = make_provenance(KIND, command, study, {"design_smc": cfg}, parents=[parent])
     path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, arrays)
     say(f"wrote {path}")

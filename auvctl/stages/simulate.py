@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import contract
+from ..records import read_record
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, SpecError
 from ..simulation.controllers import LtiController, SmcController
@@ -70,27 +71,19 @@ def load_controllers(out_dir: Path, names) -> tuple[list, list[Path]]:
     for name in names:
         if name == "smc":
             path = Path(out_dir) / SMC_MANIFEST
-            art = read_artifact(path, kind=SMC_KIND)
-            controllers.append(SmcController.from_arrays(art.arrays, name="smc"))
+            controllers.append(SmcController.from_record(read_record(read_artifact(path, kind=SMC_KIND)), name="smc"))
         elif name == "lqr":  # the LQI baseline: already sampled (discrete Kalman filter + integrators)
             path = Path(out_dir) / LQR_MANIFEST
             if not path.exists():
                 raise ArtifactError(f"simulate.controllers lists lqr but {path} does not exist: run "
                                     f"'auvctl design lqr' first, or remove lqr from simulate.controllers")
-            z = read_artifact(path, kind=LQR_KIND).arrays
-            controllers.append(LtiController(*(np.ascontiguousarray(z[k], float)
-                                               for k in ("Kd_A", "Kd_B", "Kd_C", "Kd_D")),
-                                             dt=float(z["sample_time"]), name="lqr",
-                                             # conditioning on the angle-clipped command (design_lqr.anti_windup)
-                                             L=np.ascontiguousarray(z["Kd_Kaw"], float), anti_windup="conditioning"))
+            controllers.append(LtiController.from_lqr_record(read_record(read_artifact(path, kind=LQR_KIND))))
         else:
             path = Path(out_dir) / MU_MANIFEST
             if not path.exists():
                 raise ArtifactError(f"simulate.controllers lists mu but {path} does not exist: run "
                                     f"'auvctl design mu' first, or remove mu from simulate.controllers")
-            art = read_artifact(path, kind=MU_KIND)
-            z = art.arrays
-            controllers.append(LtiController.from_artifact(z, name="mu"))
+            controllers.append(LtiController.from_record(read_record(read_artifact(path, kind=MU_KIND)), name="mu"))
         parents.append(path)
     return controllers, parents
 
