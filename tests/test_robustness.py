@@ -19,7 +19,7 @@ from click.testing import CliRunner
 from auvctl.analysis.parametric import apply_parameters, parse_parameters, study_lft
 from auvctl.analysis.robust_margin import CHANNELS, robust_stability_margin, worst_case_gain
 from auvctl.artifacts import read_artifact
-from auvctl.campaign.parameter_sets import perturbed_vehicle, sample_scalings
+from auvctl.analysis.parameter_sets import perturbed_vehicle, sample_scalings
 from auvctl.campaign.worker import CampaignJob, apply_sample, evaluate_run
 from auvctl.cli import main
 from auvctl.errors import SpecError

@@ -17,10 +17,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..artifacts import canonical_hash
 from ..simulation.metrics import run_metrics
 from ..simulation.runner import SimulationSettings, perturbed_model, simulate
 from ..simulation.scenario import CHANNELS
-from ..spec import canonical_hash
 from ..vehicle.compiled import pack
 from ..vehicle.model import STATE_NAMES, build_model, with_mass_properties
 from .sampling import draw, noise_seed
@@ -66,7 +66,7 @@ def apply_sample(job: CampaignJob, values: dict):
 
     ``values`` by parameter name, in the mode of ``job.parameters`` (relative: a factor
     on the nominal, absolute: an offset); the robustness stage perturbs its worst-case
-    parameter sets through this same function (:mod:`auvctl.campaign.parameter_sets`).
+    parameter sets through this same function (:mod:`auvctl.analysis.parameter_sets`).
     """
     body = {k[5:]: v for k, v in values.items() if k.startswith("body.")}
     modes = {p["name"]: p["mode"] for p in job.parameters}

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+from .. import contract
 from ..artifacts import fval
 from . import figures
 from .analysis_section import controller_label
@@ -21,9 +22,8 @@ from .section import RunData, Section
 
 __all__ = ["SECTION", "robustness_context", "MANIFEST", "KIND", "set_text"]
 
-#: the artifact this chapter formats (auvctl.stages.robustness.MANIFEST and KIND; a test checks they agree)
-MANIFEST = "robustness.yaml"
-KIND = "robustness"
+#: the artifact this chapter formats (auvctl.contract)
+MANIFEST, KIND = contract.ROBUSTNESS.requires
 
 
 def _g(v, spec=".4g") -> str:

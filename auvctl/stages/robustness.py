@@ -23,7 +23,7 @@ placed beside the linear results). For each controller, in the continuous forms
   bound, and its direction at the range edge, ``max |delta| = 1``, when the margin
   exceeds 1) and each worst-gain set, simulated in ``robustness.nonlinear.scenarios``
   with the simulate stage's controllers and settings, perturbed and judged like a
-  campaign sample (:mod:`auvctl.campaign.parameter_sets`; the pass criteria of
+  campaign sample (:mod:`auvctl.analysis.parameter_sets`; the pass criteria of
   ``robustness.nonlinear.pass_criteria``, else of the campaign section).
 
 Writes ``robustness.yaml`` (every number above, every mu number labelled as a bound)
@@ -42,18 +42,14 @@ import numpy as np
 
 from ..analysis.parametric import parameters_from_campaign, parametric_lft, parse_parameters
 from ..analysis.robust_margin import loop_poles, robust_stability_margin, worst_case_gain
+from .. import contract
 from ..artifacts import make_provenance, read_artifact, write_artifact
-from ..campaign.parameter_sets import run_parameter_set, sample_scalings
+from ..analysis.parameter_sets import run_parameter_set, sample_scalings
 from ..errors import ArtifactError, ModelError, SpecError
+from ..records import read_record
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
 from ..vehicle.model import build_model
-from . import campaign as campaign_stage
-from . import design_lqr as lqr_stage
-from . import design_mu as mu_stage
-from . import design_smc as smc_stage
-from . import linearize as linearize_stage
-from . import simulate as simulate_stage
 from .analyze import smc_equivalent_controller
 from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
 
@@ -61,11 +57,14 @@ __all__ = ["KIND", "MANIFEST", "SECTION", "run", "uncertain_parameters", "linear
            "analysed_controllers", "LOWER_LABEL", "UPPER_LABEL", "WCG_SCALE_FRACTION", "CAMPAIGN_MANIFEST",
            "SET_LABELS"]
 
-KIND = "robustness"
-MANIFEST = "robustness.yaml"
+KIND = contract.ROBUSTNESS.kind
+MANIFEST = contract.ROBUSTNESS.manifest
 SECTION = "robustness"
-CAMPAIGN_MANIFEST, CAMPAIGN_KIND = campaign_stage.MANIFEST, campaign_stage.KIND
-SIMULATE_MANIFEST, SIMULATE_KIND = simulate_stage.MANIFEST, simulate_stage.KIND
+CAMPAIGN_MANIFEST, CAMPAIGN_KIND = contract.CAMPAIGN.requires
+SIMULATE_MANIFEST, SIMULATE_KIND = contract.SIMULATE.requires
+#: the design artifacts by controller name, and the command that makes each
+_DESIGNS = {"smc": (contract.DESIGN_SMC, "design smc"), "mu": (contract.DESIGN_MU, "design mu"),
+            "lqr": (contract.DESIGN_LQR, "design lqr")}
 
 #: what each bound on the robust stability margin is (stored beside the numbers)
 LOWER_LABEL = "guaranteed (from mu upper bound)"
@@ -97,8 +96,8 @@ def analysed_controllers(study: Study, out_dir: Path) -> list[str]:
     listed = study.spec[SECTION]["controllers"]
     if listed is not None:
         return list(listed)
-    out = [n for n, m in (("smc", smc_stage.MANIFEST), ("mu", mu_stage.MANIFEST)) if (Path(out_dir) / m).exists()]
-    if study.spec.get(lqr_stage.SECTION) is not None and (Path(out_dir) / lqr_stage.MANIFEST).exists():
+    out = [n for n in ("smc", "mu") if (Path(out_dir) / _DESIGNS[n][0].manifest).exists()]
+    if study.spec.get("design_lqr") is not None and (Path(out_dir) / contract.DESIGN_LQR.manifest).exists():
         out.append("lqr")
     return out
 
@@ -107,20 +106,18 @@ def linear_controllers(out_dir: Path, names) -> tuple[dict, list[Path]]:
     """The continuous controllers ``u = K(s) (r - y)`` of ``auvctl analyze`` and their artifact paths."""
     out, paths = {}, []
     for name in names:
-        manifest, kind = {"smc": (smc_stage.MANIFEST, smc_stage.KIND), "mu": (mu_stage.MANIFEST, mu_stage.KIND),
-                          "lqr": (lqr_stage.MANIFEST, lqr_stage.KIND)}[name]
-        path = Path(out_dir) / manifest
+        art_name, cmd = _DESIGNS[name]
+        path = Path(out_dir) / art_name.manifest
         if not path.exists():
-            cmd = {"smc": "design smc", "mu": "design mu", "lqr": "design lqr"}[name]
             raise ArtifactError(f"robustness analyses {name} but {path} does not exist: run `auvctl {cmd}` first "
                                 f"(or `auvctl run`), or leave {name} out of robustness.controllers")
-        z = read_artifact(path, kind=kind).arrays
+        r = read_record(read_artifact(path, kind=art_name.kind))
         if name == "smc":
-            out[name] = smc_equivalent_controller(z)
+            out[name] = smc_equivalent_controller(r)
         elif name == "mu":
-            out[name] = control.ss(z["K_A"], z["K_B"], z["K_C"], z["K_D"], name="K_mu")
+            out[name] = control.ss(r.K_A, r.K_B, r.K_C, r.K_D, name="K_mu")
         else:
-            out[name] = control.ss(z["Kc_A"], z["Kc_B"], z["Kc_C"], z["Kc_D"], name="K_lqr")
+            out[name] = control.ss(r.Kc_A, r.Kc_B, r.Kc_C, r.Kc_D, name="K_lqr")
         paths.append(path)
     return out, paths
 
@@ -222,8 +219,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
     rob = study.spec.get(SECTION)
     if rob is None:
         raise SpecError(study.path, SECTION, "a robustness section", "nothing")
-    lin_path = out_dir / linearize_stage.MANIFEST
-    lin = read_artifact(lin_path, kind=linearize_stage.KIND)
+    lin_path = out_dir / contract.LINEARIZE.manifest
+    lin = read_artifact(lin_path, kind=contract.LINEARIZE.kind)
     la = lin.arrays
     model = build_model(study.vehicle)
     params = uncertain_parameters(study, model)

@@ -3,7 +3,9 @@
 The robustness stage finds parameter sets on the linear model (the destabilising set
 of the robust stability margin, the worst set of a worst-case gain); this module runs
 them through the campaign's machinery, so that a worst case and a Monte Carlo sample
-are perturbed, simulated and judged by the same code:
+are perturbed, simulated and judged by the same code (it lives here, not in
+``auvctl.campaign``, because it reads the LFT's parameters: the campaign depends on no
+analysis):
 
 - the vehicle is perturbed by :func:`auvctl.campaign.worker.apply_sample` (the
   campaign's perturbation), each parameter given as an absolute offset from its
@@ -26,9 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis.parametric import apply_parameters
+from ..campaign.worker import METRIC_NAMES, CampaignJob, apply_sample, evaluate_run
 from ..simulation.runner import simulate
-from .worker import METRIC_NAMES, CampaignJob, apply_sample, evaluate_run
+from .parametric import apply_parameters
 
 __all__ = ["SetRun", "perturbed_vehicle", "run_parameter_set", "sample_scalings", "is_added_mass"]
 
