@@ -135,10 +135,10 @@ robustness:
   # e.g. hull.Muw 0.7..1.3); its current speed and direction are not parameters of the linear model
   from_campaign: true
   # 12 log-spaced frequencies (rad/s); the analysis adds the refined peak, w = 0, w = inf and the
-  # crossing frequency. Measured: about 1 s per frequency and controller for the margin with 9
-  # parameters, the three controllers' margins and worst-case gains in about 3 minutes on a busy
-  # 2-core machine (the whole `auvctl run` of this spec: see the README). 41 points, the library's
-  # default, took 70-176 s per controller for the margin alone.
+  # crossing frequency. Chosen so that the stage takes minutes, not tens of minutes. Measured on a
+  # 2-core machine: the stage 56 s (the whole `auvctl run` 79 s) when idle; 168 s (whole run 3.4 min)
+  # at load 3-4 with an older, slower mu upper bound; 41 points, the library's default, took
+  # 70-176 s per controller for the margin alone at load 8.
   frequency: {min: 1.0e-3, max: 1.0e+2, points: 12}
   # controllers: null          # every designed controller (smc, mu, lqr)
   worst_case_gain: [S_o]       # over the ranges, or 0.9 x the guaranteed margin when that is below 1
