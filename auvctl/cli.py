@@ -939,6 +939,61 @@ def campaign(spec, out_dir, samples, workers, scheduler, tls_ca_file, tls_cert, 
     click.echo(f"wrote {path}")
 
 
+@main.command(context_settings=CONTEXT)
+@spec_argument
+@out_option
+@click.option("-j", "--workers", type=click.IntRange(min=1), default=None,
+              help="Local worker processes, one design point each (default: all cores).")
+@click.option("--force", is_flag=True, help="Recompute every point (and the study's stages), even if up to date.")
+@domain_errors
+def sweep(spec, out_dir, workers, force):
+    """Design sweep over the spec's sweep section: every point run as a study variant, Pareto fronts.
+
+    Runs the study's stages linearize .. compare first (skipped when up to date), then each
+    design point in <run folder>/sweep/<point id>/ (seeded with the study's artifacts it
+    does not change; a point whose artifacts are up to date is skipped, so an interrupted
+    sweep resumes), and writes sweep.yaml: each point's objectives and constraints, the
+    Pareto front and the best point per controller, the sensitivities. `auvctl report`
+    then adds its chapter.
+    """
+    from .artifacts import read_artifact
+    from .pipeline import FORCE, SWEEP, run_pipeline, run_stage, why_stale
+    from .stages.variants import VARIANT_STAGES
+    study = _load(spec)
+    if study.spec.get("sweep") is None:
+        from .errors import SpecError
+        raise SpecError(study.path, "sweep", "a sweep section (auvctl sweep runs it)", "nothing")
+    out = _out_dir(study, out_dir)
+    run_pipeline(study, out, force=force, only=VARIANT_STAGES, command=_command_line(), log=_log, progress=_progress)
+    reason = "forced (--force)" if force else why_stale(SWEEP, study, out)
+    if reason is None:
+        _log("sweep: up to date, skipped (inputs unchanged)")
+        path = out / SWEEP.manifest
+    else:
+        _log(f"sweep: running ({reason})")
+        token = FORCE.set(bool(force))
+        try:
+            path = run_stage("sweep", study, out, _command_line(), _progress, workers=workers)
+        finally:
+            FORCE.reset(token)
+    _print_sweep_summary(read_artifact(path).summary)
+    click.echo(f"wrote {path}")
+
+
+def _print_sweep_summary(s):
+    """Per controller: points, failed, feasible, the front's size, the best point beside the study's design."""
+    names = [o["metric"] for o in s["objectives"]]
+    by_id = {p["id"]: p for p in s["points"]}
+    for c, r in s["controllers"].items():
+        click.echo(f"{c}: {r['points']} points, {r['failed']} failed, {r['feasible']} feasible "
+                   f"({_num(r['feasible_fraction'], '.0%')}), Pareto front of {len(r['pareto'])}")
+        rows = [("study", s["study"]["designs"][c])] + ([("best " + r["best"], by_id[r["best"]])] if r["best"] else [])
+        for label, p in rows:
+            vals = ", ".join(f"{k} = {_num(v, '.4g')}" for k, v in p["values"].items())
+            objs = ", ".join(f"{n} = {_num(p['objectives'][n], '.4g')}" for n in names)
+            click.echo(f"  {label}: {vals}; {objs}" + ("" if p["feasible"] else " (infeasible)"))
+
+
 @main.command("spec-reference", context_settings=CONTEXT)
 def spec_reference():
     """Print every spec key with its expected value, unit, default and meaning (Markdown).

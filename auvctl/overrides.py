@@ -70,14 +70,14 @@ def variant_document(raw: dict, spec: dict, overrides: dict) -> dict:
     """The study document of a variant, to be validated as a whole.
 
     ``raw`` is the study's YAML document and ``spec`` the same document validated
-    (defaults filled in). The variant's document is ``raw`` without ``variants`` and
-    ``campaign`` (a variant runs the stages linearize .. compare only), each overridden
+    (defaults filled in). The variant's document is ``raw`` without ``variants``,
+    ``campaign`` and ``sweep`` (a variant runs the stages linearize .. compare only), each overridden
     section being the study's validated section with the override merged in, so an
     override of one key of a default (``design_mu.performance_bound.log10_corner_freq``)
     keeps the default's other keys. ``overrides`` maps section names of
     :data:`VARIANT_SECTIONS` to the mapping of keys to override, or None (not overridden).
     """
-    doc = {k: v for k, v in raw.items() if k not in ("variants", "campaign")}
+    doc = {k: v for k, v in raw.items() if k not in ("variants", "campaign", "sweep")}
     for section in VARIANT_SECTIONS:
         if overrides.get(section) is not None:
             doc[section] = deep_merge(spec.get(section) or {}, overrides[section])

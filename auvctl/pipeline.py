@@ -58,7 +58,7 @@ from .errors import ArtifactError, IntegrityError, ParentMismatchError, SpecErro
 from .keydiff import Change, changes, summarise
 from .spec import Study, canonical_hash
 
-__all__ = ["Stage", "STAGES", "CAMPAIGN", "FORCE", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
+__all__ = ["Stage", "STAGES", "CAMPAIGN", "SWEEP", "FORCE", "stage", "stage_order", "ancestors", "inputs_record", "why_stale",
            "stale_changes", "check_parents", "run_stage", "run_pipeline", "StageOutcome"]
 
 
@@ -133,11 +133,16 @@ STAGES = (
           ("design lqr", "analyze", "simulate"), only_with_section="variants"),
     Stage("report", "report", ("name", "description"), True, (),
           ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "variants",
-           "campaign")),
+           "campaign", "sweep")),
 )
 #: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
 CAMPAIGN = Stage("campaign", "campaign", ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
-_BY_NAME = {s.name: s for s in (*STAGES, CAMPAIGN)}
+#: the design sweep (auvctl.stages.sweep): like campaign, a separate command (``auvctl sweep``); its points run
+#: linearize .. compare in sweep/<id>/ with the sections as merged into each point's spec
+SWEEP = Stage("sweep", "sweep", ("sweep", "operating_point", "linearize", "design_smc", "design_mu", "design_lqr",
+                                 "simulate"), True, ("linearize", "design smc", "design mu", "compare"),
+              ("design lqr", "analyze", "simulate"), only_with_section="sweep")
+_BY_NAME = {s.name: s for s in (*STAGES, CAMPAIGN, SWEEP)}
 #: True while :func:`run_pipeline` runs with ``force`` (the variants stage passes it on to its variants' pipelines)
 FORCE: contextvars.ContextVar = contextvars.ContextVar("auvctl_force", default=False)
 

@@ -54,6 +54,7 @@ __all__ = [
     "MAX_YAML_NODES",
     "SLUG_RULE",
     "MAX_VARIANTS",
+    "point_study",
 ]
 
 DEFAULT_STUDY = "study"
@@ -521,6 +522,48 @@ _VARIANT = s.Record({
         for section in VARIANT_SECTIONS}),
 })
 
+#: sweep.parameters[i]: one number of a design section and the values it takes (auvctl.sweep.points)
+_SWEEP_PARAMETER = s.Record({
+    "key": s.Text(doc="key path of a number of design_smc, design_mu or design_lqr (e.g. design_smc.rho, "
+                      "design_mu.performance_bound.log10_corner_freq, design_smc.Q_diagonal[2])", max_length=200),
+    "values": s.Optional(s.Vector(None, "as the key", "the values to try (grid; latin_hypercube picks among "
+                                                      "them)", max_length=1000), None),
+    "range": s.Optional(s.Vector(2, "as the key", "[low, high] of the values to try"), None),
+    "scale": s.Optional(s.Choice(("lin", "log"), doc="spacing over range: lin or log"), "lin"),
+    "points": s.Optional(s.Integer(minimum=2, maximum=1000, doc="values over range (method: grid)"), None),
+})
+
+#: sweep.objectives[i] / sweep.constraints[i]: a metric of auvctl.sweep.metrics
+_SWEEP_OBJECTIVE = s.Record({
+    "metric": s.Text(doc="case_<A|B|C>.<iae_sum|overshoot_max_pct|angle_limit_fraction|rate_limit_fraction>, "
+                         "mu_upper_bound, mu_lower_bound, order, range, fin_bias_settle_s", max_length=64),
+    "goal": s.Optional(s.Choice(("min", "max"), doc="minimise or maximise"), "min"),
+})
+_SWEEP_CONSTRAINT = s.Record({
+    "metric": _SWEEP_OBJECTIVE.fields["metric"],
+    "max": s.Optional(s.Number("as the metric", "largest accepted value"), None),
+    "min": s.Optional(s.Number("as the metric", "smallest accepted value"), None),
+})
+
+#: sweep: design points run as study variants in <run folder>/sweep/<id>/ (auvctl sweep)
+_SWEEP = s.Record({
+    "method": s.Optional(s.Choice(("grid", "latin_hypercube"), doc="every combination of the values, or a "
+                                  "Latin hypercube sample (scipy.stats.qmc)"), "grid"),
+    "samples": s.Optional(s.Integer(minimum=1, maximum=5000, doc="points per controller (latin_hypercube)"),
+                          None),
+    "seed": s.Optional(s.Integer(minimum=0, maximum=2**63 - 1, doc="seed of the Latin hypercube"), 0),
+    "controllers": s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True,
+                            doc="controllers judged; a parameter tunes the controller of its section "
+                                "(design_smc: smc, design_mu: mu, design_lqr: lqr)"),
+    "parameters": s.ListOf(_SWEEP_PARAMETER, min_length=1, max_length=20, doc="the design parameters swept"),
+    "objectives": s.ListOf(_SWEEP_OBJECTIVE, min_length=1, max_length=6, doc="the Pareto objectives; the "
+                                                                             "first picks the best design"),
+    "constraints": s.Optional(s.ListOf(_SWEEP_CONSTRAINT, max_length=20, doc="bounds a feasible point meets"),
+                              []),
+    "range_search": s.Optional(s.Boolean(doc="run simulate.range_search at every point (costly; needed by the "
+                                             "metric range)"), False),
+})
+
 STUDY_SCHEMA = s.Record({
     "kind": s.Choice(("study",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="study spec schema version"),
@@ -539,6 +582,7 @@ STUDY_SCHEMA = s.Record({
     "variants": s.Optional(s.MapOf(_VARIANT, key_check=_variant_name, max_items=MAX_VARIANTS, key_name="name",
                                    doc="study variants by name: each runs linearize .. compare again in "
                                        "<run folder>/variants/<name>/ with its overrides merged in"), None),
+    "sweep": s.Optional(_SWEEP, None),
 })
 
 
@@ -998,6 +1042,40 @@ def _check_campaign(spec: dict, vehicle: dict, path, errors: list):
             E(f"{where}.high", f"> low = {p['low']}", p["high"])
 
 
+def _check_sweep(spec: dict, vehicle: dict, path, errors: list):
+    from .sweep.checks import check_sweep
+    check_sweep(spec, _SECTION_NODES, path, errors)
+
+
+def sweep_integer_keys(spec: dict) -> tuple:
+    """The keys of ``spec['sweep']``'s parameters that are integer settings."""
+    from .sweep.checks import integer_keys
+    return integer_keys(spec["sweep"], _SECTION_NODES)
+
+
+def point_study(study: "Study", overrides: dict) -> "Study":
+    """The Study of a sweep point: ``study`` with ``overrides`` ({section: mapping}) deep-merged
+    into its validated sections (:func:`auvctl.overrides.deep_merge`), without variants,
+    campaign and sweep, validated as a whole like any study.
+
+    Raises
+    ------
+    SpecError
+        The merged spec is not valid (a cross-field rule the point's values break).
+    """
+    from .overrides import deep_merge
+    doc = {k: v for k, v in study.spec.items() if k not in ("variants", "campaign", "sweep")}
+    for section, o in overrides.items():
+        doc[section] = deep_merge(study.spec.get(section) or {}, o)
+    errors = []
+    spec = s.collect(errors, s.validate, STUDY_SCHEMA, doc, study.path)
+    if isinstance(spec, dict):
+        _complete(spec, study.vehicle, study.path, errors)
+    s.raise_collected(errors)
+    digest = canonical_hash({"study": spec, "vehicle": study.vehicle})
+    return Study(path=study.path, spec=spec, vehicle_path=study.vehicle_path, vehicle=study.vehicle, sha256=digest)
+
+
 def _inside(key, reported):
     """Whether ``key`` is, or lies inside, one of the ``reported`` key paths."""
     return any(key == k or key.startswith((k + ".", k + "[")) for k in reported)
@@ -1139,7 +1217,8 @@ def _complete(spec: dict, vehicle: dict, path, errors: list) -> None:
                       (_check_actuator_aware, ("design_mu", "simulate", "(vehicle)")),
                       (_check_design_lqr, ("design_lqr", "linearize", "(vehicle)")),
                       (_check_simulate, ("simulate", "design_smc", "design_mu", "design_lqr", "(vehicle)")),
-                      (_check_campaign, ("campaign", "simulate", "(vehicle)"))):
+                      (_check_campaign, ("campaign", "simulate", "(vehicle)")),
+                      (_check_sweep, ("sweep", "design_smc", "design_mu", "design_lqr", "simulate"))):
         if spec.get(needs[0]) is None:
             continue
         if not dirty.intersection(needs):
