@@ -33,13 +33,13 @@ kind ``mu_design``) takes a template and a context function:
 from __future__ import annotations
 
 from . import (analysis_section, campaign_section, comparison_section, linearize_sections, mu_section,
-               simulation_section, smc_section, variants_section)
+               simulation_section, smc_section, sweep_section, variants_section)
 from .section import RunData, Section
 
 __all__ = ["SECTIONS", "PIPELINE", "Section", "RunData", "required_artifacts"]
 
 #: Pipeline stages in order (method.md); the summary box says which are present.
-PIPELINE = ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "variants", "campaign")
+PIPELINE = ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "variants", "campaign", "sweep")
 
 #: Report chapters in reading order: the pipeline's order (the comparison draws on every chapter before it).
 SECTIONS = (
@@ -52,6 +52,7 @@ SECTIONS = (
     comparison_section.SECTION,
     variants_section.SECTION,
     campaign_section.SECTION,
+    sweep_section.SECTION,
 )
 
 

@@ -126,8 +126,9 @@ class _Progress:
         left = self.total - self.done
         eta = f"ETA {left / rate:.0f} s" if math.isfinite(rate) and rate > 0 else "ETA n/a"
         what = f"{res['id']} {res['status']}" + (f" ({res['error'][:120]})" if res["status"] != "ok" else "")
+        speed = f"{rate:.2g} points/s" if math.isfinite(rate) else "none computed yet"
         self.say(f"sweep: {self.done}/{self.total} points ({100 * self.done / self.total:.0f} %), "
-                 f"{self.skipped} up to date, {rate:.2g} points/s, {eta}; {what}")
+                 f"{self.skipped} up to date, {speed}, {eta}; {what}")
 
 
 def _run_all(study, out_dir, tasks, workers, command, force, say) -> dict:
