@@ -965,7 +965,10 @@ def sweep(spec, out_dir, workers, force):
         raise SpecError(study.path, "sweep", "a sweep section (auvctl sweep runs it)", "nothing")
     out = _out_dir(study, out_dir)
     run_pipeline(study, out, force=force, only=VARIANT_STAGES, command=_command_line(), log=_log, progress=_progress)
+    from .stages.sweep import points_changed
     reason = "forced (--force)" if force else why_stale(SWEEP, study, out)
+    if reason is None:
+        reason = points_changed(out)
     if reason is None:
         _log("sweep: up to date, skipped (inputs unchanged)")
         path = out / SWEEP.manifest

@@ -48,7 +48,7 @@ from ..sweep.results import judge, judge_row
 from .variant_numbers import folder_rows
 from .variants import VARIANT_STAGES, seed
 
-__all__ = ["KIND", "MANIFEST", "FOLDER", "FAILED", "run", "run_point", "point_folder"]
+__all__ = ["KIND", "MANIFEST", "FOLDER", "FAILED", "run", "run_point", "point_folder", "points_changed"]
 
 KIND = "sweep"
 MANIFEST = "sweep.yaml"
@@ -77,8 +77,8 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
     try:
         pstudy = point_study(study, overrides)
     except SpecError as exc:
-        return {**base, "status": "failed", "error": _error_text(exc), "stages": {}, "ran": False,
-                "seconds": time.perf_counter() - t0}
+        return {**base, "status": "failed", "failed_in": "spec", "error": _error_text(exc), "stages": {},
+                "ran": False, "seconds": time.perf_counter() - t0}
     key = canonical_hash({"spec": pstudy.spec, "vehicle": pstudy.vehicle, "auvctl": __version__})
     fail_path = pdir / FAILED
     if not force and fail_path.exists():
@@ -87,8 +87,8 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
         except (OSError, yaml.YAMLError):
             rec = None
         if isinstance(rec, dict) and rec.get("inputs") == key and isinstance(rec.get("error"), str):
-            return {**base, "status": "failed", "error": rec["error"], "stages": {}, "ran": False,
-                    "seconds": time.perf_counter() - t0}
+            return {**base, "status": "failed", "failed_in": "pipeline", "error": rec["error"], "stages": {},
+                    "ran": False, "seconds": time.perf_counter() - t0}
     try:
         with run_folder_lock(pdir):
             copied = [] if force else seed(study, out_dir, pstudy, pdir)
@@ -101,13 +101,40 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
         text = _error_text(exc)
         with run_folder_lock(pdir):
             atomic_write_bytes(fail_path, yaml.safe_dump({"inputs": key, "error": text}, sort_keys=True).encode())
-        return {**base, "status": "failed", "error": text, "stages": {}, "ran": False,
+        return {**base, "status": "failed", "failed_in": "pipeline", "error": text, "stages": {}, "ran": True,
                 "seconds": time.perf_counter() - t0}
     stages = {o.name: ("copied from the study" if o.name in copied else "ran" if o.ran else o.reason)
               for o in outcomes}
-    return {**base, "status": "ok", "error": None, "rows": to_plain(rows), "stages": stages,
+    return {**base, "status": "ok", "failed_in": None, "error": None, "rows": to_plain(rows), "stages": stages,
             "ran": any(o.ran for o in outcomes), "seconds": time.perf_counter() - t0,
             "compare_sha256": file_sha256(pdir / "compare.yaml")}
+
+
+def points_changed(out_dir) -> str | None:
+    """Why the points of ``sweep.yaml`` in ``out_dir`` are no longer what it recorded, or None.
+
+    sweep.yaml's parents are the study's artifacts; each point it lists must still have its
+    ``compare.yaml`` with the recorded sha256, verifying with its parents
+    (:func:`auvctl.artifacts.read_artifact`), and a failed point its ``failed.yaml``.
+    """
+    from ..artifacts import read_artifact
+    out_dir = Path(out_dir)
+    for p in read_artifact(out_dir / MANIFEST, kind=KIND).summary["points"]:
+        folder = out_dir / p["folder"]
+        if p["status"] != "ok":
+            if p["failed_in"] == "pipeline" and not (folder / FAILED).exists():
+                return f"point {p['id']}: {FAILED} is missing"
+            continue
+        path = folder / "compare.yaml"
+        if not path.exists():
+            return f"point {p['id']}: {path} is missing"
+        try:
+            read_artifact(path)
+        except ArtifactError as exc:
+            return f"point {p['id']}: {exc}"
+        if file_sha256(path) != p["compare_sha256"]:
+            return f"point {p['id']}: {path} changed since sweep.yaml was written"
+    return None
 
 
 class _Progress:
@@ -177,7 +204,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
         error = res["error"] if res["status"] != "ok" else (None if row is not None else "no row for the controller")
         judged = judge_row(row if res["status"] == "ok" else None, sweep, error)
         table.append({"id": p.id, "controller": p.controller, "values": p.values, "status": res["status"],
-                      "error": res["error"], "folder": res["folder"], **judged, "stages": res["stages"],
+                      "failed_in": res["failed_in"], "error": res["error"], "folder": res["folder"], **judged, "stages": res["stages"],
                       "compare_sha256": res.get("compare_sha256"), "seconds": res["seconds"]})
     controllers = judge(table, sweep)
     study_points = {}
@@ -199,8 +226,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
               "failed": np.array([pt["status"] != "ok" for pt in table], bool),
               "on_pareto_front": np.array([pt["id"] in controllers[pt["controller"]]["pareto"] for pt in table], bool),
               "controller_index": np.array([sweep["controllers"].index(pt["controller"]) for pt in table], int)}
+    from ..pipeline import stage
+    # parents: the study's artifacts the points seed from and its numbers are read from (linearize .. compare)
+    parents = {a.path.resolve(): None for a in used.values()}
+    for name in VARIANT_STAGES:
+        st = stage(name)
+        if st.active(study) and (out_dir / st.manifest).exists():
+            parents[(out_dir / st.manifest).resolve()] = None
     prov = make_provenance(KIND, command, study, {"sweep": sweep, "parameter_keys": keys, "objective_names": names},
-                           parents=[a.path for a in used.values()])
+                           parents=list(parents))
     path = write_artifact(out_dir / MANIFEST, prov, to_plain(summary), arrays)
     say(f"wrote {path}")
     return path
