@@ -132,6 +132,6 @@ def test_pipeline_import_is_light():
 
 def test_stage_manifests_match_their_modules():
     # Stage.manifest is derived from the module name; every stage module's own MANIFEST must agree
-    from auvctl.pipeline import CAMPAIGN, STAGES
-    for st in (*STAGES, CAMPAIGN):
+    from auvctl.pipeline import CAMPAIGN, STAGES, SWEEP
+    for st in (*STAGES, CAMPAIGN, SWEEP):
         assert st.module.MANIFEST == st.manifest, st.name
