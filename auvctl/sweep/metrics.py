@@ -8,7 +8,10 @@ run folder). Each metric name points at one of its numbers:
   large, noise/uncertain; :func:`auvctl.comparison.case_roles`), field ``iae_sum`` (sum over
   the channels of the IAE [rad s]), ``overshoot_max_pct`` [%], ``angle_limit_fraction`` and
   ``rate_limit_fraction`` (fraction of the run with a fin at its angle or rate limit, [-]);
-- ``mu_upper_bound`` / ``mu_lower_bound``: the robust-performance mu bounds of the analysis;
+- ``mu_upper_bound`` / ``mu_lower_bound``: the robust-performance mu bounds of the analysis,
+  computed with the weights of the point's own run folder (analyze reads design_mu): across
+  points that change the mu weights (``design_mu.performance_bound``, ``control_bound``,
+  ``actuator_aware``) they measure each design against its own requirement, not a common one;
 - ``order``: the controller's order (states);
 - ``range``: the largest reference amplitude that passed the range search [rad];
 - ``fin_bias_settle_s``: time after which every attitude error stays within 0.01 rad after
