@@ -525,7 +525,8 @@ _VARIANT = s.Record({
 #: sweep.parameters[i]: one number of a design section and the values it takes (auvctl.sweep.points)
 _SWEEP_PARAMETER = s.Record({
     "key": s.Text(doc="key path of a number of design_smc, design_mu or design_lqr (e.g. design_smc.rho, "
-                      "design_mu.performance_bound.log10_corner_freq, design_smc.Q_diagonal[2])", max_length=200),
+                      "design_mu.performance_bound.log10_corner_freq, design_smc.Q_diagonal[2]; an integer or "
+                      "numeric choice such as design_mu.d_order takes values only)", max_length=200),
     "values": s.Optional(s.Vector(None, "as the key", "the values to try (grid; latin_hypercube picks among "
                                                       "them)", max_length=1000), None),
     "range": s.Optional(s.Vector(2, "as the key", "[low, high] of the values to try"), None),

@@ -33,6 +33,10 @@ from auvctl.spec import STUDY_SCHEMA, VEHICLE_SCHEMA, builtin_spec_path
 
 BASE = {"study": yaml.safe_load(builtin_spec_path("study").read_text()),
         "vehicle": yaml.safe_load(builtin_spec_path("nps_auv2").read_text())}
+# the default study has no sweep section: a valid one (auvctl sweep's), so that the corpus reaches its keys
+BASE["study"]["sweep"] = {"controllers": ["smc"], "parameters": [{"key": "design_smc.rho", "values": [0.1, 0.3]}],
+                          "objectives": [{"metric": "case_A.iae_sum", "goal": "min"}],
+                          "constraints": [{"metric": "case_A.angle_limit_fraction", "max": 0.0}]}
 FILES = {"study": "study.yaml", "vehicle": "nps_auv2.yaml"}
 DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 

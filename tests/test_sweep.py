@@ -299,3 +299,44 @@ def test_chapter_formats_sweep_yaml(run):
     study_iae = s["study"]["designs"]["smc"]["objectives"]["case_A.iae_sum"]
     assert f'<td class="n">{fval(study_iae):.4g}</td>' in html
     assert ctx["first_screen_lines"][0]["href"] == "#sweep"
+
+
+def test_sweep_needs_a_sweep_section(tmp_path):
+    # through the command line: exit 1, the message naming the key, no traceback (auvctl.cli.domain_errors)
+    data = _study_doc(SWEEP)
+    data.pop("sweep")
+    spec = _write(tmp_path / "study.yaml", data)
+    res = CliRunner().invoke(main, ["sweep", str(spec), "-o", str(tmp_path / "run")])
+    assert res.exit_code == 1 and "Traceback" not in res.output
+    assert f"{spec}: sweep: expected a sweep section (auvctl sweep runs it), got nothing" in res.output
+    assert not (tmp_path / "run").exists()  # refused before anything ran
+
+
+def test_latin_hypercube_over_listed_values():
+    # a listed parameter: the floor(u n)-th of its n values, so only listed values, each stratum once
+    sw = {"controllers": ["mu"], "method": "latin_hypercube", "samples": 6, "seed": 1,
+          "parameters": [{"key": "design_mu.d_order", "values": [0, 1, 2], "range": None, "scale": "lin",
+                          "points": None}]}
+    vals = sorted(p.values["design_mu.d_order"] for p in sweep_points(sw))
+    assert vals == [0, 1, 2]  # 6 strata, two per value: duplicate points kept once (the same id, the same folder)
+
+
+def test_integer_and_choice_settings(tmp_path):
+    # design_mu.d_order is a choice of 'auto', 0..4 and rolloff_order an integer 1..4 (the design_mu schema): a sweep
+    # lists them as numbers, checked as the key checks them, and the points carry integers
+    sw = {**SWEEP, "controllers": ["mu"],
+          "parameters": [{"key": "design_mu.d_order", "values": [0, 2, 5]},
+                         {"key": "design_mu.actuator_aware.rolloff_order", "range": [1, 3], "points": 3}]}
+    with pytest.raises(SpecError) as exc:
+        load_study(_write(tmp_path / "study.yaml", _study_doc(sw)))
+    path = str(tmp_path / "study.yaml")
+    assert [str(e) for e in exc.value.errors] == [
+        f"{path}: sweep.parameters[0].values[2]: expected one of 'auto', 0, 1, 2, 3, 4, got 5",
+        f"{path}: sweep.parameters[1].range: expected values (a list: design_mu.actuator_aware.rolloff_order is an "
+        f"integer setting), got a range"]
+    sw["parameters"] = [{"key": "design_mu.d_order", "values": [0, 2]}]
+    study = load_study(_write(tmp_path / "study.yaml", _study_doc(sw)))
+    from auvctl.spec import sweep_integer_keys
+    pts = sweep_points(study.spec["sweep"], sweep_integer_keys(study.spec))
+    assert [p.values["design_mu.d_order"] for p in pts] == [0, 2]
+    assert all(type(p.values["design_mu.d_order"]) is int for p in pts)

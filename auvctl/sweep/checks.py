@@ -44,7 +44,10 @@ def leaf_node(section_nodes: dict, key: str):
         if not isinstance(node, s.Vector):
             return None, f"a key path of a number ({'.'.join(parts)} is not a list of numbers: no [index])"
         node = node._item()
-    if not isinstance(node, (s.Number, s.Integer)):
+    if isinstance(node, s.Choice) and not any(isinstance(o, (int, float)) and not isinstance(o, bool)
+                                              for o in node.options):
+        return None, f"a key path of a number in a design section ({'.'.join(parts)} is a choice of texts)"
+    if not isinstance(node, (s.Number, s.Integer, s.Choice)):
         what = "a list: name one item, e.g. [0]" if isinstance(node, s.Vector) else "not a number"
         return None, f"a key path of a number in a design section ({'.'.join(parts)} is {what})"
     return node, None
@@ -53,7 +56,7 @@ def leaf_node(section_nodes: dict, key: str):
 def integer_keys(sweep: dict, section_nodes: dict) -> tuple:
     """The parameter keys of ``sweep`` whose setting is an integer."""
     return tuple(p["key"] for p in sweep["parameters"]
-                 if isinstance(leaf_node(section_nodes, p["key"])[0], s.Integer))
+                 if isinstance(leaf_node(section_nodes, p["key"])[0], (s.Integer, s.Choice)))
 
 
 def check_sweep(spec: dict, section_nodes: dict, path, errors: list) -> None:
@@ -85,13 +88,17 @@ def check_sweep(spec: dict, section_nodes: dict, path, errors: list) -> None:
               "both" if p["values"] is not None else "neither")
             continue
         if p["values"] is not None:
+            whole = isinstance(node, (s.Integer, s.Choice))  # the sweep reads numbers: 2.0 is the setting 2
             for j, v in enumerate(p["values"]):
+                v = int(v) if whole and float(v).is_integer() else v
                 s.collect(errors, node.check, v, f"{where}.values[{j}]", path)
             if p["points"] is not None:
                 E(f"{where}.points", "no points with values (points spaces a range)", s._show(p["points"]))
             continue
-        if isinstance(node, s.Integer):
-            E(f"{where}.range", f"values (a list of integers: {p['key']} is an integer setting)", "a range")
+        if isinstance(node, (s.Integer, s.Choice)):
+            what = "an integer setting" if isinstance(node, s.Integer) else "a choice of " + ", ".join(
+                repr(o) for o in node.options)
+            E(f"{where}.range", f"values (a list: {p['key']} is {what})", "a range")
             continue
         lo, hi = p["range"]
         for j, v in enumerate((lo, hi)):

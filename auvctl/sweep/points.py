@@ -68,7 +68,7 @@ class Parameter:
     def grid(self) -> list:
         """The values of a grid over this parameter."""
         if self.values is not None:
-            return list(self.values)
+            return [int(round(v)) if self.integer else v for v in self.values]
         lo, hi = self.range
         u = np.linspace(0.0, 1.0, self.points)
         return [_round(v, self.integer) for v in self._map(u)]
@@ -81,11 +81,13 @@ class Parameter:
         """Values at the unit coordinates ``u`` (Latin hypercube)."""
         if self.values is not None:
             n = len(self.values)
-            return [self.values[min(int(math.floor(x * n)), n - 1)] for x in u]
+            picked = [self.values[min(int(math.floor(x * n)), n - 1)] for x in u]
+            return [int(round(v)) if self.integer else v for v in picked]
         return [_round(v, self.integer) for v in self._map(np.asarray(u, float))]
 
 
 def _round(v, integer: bool):
+    """An integer setting as int (its values are checked integral); any other value to 6 significant digits."""
     return int(round(float(v))) if integer else float(f"{float(v):.6g}")
 
 
@@ -99,7 +101,7 @@ class Point:
 
 
 def parameters(sweep: dict, integer_keys=()) -> list[Parameter]:
-    """The validated ``sweep`` section's parameters (``integer_keys``: keys of integer settings)."""
+    """The validated ``sweep`` section's parameters (``integer_keys``: keys of integer or numeric-choice settings)."""
     out = []
     for p in sweep["parameters"]:
         parts, index = parse_key(p["key"])
