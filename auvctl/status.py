@@ -5,7 +5,8 @@ For every stage, in pipeline order: up to date, would run (with the reason of
 new values), or not asked for by the spec. A stage whose own inputs are
 unchanged still runs when a parent it reads would be remade first (its manifest
 hash then changes), so the plan propagates down the pipeline. The Monte Carlo
-campaign is listed last: ``auvctl campaign`` runs it, not ``auvctl run``.
+campaign is listed last: ``auvctl campaign`` runs it, not ``auvctl run``; after it the
+design sweep when the spec has one (``auvctl sweep``).
 
 Reads manifests only (no lock, no numerical import).
 """
@@ -16,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .keydiff import Change
-from .pipeline import CAMPAIGN, stage_order, stale_changes
+from .pipeline import CAMPAIGN, SWEEP, stage_order, stale_changes
 
 __all__ = ["StageStatus", "UP_TO_DATE", "WOULD_RUN", "NOT_ASKED", "pipeline_status"]
 
@@ -78,4 +79,12 @@ def pipeline_status(study, out_dir, *, force: bool = False) -> list[StageStatus]
                 reason = f"parent artifact '{parent}' would be remade by auvctl run"
         rows.append(StageStatus(CAMPAIGN.name, UP_TO_DATE if reason is None else WOULD_RUN, reason, tuple(found),
                                 "auvctl campaign"))
+    if study.spec.get("sweep") is not None:  # listed only when asked for (auvctl sweep)
+        reason, found = stale_changes(SWEEP, study, out_dir)
+        if reason is None:
+            parent = next((p for p in SWEEP.parents + SWEEP.optional_parents if p in remade), None)
+            if parent is not None:
+                reason = f"parent artifact '{parent}' would be remade by auvctl run"
+        rows.append(StageStatus(SWEEP.name, UP_TO_DATE if reason is None else WOULD_RUN, reason, tuple(found),
+                                "auvctl sweep"))
     return rows

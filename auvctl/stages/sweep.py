@@ -171,10 +171,14 @@ def _run_all(study, out_dir, tasks, workers, command, force, say) -> dict:
     from ..campaign.worker import worker_init
     with ProcessPoolExecutor(max_workers=n, initializer=worker_init, initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(run_point, study, out_dir, pid, ov, command, force): pid for pid, ov in tasks}
-        for fut in as_completed(futures):
-            res = fut.result()
-            results[futures[fut]] = res
-            bar.update(res)
+        try:
+            for fut in as_completed(futures):
+                res = fut.result()
+                results[futures[fut]] = res
+                bar.update(res)
+        except BaseException:  # an error that is not a point's failure: start no further point
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
     return results
 
 
