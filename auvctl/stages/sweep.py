@@ -183,7 +183,8 @@ def _run_all(study, out_dir, tasks, workers, command, force, say) -> dict:
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=None, workers=None) -> Path:
-    from ..pipeline import FORCE
+    """Run every point of ``study``'s sweep (``workers`` processes), judge them, write sweep.yaml; its path."""
+    from ..pipeline import FORCE, stage
     say = progress or (lambda msg: None)
     out_dir = Path(out_dir)
     sweep = study.spec.get("sweep")
@@ -192,24 +193,22 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
     force = FORCE.get()
     points = sweep_points(sweep, sweep_integer_keys(study.spec))
     study_rows, used = folder_rows(out_dir)
-    tasks = []
-    for p in points:
-        ov = point_overrides(study.spec, p, sweep["range_search"])
-        ov["simulate"] = {**ov.get("simulate", {}), "controllers": [p.controller]}
-        tasks.append((p.id, ov))
-    say(f"sweep: {len(points)} points ({', '.join(f'{c}: {sum(p.controller == c for p in points)}' for c in sweep['controllers'])})")
+    tasks = [(p.id, point_overrides(study.spec, p, sweep["range_search"])) for p in points]
+    counts = ", ".join(f"{c}: {sum(p.controller == c for p in points)}" for c in sweep["controllers"])
+    say(f"sweep: {len(points)} points ({counts})")
     t0 = time.perf_counter()
     results = _run_all(study, out_dir, tasks, workers, command, force, say)
     wall = time.perf_counter() - t0
     table = []
-    for p, (_, ov) in zip(points, tasks):
+    for p in points:
         res = results[p.id]
         row = next((r for r in res.get("rows") or [] if r["controller"] == p.controller), None)
         error = res["error"] if res["status"] != "ok" else (None if row is not None else "no row for the controller")
         judged = judge_row(row if res["status"] == "ok" else None, sweep, error)
         table.append({"id": p.id, "controller": p.controller, "values": p.values, "status": res["status"],
-                      "failed_in": res["failed_in"], "error": res["error"], "folder": res["folder"], **judged, "stages": res["stages"],
-                      "compare_sha256": res.get("compare_sha256"), "seconds": res["seconds"]})
+                      "failed_in": res["failed_in"], "error": res["error"], "folder": res["folder"], **judged,
+                      "stages": res["stages"], "compare_sha256": res.get("compare_sha256"),
+                      "seconds": res["seconds"]})
     controllers = judge(table, sweep)
     study_points = {}
     for c in sweep["controllers"]:
@@ -230,7 +229,6 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
               "failed": np.array([pt["status"] != "ok" for pt in table], bool),
               "on_pareto_front": np.array([pt["id"] in controllers[pt["controller"]]["pareto"] for pt in table], bool),
               "controller_index": np.array([sweep["controllers"].index(pt["controller"]) for pt in table], int)}
-    from ..pipeline import stage
     # parents: the study's artifacts the points seed from and its numbers are read from (linearize .. compare)
     parents = {a.path.resolve(): None for a in used.values()}
     for name in VARIANT_STAGES:

@@ -153,9 +153,14 @@ def study_value(spec: dict, key: str):
 
 
 def point_overrides(spec: dict, point: Point, range_search: bool) -> dict:
-    """The overrides of the point's design sections ({section: nested mapping}, for
-    :func:`auvctl.overrides.deep_merge` into the validated study ``spec``), and
-    ``simulate.range_search: null`` unless ``range_search``."""
+    """The overrides of a point ({section: nested mapping}, for :func:`auvctl.overrides.deep_merge`
+    into the validated study ``spec``): its values in their design sections, and in ``simulate``
+    the point's controller alone (``controllers: [<controller>]``: the others' designs are the
+    study's, their runs would repeat the study's) and ``range_search: null`` unless ``range_search``.
+
+    A study whose design_mu reads ``simulate`` (``weights: actuator_aware``) therefore designs mu
+    again at every point (its inputs differ from the study's), also at the SMC points.
+    """
     out: dict = {}
     for key, value in point.values.items():
         parts, index = parse_key(key)
@@ -168,6 +173,8 @@ def point_overrides(spec: dict, point: Point, range_search: bool) -> dict:
             if parts[-1] not in node:
                 node[parts[-1]] = copy.deepcopy(study_value(spec, ".".join(parts)))
             node[parts[-1]][index] = value
-    if not range_search and (spec.get("simulate") or {}).get("range_search") is not None:
-        out["simulate"] = {"range_search": None}
+    if spec.get("simulate") is not None:
+        out["simulate"] = {"controllers": [point.controller]}
+        if not range_search and spec["simulate"].get("range_search") is not None:
+            out["simulate"]["range_search"] = None
     return out
