@@ -60,9 +60,13 @@ COMPARE = ArtifactName("compare", "compare.yaml", "comparison")
 VARIANTS = ArtifactName("variants", "variants.yaml", "variants")
 REPORT = ArtifactName("report", "report.yaml", "report")
 CAMPAIGN = ArtifactName("campaign", "campaign.yaml", "campaign")
+SWEEP = ArtifactName("sweep", "sweep.yaml", "sweep")
 
-#: every stage's artifact, in pipeline order (campaign last: a separate command)
-ARTIFACTS = (LINEARIZE, DESIGN_SMC, DESIGN_MU, DESIGN_LQR, ANALYZE, SIMULATE, COMPARE, VARIANTS, REPORT, CAMPAIGN)
+#: every stage's artifact, in pipeline order (campaign and sweep last: separate commands)
+ARTIFACTS = (LINEARIZE, DESIGN_SMC, DESIGN_MU, DESIGN_LQR, ANALYZE, SIMULATE, COMPARE, VARIANTS, REPORT, CAMPAIGN,
+             SWEEP)
+#: the folder of a sweep's run folder that holds one run folder per design point
+SWEEP_FOLDER = "sweep"
 
 #: the report's HTML page, a data file of the report artifact
 REPORT_HTML = "report.html"

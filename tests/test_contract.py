@@ -9,10 +9,10 @@ import importlib
 import pytest
 
 from auvctl import contract
-from auvctl.pipeline import CAMPAIGN, STAGES
+from auvctl.pipeline import CAMPAIGN, STAGES, SWEEP
 
 
-@pytest.mark.parametrize("st", [*STAGES, CAMPAIGN], ids=lambda s: s.name)
+@pytest.mark.parametrize("st", [*STAGES, CAMPAIGN, SWEEP], ids=lambda s: s.name)
 def test_every_stage_writes_the_contract_artifact(st):
     name = next(a for a in contract.ARTIFACTS if a.stage == st.name)
     assert name.manifest == f"{st.module_name}.yaml"

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from ..artifacts import fval
-from ..stages import sweep as sweep_stage
+from .. import contract
 from ..sweep.metrics import UNITS
 from .section import RunData, Section
 from .sweep_figure import pareto_scatter
@@ -42,7 +42,7 @@ def _design_row(label, p, names, keys) -> dict:
 
 
 def sweep_context(run: RunData) -> dict:
-    s = run[sweep_stage.MANIFEST].summary
+    s = run[contract.SWEEP.manifest].summary
     names = [o["metric"] for o in s["objectives"]]
     goals = {o["metric"]: o["goal"] for o in s["objectives"]}
     by_id = {p["id"]: p for p in s["points"]}
@@ -80,5 +80,5 @@ def sweep_context(run: RunData) -> dict:
 
 
 SECTION = Section(key="sweep", title=SECTION_TITLE, stage="sweep",
-                  requires=((sweep_stage.MANIFEST, sweep_stage.KIND),),
+                  requires=((contract.SWEEP.manifest, contract.SWEEP.kind),),
                   template="section_sweep.j2", context=sweep_context, spec_section="sweep")

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .. import __version__
+from .. import __version__, contract
 from ..artifacts import canonical_hash, file_sha256, make_provenance, to_plain, write_artifact
 from ..atomic import atomic_write_bytes, run_folder_lock
 from ..errors import (AuvctlError, ArtifactError, OutputError, RunFolderBusyError, SpecError)
@@ -50,10 +50,10 @@ from .variants import VARIANT_STAGES, seed
 
 __all__ = ["KIND", "MANIFEST", "FOLDER", "FAILED", "run", "run_point", "point_folder", "points_changed"]
 
-KIND = "sweep"
-MANIFEST = "sweep.yaml"
+KIND = contract.SWEEP.kind
+MANIFEST = contract.SWEEP.manifest
 #: the points' run folders are <run folder>/sweep/<point id>/
-FOLDER = "sweep"
+FOLDER = contract.SWEEP_FOLDER
 #: a failed point's record in its folder
 FAILED = "failed.yaml"
 
