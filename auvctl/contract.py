@@ -61,10 +61,13 @@ VARIANTS = ArtifactName("variants", "variants.yaml", "variants")
 ROBUSTNESS = ArtifactName("robustness", "robustness.yaml", "robustness")
 REPORT = ArtifactName("report", "report.yaml", "report")
 CAMPAIGN = ArtifactName("campaign", "campaign.yaml", "campaign")
+SWEEP = ArtifactName("sweep", "sweep.yaml", "sweep")
 
-#: every stage's artifact, in pipeline order (campaign last: a separate command)
+#: every stage's artifact, in pipeline order (campaign and sweep last: separate commands)
 ARTIFACTS = (LINEARIZE, DESIGN_SMC, DESIGN_MU, DESIGN_LQR, ANALYZE, SIMULATE, COMPARE, ROBUSTNESS, VARIANTS, REPORT,
-             CAMPAIGN)
+             CAMPAIGN, SWEEP)
+#: the folder of a sweep's run folder that holds one run folder per design point
+SWEEP_FOLDER = "sweep"
 
 #: the report's HTML page, a data file of the report artifact
 REPORT_HTML = "report.html"
