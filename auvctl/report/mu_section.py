@@ -21,6 +21,7 @@ from markupsafe import Markup
 
 from .. import contract
 from ..design.weights import AsymptoteBound
+from ..records import read_record
 from . import figures
 from .section import RunData, Section
 
@@ -94,21 +95,20 @@ def rp_meaning(upper: float, lower: float, omega: float) -> list[Markup]:
     return out
 
 
-def dfit_panels(arrays, iterations: list[dict]) -> list[tuple]:
-    """(title, omega, samples, fitted) per recorded D-scale fit, with its order and fit error."""
+def dfit_panels(d_fits, iterations: list[dict]) -> list[tuple]:
+    """(title, omega, samples, fitted) per recorded D-scale fit (the design's
+    :class:`auvctl.records.DFitRecord` list), with its order and fit error."""
     panels = []
-    k = 0
-    while f"dfit{k}_omega" in arrays:
-        w = np.asarray(arrays[f"dfit{k}_omega"], float)
-        d = np.asarray(arrays[f"dfit{k}_samples"], float).reshape(len(w), -1)
-        f = np.asarray(arrays[f"dfit{k}_fitted"], float).reshape(len(w), -1)
+    for k, fit in enumerate(d_fits):
+        w = np.asarray(fit.omega, float)
+        d = np.asarray(fit.samples, float).reshape(len(w), -1)
+        f = np.asarray(fit.fitted, float).reshape(len(w), -1)
         ok = (d > 0) & (f > 0)
         err = float(np.sqrt(np.mean(np.log(f[ok] / d[ok]) ** 2))) if np.any(ok) else math.nan
         nxt = next((r for r in iterations if r["iteration"] == k + 1), None)
         order = f", fit order {'/'.join(str(o) for o in nxt['d_orders'])}" if nxt else ""
         used = f" (used by iteration {k + 1})" if nxt else " (not used)"
         panels.append((f"iteration {k}{order}{used}\nRMS of ln(fit / sample): {err:.2g}", w, d, f))
-        k += 1
     return panels
 
 
@@ -134,7 +134,7 @@ def _actuator_aware(s: dict, z) -> dict | None:
 
 def mu_context(run: RunData) -> dict:
     art = run[contract.DESIGN_MU.manifest]
-    s, z = art.summary, art.arrays
+    s, z = art.summary, read_record(art)  # the design's NPZ data through its typed record
     w = s["weights"]
     n_out, n_fin = (int(v) for v in s["blocks"]["structure"][0])  # Delta_A is outputs x fins (see blocks below)
     bounds = [_bound_row("performance bound", f"S_o = (I + G K)^-1, each of the {n_out} outputs",
@@ -147,7 +147,7 @@ def mu_context(run: RunData) -> dict:
         ab = bound_from_summary(w[key])
         if key == "control_bound" and aware is not None:
             # the M_o bound the design used comes from the fin limits; its asymptotes are the fin envelope
-            om, mag = np.asarray(z["bound_omega"], float), np.asarray(z["bound_M"], float)
+            om, mag = np.asarray(z.bound_omega, float), np.asarray(z.bound_M, float)
             db = 20.0 * np.log10(np.interp(np.log(grid), np.log(om), mag))
             curves.append(("M_o bound (from the fin limits)", db, db))
             bounds[1] = {**bounds[1], "name": "control bound (study's, not used)"}
@@ -163,10 +163,10 @@ def mu_context(run: RunData) -> dict:
                        "delta": f"{k1} x {k2}", "transfer": f"{k2} x {k1}"})
     iterations = [dict(r, best=(r["iteration"] == s["best_iteration"])) for r in s["iterations"]]
     true, syn = s["mu_true_plant"], s["mu_synthesis_plant"]
-    mu_svg = figures.mu_bounds([{"label": "", "omega": z["mu_omega"], "upper": z["mu_upper"],
-                                 "lower": z["mu_lower"]}],
+    mu_svg = figures.mu_bounds([{"label": "", "omega": z.mu_omega, "upper": z.mu_upper,
+                                 "lower": z.mu_lower}],
                                title="Robust performance mu of the mu controller on the true plant")
-    panels = dfit_panels(z, s["iterations"])
+    panels = dfit_panels(z.d_fits, s["iterations"])
     dfit_svg = figures.dscale_fits(panels) if panels else None
     up, lo = true["mu_upper_bound_peak"], true["mu_lower_bound_peak"]
     first = s["iterations"][0]["mu_upper_bound_peak"] if s["iterations"] else math.nan
@@ -183,7 +183,7 @@ def mu_context(run: RunData) -> dict:
         "true_plant": true, "synthesis": syn,
         "rp_achieved": rp, "meaning": rp_meaning(up, lo, true["peak_frequency_rad_s"]),
         "verification": s["verification"],
-        "n_verification": int(np.asarray(z["mu_omega"]).size),
+        "n_verification": int(np.asarray(z.mu_omega).size),
         "mu_svg": mu_svg, "dfit_svg": dfit_svg, "n_dfits": len(panels),
         "key_numbers": [
             ("mu design: robust performance (true plant)",
