@@ -27,7 +27,7 @@ import control
 import numpy as np
 
 from .artifacts import Artifact, canonical_hash, read_artifact
-from .records import SmcDesignRecord, read_record
+from .records import LinearizeRecord, SmcDesignRecord, read_record
 from .errors import ArtifactError, ParentMismatchError, SynthesisError
 from .pipeline import CAMPAIGN, STAGES, stage
 from .spec import Study, check_scenario, load_study
@@ -45,10 +45,6 @@ CONTROLLERS = {"mu": "design mu", "smc": "design smc", "lqr": "design lqr"}
 
 #: the analysis grid of ``analyze`` [rad/s]: 400 points from 1e-4 to 1e4
 DEFAULT_OMEGA = (1e-4, 1e4, 400)
-
-
-def _names(a) -> list[str]:
-    return [str(s) for s in a]
 
 
 def _missing(name: str, folder: Path) -> ArtifactError:
@@ -245,9 +241,8 @@ class Run:
 
     def operating_point(self) -> OperatingPoint:
         """The trimmed operating point of ``linearize``."""
-        z = self.artifact("linearize").arrays
-        return OperatingPoint(np.array(z["x_trim"], float), np.array(z["u_trim"], float),
-                              tuple(_names(z["full_states"])), tuple(_names(z["full_inputs"])))
+        z = self._linearize()
+        return OperatingPoint(np.array(z.x_trim, float), np.array(z.u_trim, float), z.full_states, z.full_inputs)
 
     def plant(self, full: bool = False) -> control.StateSpace:
         """The linear model of ``linearize`` as a python-control StateSpace with named signals.
@@ -257,17 +252,17 @@ class Run:
         Jacobian model (all 20 inputs: fins, tau, current and its derivative), with the
         full state as output (C = I, D = 0). Deviations from the trim.
         """
-        z = self.artifact("linearize").arrays
+        z = self._linearize()
         if not full:
-            return control.ss(z["A"], z["B"], z["C"], z["D"], inputs=_names(z["inputs"]),
-                              outputs=_names(z["outputs"]), states=_names(z["states"]), name="G")
-        if "A_full" not in z:
-            raise ArtifactError(f"{self.artifact('linearize').path}: stores no full (12-state) model; "
-                                f"rerun `auvctl linearize`")
-        states = _names(z["full_states"])
-        A, B = np.asarray(z["A_full"], float), np.asarray(z["B_full"], float)
+            return control.ss(z.A, z.B, z.C, z.D, **z.plant_signals(), name="G")
+        states = list(z.full_states)
+        A, B = np.asarray(z.A_full, float), np.asarray(z.B_full, float)
         return control.ss(A, B, np.eye(len(states)), np.zeros((len(states), B.shape[1])),
-                          inputs=_names(z["full_inputs"]), outputs=states, states=states, name="G_full")
+                          inputs=list(z.full_inputs), outputs=states, states=states, name="G_full")
+
+    def _linearize(self) -> LinearizeRecord:
+        """The typed record of the ``linearize`` artifact (:class:`auvctl.records.LinearizeRecord`)."""
+        return read_record(self.artifact("linearize"))
 
     # --- controllers --------------------------------------------------------------------------------
 
@@ -287,8 +282,8 @@ class Run:
         return ctrl
 
     def _signal_names(self):
-        z = self.artifact("linearize").arrays
-        return [f"e_{o}" for o in _names(z["outputs"])], _names(z["inputs"])
+        z = self._linearize()
+        return [f"e_{o}" for o in z.outputs], list(z.inputs)
 
     def controller(self, name: str, discrete: bool = False):
         """A designed controller.
@@ -364,14 +359,14 @@ class Run:
             else self.sampled_controller(controller)
         from .vehicle.model import build_model
         model = build_model(self.study.vehicle)
-        z = self.artifact("linearize").arrays
+        z = self._linearize()
         settings = self.settings()
         lin = None
         if linear:
             settings = linear_prediction(settings)
-            lin = attitude_model(z["A_full"], z["B_full"], z["full_states"], z["full_inputs"],
+            lin = attitude_model(z.A_full, z.B_full, z.full_states, z.full_inputs,
                                  model.input_names[:model.n_fins])
-        res = run_simulation(model, z["x_trim"], z["u_trim"], ctrl, sc, settings, linear=lin,
+        res = run_simulation(model, z.x_trim, z.u_trim, ctrl, sc, settings, linear=lin,
                              noise_stream=noise_stream)
         sim = self.study.spec.get("simulate") or {}
         metrics = run_metrics(res, sc, sim.get("settling_band", 0.05), sim.get("final_window", 2.0))

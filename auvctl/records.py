@@ -1,11 +1,11 @@
-"""Typed records of the controller artifacts' NPZ data (design smc, design mu, design lqr).
+"""Typed records of the artifacts' NPZ data (linearize, design smc, design mu, design lqr).
 
 Each record is a frozen dataclass, one field per NPZ array, with its unit and meaning in the
 field's metadata; ``to_npz()`` gives the arrays a stage passes to
 :func:`auvctl.artifacts.write_artifact` and ``from_npz(arrays)`` reads them back (from
 :attr:`auvctl.artifacts.Artifact.arrays`), naming the file and the key of a missing array.
 The NPZ key of a field is its name; the key strings are written here and nowhere else, so
-the writers (the design stages) and the readers (simulation, analyze, the API, export, the
+the writers (the linearize and design stages) and the readers (simulation, analyze, the API, export, the
 report) agree by construction. Artifact file names and kinds: :mod:`auvctl.contract`.
 
 This module imports numpy and auvctl's errors only (the report, the simulation and the
@@ -23,7 +23,7 @@ import numpy as np
 from . import contract
 from .errors import ArtifactError
 
-__all__ = ["NpzRecord", "SmcLawRecord", "SmcLinearRecord", "SmcDesignRecord", "MuControllerRecord", "MuDesignRecord", "DFitRecord", "LqrDesignRecord", "read_record"]
+__all__ = ["NpzRecord", "LinearizeRecord", "SmcLawRecord", "SmcLinearRecord", "SmcDesignRecord", "MuControllerRecord", "MuDesignRecord", "DFitRecord", "LqrDesignRecord", "read_record"]
 
 _ARRAY, _FLOAT, _INT, _TEXT, _NAMES = "array", "float", "int", "text", "names"
 
@@ -114,6 +114,50 @@ class NpzRecord:
         return all(_equal(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
 
     __hash__ = None
+
+
+# --- linearize ------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class LinearizeRecord(NpzRecord):
+    """The arrays of a ``linearize`` artifact (:mod:`auvctl.stages.linearize`): the trim, the full
+    12-state Jacobians, the reduced attitude model and its modal and frequency data.
+
+    Units: angles in rad, rates in rad/s, speeds in m/s, fin angles in rad, time in s (the
+    vehicle model's state and input units, :mod:`auvctl.vehicle.model`). All models are in
+    deviations from the trim.
+    """
+
+    ARTIFACT: ClassVar = contract.LINEARIZE
+
+    # the reduced (attitude) model x' = A x + B u, y = C x + D u
+    A: np.ndarray = _f("1/s", "attitude model state matrix")
+    B: np.ndarray = _f("state units per rad of fin", "attitude model input matrix (fin inputs)")
+    C: np.ndarray = _f("output units per state unit", "attitude model output matrix")
+    D: np.ndarray = _f("output units per rad of fin", "attitude model feed-through")
+    states: tuple = _f("-", "attitude model state names", _NAMES)
+    inputs: tuple = _f("-", "attitude model input names (fins)", _NAMES)
+    outputs: tuple = _f("-", "attitude model output names", _NAMES)
+    # the full 12-state Jacobians at the trim (complex step)
+    A_full: np.ndarray = _f("1/s", "full Jacobian d f / d x (12 x 12)")
+    B_full: np.ndarray = _f("state units per input unit", "full Jacobian d f / d u (fins, tau, current and its derivative)")
+    full_states: tuple = _f("-", "state names of the full model", _NAMES)
+    full_inputs: tuple = _f("-", "input names of the full model", _NAMES)
+    # the trim
+    x_trim: np.ndarray = _f("state units (m, rad, m/s, rad/s)", "trimmed full state")
+    u_trim: np.ndarray = _f("input units (rad, N, N m, m/s, m/s^2)", "trimmed full input")
+    # modal data of the attitude model
+    poles: np.ndarray = _f("rad/s (complex)", "eigenvalues of A (open-loop poles)")
+    mode_shapes: np.ndarray = _f("1", "|eigenvector| normalised to max 1 per column, column k for pole k (mixed units)")
+    detailed_modes: np.ndarray = _f("1", "indices of the described poles (zero, unstable and slowest stable modes)")
+    # frequency data of the attitude model
+    omega: np.ndarray = _f("rad/s", "frequency grid")
+    sigma: np.ndarray = _f("output units per rad of fin", "singular values of G(j omega), descending, one row per frequency")
+    channel_gain: np.ndarray = _f("output units per rad of fin", "2-norm of each output row |G_i(j omega)|, one row per frequency")
+
+    def plant_signals(self) -> dict:
+        """Names of the attitude model's signals as python-control keyword arguments (inputs, outputs, states)."""
+        return {"inputs": list(self.inputs), "outputs": list(self.outputs), "states": list(self.states)}
 
 
 # --- design smc -----------------------------------------------------------------------------------------
@@ -314,12 +358,12 @@ class LqrDesignRecord(NpzRecord):
     states: tuple = _f("-", "attitude model state names", _NAMES)
 
 
-#: the record of each controller artifact, by contract name
-RECORDS = {contract.DESIGN_SMC: SmcDesignRecord, contract.DESIGN_MU: MuDesignRecord, contract.DESIGN_LQR: LqrDesignRecord}
+#: the record of each artifact with a typed record, by contract name
+RECORDS = {contract.LINEARIZE: LinearizeRecord, contract.DESIGN_SMC: SmcDesignRecord, contract.DESIGN_MU: MuDesignRecord, contract.DESIGN_LQR: LqrDesignRecord}
 
 
 def read_record(artifact):
-    """The typed record of a verified :class:`auvctl.artifacts.Artifact` of a controller kind."""
+    """The typed record of a verified :class:`auvctl.artifacts.Artifact` of a kind in :data:`RECORDS`."""
     for name, cls in RECORDS.items():
         if name.kind == artifact.kind:
             return cls.from_npz(artifact.arrays, artifact.path.with_suffix(".npz"))

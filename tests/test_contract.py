@@ -36,12 +36,12 @@ def test_report_sections_require_contract_artifacts():
         assert known[manifest] == kind
 
 
-# --- typed records of the controller artifacts (auvctl/records.py) ---------------------------------------
+# --- typed records of the artifacts (auvctl/records.py) ---------------------------------------
 # Expected values: the artifact's own NPZ file as numpy.load reads it (the second reader): a record read
 # from it and written back must give the same keys and bit-identical arrays, and reading that again the
 # same record.
 
-@pytest.mark.parametrize("name", ["DESIGN_SMC", "DESIGN_MU", "DESIGN_LQR"])
+@pytest.mark.parametrize("name", ["LINEARIZE", "DESIGN_SMC", "DESIGN_MU", "DESIGN_LQR"])
 def test_record_round_trip_through_the_artifact(small_run, tmp_path, name):
     import numpy as np
 
@@ -73,3 +73,19 @@ def test_record_names_a_missing_array():
         MuControllerRecord.from_npz(z, "x.npz")
     z["K_D"] = np.zeros((2, 2))
     assert MuControllerRecord.from_npz(z).aw_scheme is None and not MuControllerRecord.from_npz(z).has_anti_windup
+
+
+def test_linearize_record_names_a_missing_array_and_documents_units():
+    # Expected: the keys the linearize stage wrote before LinearizeRecord (stages/linearize.py's arrays dict);
+    # a missing one is named with the file, as for the controller records.
+    import numpy as np
+
+    from auvctl.errors import ArtifactError
+    from auvctl.records import RECORDS, LinearizeRecord
+    assert RECORDS[contract.LINEARIZE] is LinearizeRecord
+    assert set(LinearizeRecord.units()) == {
+        "A", "B", "C", "D", "states", "inputs", "outputs", "A_full", "B_full", "full_states", "full_inputs",
+        "x_trim", "u_trim", "poles", "mode_shapes", "detailed_modes", "omega", "sigma", "channel_gain"}
+    assert all(unit and doc for unit, doc in LinearizeRecord.units().values())
+    with pytest.raises(ArtifactError, match="lin.npz: expected the arrays .*x_trim.* of a LinearizeRecord"):
+        LinearizeRecord.from_npz({"A": np.zeros((1, 1))}, "lin.npz")

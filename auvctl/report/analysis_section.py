@@ -22,6 +22,7 @@ import numpy as np
 
 from .. import contract
 from ..artifacts import fval
+from ..records import LinearizeRecord
 from markupsafe import Markup
 
 from . import figures
@@ -268,6 +269,12 @@ def input_side_context(s: dict, z) -> dict | None:
             "current_text": cur_text, "thresholds": {k: fval(v) for k, v in settings["thresholds"].items()}}
 
 
+def _linearize_record(run: RunData) -> LinearizeRecord:
+    """The typed record of the run's ``linearize`` artifact (its NPZ data, no string keys)."""
+    art = run[contract.LINEARIZE.manifest]
+    return LinearizeRecord.from_npz(art.arrays, art.path.with_suffix(".npz"))
+
+
 def _rs_block(s: dict, run: RunData) -> str:
     """'3 x 8': the uncertainty block's size as the artifact records it (or from the linear model's sizes)."""
     for c in s["controllers"].values():
@@ -275,7 +282,8 @@ def _rs_block(s: dict, run: RunData) -> str:
         if block:
             return f"{block[0]} x {block[1]}"
     if contract.LINEARIZE.manifest in run.artifacts:
-        B, C = run[contract.LINEARIZE.manifest].arrays["B"], run[contract.LINEARIZE.manifest].arrays["C"]
+        lin = _linearize_record(run)
+        B, C = lin.B, lin.C
         return f"{C.shape[0]} x {B.shape[1]}"
     return "ny x nu"
 
@@ -309,7 +317,7 @@ def analysis_context(run: RunData) -> dict:
     ctrls = [_controller(name, c, z, omega, bS, bKS) for name, c in s["controllers"].items()]
     open_loop = [complex(p["re"], p["im"]) for p in s["open_loop"]["poles"]]
     if contract.LINEARIZE.manifest in run.artifacts:
-        open_loop = list(np.asarray(run[contract.LINEARIZE.manifest].arrays["poles"], complex))
+        open_loop = list(np.asarray(_linearize_record(run).poles, complex))
     pole_svg = figures.pole_map([("open loop", open_loop)]
                                 + [(f"closed loop, {c['label']}", z[f"{c['name']}.poles"]) for c in ctrls],
                                 title="Closed-loop poles of the linear attitude model", symlog=True)

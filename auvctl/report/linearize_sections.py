@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import contract
 from .. import reference_study as ref
+from ..records import LinearizeRecord
 from . import figures
 from .section import RunData, Section, as_complex, pole_text, poles_text
 
@@ -188,9 +189,9 @@ def explanation(s: dict, vehicle_name: str, speed: float) -> list[str]:
 
 def open_loop_context(run: RunData) -> dict:
     lin = run[_LIN]
-    s, z = lin.summary, lin.arrays
-    states = [str(x) for x in z["states"]]
-    poles = np.asarray(z["poles"], dtype=complex)
+    s, z = lin.summary, LinearizeRecord.from_npz(lin.arrays, lin.path.with_suffix(".npz"))
+    states = list(z.states)
+    poles = np.asarray(z.poles, dtype=complex)
     zero, unstable = _kind_counts(poles)
     pole_rows = []
     for p in s["poles"]:
@@ -199,15 +200,15 @@ def open_loop_context(run: RunData) -> dict:
         pole_rows.append({"pole": pole_text(lam), "kind": p["kind"], "wn": wn,
                           "zeta": (-lam.real / wn) if wn > 0 else None,
                           "controllable": p["controllable"], "observable": p["observable"]})
-    detailed = [int(k) for k in z["detailed_modes"]]
+    detailed = [int(k) for k in z.detailed_modes]
     titles = [f"s = {pole_text(poles[k], '.3g')} ({s['poles'][k]['kind']})" for k in detailed]
     mode_rows = [{"pole": pole_text(m["pole"]), "kind": m["kind"], "wn": m["natural_frequency_rad_s"],
                   "zeta": m["damping_ratio"], "dominant": ", ".join(dominant_states(m["shape"]))}
                  for m in s.get("modes") or []]
     pole_svg = figures.pole_map([("this vehicle", poles), (REFERENCE_LABEL, ref.POLES)],
                                 title="Open-loop poles of the attitude model")
-    modes_svg = figures.mode_shapes(np.asarray(z["mode_shapes"])[:, detailed], states, titles) if detailed else None
-    sv_svg = figures.singular_values(z["omega"], z["sigma"], z["channel_gain"], [str(o) for o in z["outputs"]],
+    modes_svg = figures.mode_shapes(np.asarray(z.mode_shapes)[:, detailed], states, titles) if detailed else None
+    sv_svg = figures.singular_values(z.omega, z.sigma, z.channel_gain, list(z.outputs),
                                      reference={"flat_gains": ref.LOW_FREQUENCY_GAIN, "bandwidth": ref.BANDWIDTH})
     channels = []
     for c in s["frequency"]["channels"]:

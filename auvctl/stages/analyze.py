@@ -36,7 +36,7 @@ import control
 import numpy as np
 
 from .. import contract
-from ..records import SmcLinearRecord, read_record
+from ..records import LinearizeRecord, SmcLinearRecord, read_record
 from ..analysis import input_side as inside
 from ..analysis.loops import closed_loop_poles, loop_margins, loop_responses, multivariable_disk_margin
 from ..analysis.mu import mu_frequency_response
@@ -68,25 +68,23 @@ CURRENT_NAMES = ("uc", "vc", "wc")
 CURRENT_M_S = (0.0, 0.5, 0.0)
 
 
-def current_input_matrix(lin_arrays, path="linearize.npz"):
+def current_input_matrix(lin: LinearizeRecord | dict, path="linearize.npz"):
     """Columns of the current components of the attitude model, from the stored 12-state Jacobians.
 
     The linearize artifact stores the full B_full (12 x (n_fins + 12)) but reduces only the fin
     columns; the current columns are reduced here the same way (``auvctl.linearize.reduce``:
     the rows of the kept states; exact because no kept state depends on a dropped one, which
-    linearize records as ``dropped_state_coupling``).
+    linearize records as ``dropped_state_coupling``). ``lin``: the artifact's record, or its
+    arrays (read through :class:`LinearizeRecord`, which names ``path`` and a missing array).
     """
-    z = lin_arrays
-    missing = [k for k in ("A_full", "B_full", "full_states", "full_inputs", "states", "outputs") if k not in z]
-    if missing:
-        raise ArtifactError(f"{path}: expected arrays {', '.join(missing)} for the current input of the analysis")
-    inputs = [str(u) for u in z["full_inputs"]]
+    z = lin if isinstance(lin, LinearizeRecord) else LinearizeRecord.from_npz(lin, path)
+    inputs = list(z.full_inputs)
     absent = [c for c in CURRENT_NAMES if c not in inputs]
     if absent:
         raise ArtifactError(f"{path}: full_inputs: expected the current components {', '.join(CURRENT_NAMES)}, "
                             f"got {', '.join(inputs)}")
-    red = reduce(z["A_full"], z["B_full"], [str(s) for s in z["full_states"]], inputs,
-                 [str(s) for s in z["states"]], list(CURRENT_NAMES), [str(s) for s in z["outputs"]])
+    red = reduce(z.A_full, z.B_full, list(z.full_states), inputs, list(z.states), list(CURRENT_NAMES),
+                 list(z.outputs))
     return red.B
 
 
@@ -164,7 +162,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     out_dir = Path(out_dir)
     lin_path = out_dir / linearize_stage.MANIFEST
     lin = read_artifact(lin_path, kind=linearize_stage.KIND)
-    G = mu_stage.plant_from_artifact(lin)
+    lr: LinearizeRecord = read_record(lin)
+    G = mu_stage.plant_from_artifact(lr)
     omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s]
 
     controllers, parents = {}, [lin_path]
@@ -201,14 +200,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                            "disturbance_weight": dw.dist_level},
                "controllers": {}}
     arrays = {"omega": omega, "bound_S": bS, "bound_KS": bM}
-    outputs = [str(s) for s in lin.arrays["outputs"]]
+    outputs = list(lr.outputs)
     ny, nu = G.noutputs, G.ninputs
     try:
-        group = inside.fin_group(lin.arrays["B"], lin.arrays["states"], lin.arrays["inputs"], FIN_BIAS_GROUP)
+        group = inside.fin_group(lr.B, lr.states, lr.inputs, FIN_BIAS_GROUP)
     except ModelError as exc:
         raise ModelError(f"{lin_path.with_suffix('.npz')}: {exc}") from exc
     bias = group.weights * np.radians(FIN_BIAS_DEG)
-    B_current = current_input_matrix(lin.arrays, lin_path.with_suffix(".npz"))
+    B_current = current_input_matrix(lr, lin_path.with_suffix(".npz"))
     summary["input_side_settings"] = {
         "fin_bias": {"group": group.name, "fins": list(group.fins), "magnitude_deg": FIN_BIAS_DEG, "rule": group.rule},
         "current": {"components": list(CURRENT_NAMES), "value_m_s": list(CURRENT_M_S), "frame": "body",

@@ -22,6 +22,7 @@ import numpy as np
 
 from .. import contract
 from ..artifacts import file_sha256, make_provenance, read_artifact, write_artifact
+from ..records import read_record
 from ..campaign.executor import chunk_path, chunk_plan, run_chunks
 from ..campaign.statistics import summarise
 from ..campaign.worker import METRIC_NAMES, CampaignJob, simulate_sample
@@ -44,11 +45,12 @@ def build_job(study: Study, out_dir: Path):
     sim = study.spec["simulate"]
     lin_path = Path(out_dir) / linearize_stage.MANIFEST
     lin = read_artifact(lin_path, kind=linearize_stage.KIND)
+    lr = read_record(lin)
     ctrls, parents = load_controllers(out_dir, camp["controllers"])
     scen = [sc for sc in scenarios_from_spec(sim) if sc.name in camp["scenarios"]]
     scen.sort(key=lambda sc: camp["scenarios"].index(sc.name))
-    job = CampaignJob(vehicle=study.vehicle, x_trim=np.asarray(lin.arrays["x_trim"]),
-                      u_trim=np.asarray(lin.arrays["u_trim"]), controllers=tuple(ctrls),
+    job = CampaignJob(vehicle=study.vehicle, x_trim=lr.x_trim,
+                      u_trim=lr.u_trim, controllers=tuple(ctrls),
                       scenarios=tuple(scen), settings=settings_from_spec(sim),
                       parameters=tuple(camp["parameters"]), seed=camp["seed"],
                       criteria=camp["pass_criteria"], settling_band=sim["settling_band"],

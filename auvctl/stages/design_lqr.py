@@ -21,7 +21,7 @@ import control
 import numpy as np
 
 from .. import contract
-from ..records import LqrDesignRecord
+from ..records import LinearizeRecord, LqrDesignRecord, read_record
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..design.estimator import kalman_continuous, kalman_discrete
 from ..design.lqr import (bryson_weights, closed_loop_poles, design_lqi, lqi_controller,
@@ -94,12 +94,11 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design lqr", progres
         raise SpecError(study.path, SECTION, "a design_lqr section (the LQI baseline's weights)", "nothing")
     parent = Path(out_dir) / linearize_stage.MANIFEST
     lin = read_artifact(parent, kind=linearize_stage.KIND)
-    A, B, C = lin.arrays["A"], lin.arrays["B"], lin.arrays["C"]
+    lr: LinearizeRecord = read_record(lin)
+    A, B, C = lr.A, lr.B, lr.C
     n, m = B.shape
     p = C.shape[0]
-    states = [str(s) for s in lin.arrays["states"]]
-    outputs = [str(s) for s in lin.arrays["outputs"]]
-    inputs = [str(s) for s in lin.arrays["inputs"]]
+    states, outputs, inputs = list(lr.states), list(lr.outputs), list(lr.inputs)
     est_cfg = cfg["estimator"]
     for key, values, want in (("design_lqr.estimator.W_diagonal", est_cfg["W_diagonal"], n),
                               ("design_lqr.estimator.V_diagonal", est_cfg["V_diagonal"], p)):

@@ -31,7 +31,7 @@ import control
 import numpy as np
 
 from .. import contract
-from ..records import DFitRecord, MuDesignRecord
+from ..records import DFitRecord, LinearizeRecord, MuDesignRecord, read_record
 from ..analysis.blocks import MuError
 from ..analysis.mu import mu_frequency_response
 from ..artifacts import make_provenance, read_artifact, write_artifact
@@ -67,9 +67,9 @@ def verification_range(cfg) -> tuple[float, float]:
 
 
 def plant_from_artifact(lin) -> control.StateSpace:
-    z = lin.arrays
-    return control.ss(z["A"], z["B"], z["C"], z["D"], inputs=[str(s) for s in z["inputs"]],
-                      outputs=[str(s) for s in z["outputs"]], states=[str(s) for s in z["states"]], name="G")
+    """The attitude model G of a ``linearize`` artifact (or its :class:`LinearizeRecord`), named signals."""
+    r = lin if isinstance(lin, LinearizeRecord) else read_record(lin)
+    return control.ss(r.A, r.B, r.C, r.D, **r.plant_signals(), name="G")
 
 
 @dataclass(frozen=True)

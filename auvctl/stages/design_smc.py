@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import contract
-from ..records import SmcDesignRecord
+from ..records import LinearizeRecord, SmcDesignRecord, read_record
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..design.estimator import kalman_continuous, kalman_discrete, match_poles, separation_check
 from ..design.smc import MatchedUncertainty, design_smc, reaching_analysis
@@ -79,10 +79,11 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
     cfg = study.spec["design_smc"]
     parent = Path(out_dir) / linearize_stage.MANIFEST
     lin = read_artifact(parent, kind=linearize_stage.KIND)
-    A, B, C = lin.arrays["A"], lin.arrays["B"], lin.arrays["C"]
+    lr: LinearizeRecord = read_record(lin)
+    A, B, C = lr.A, lr.B, lr.C
     n, m = B.shape
     p = C.shape[0]
-    states = [str(s) for s in lin.arrays["states"]]
+    states = list(lr.states)
     _check_length(study, "design_smc.Q_diagonal", cfg["Q_diagonal"], n, "one per state: " + " ".join(states))
     _check_length(study, "design_smc.estimator.W_diagonal", cfg["estimator"]["W_diagonal"], n,
                   "one per state")
@@ -162,7 +163,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design smc", progres
     summary = {
         **design.summary(),
         "states": states,
-        "integral_action": _integral_summary(integral, design, states, [str(o) for o in lin.arrays["outputs"]]),
+        "integral_action": _integral_summary(integral, design, states, list(lr.outputs)),
         "reaching": {
             "uncertainty": cfg["uncertainty"],
             "rho_bound": {"slope_c": reach.c, "offset_d": reach.d,

@@ -17,6 +17,7 @@ from ..linearize import (
     reduce,
     trim,
 )
+from ..records import LinearizeRecord
 from ..spec import Study
 from ..vehicle.model import STATE_NAMES, build_model
 
@@ -102,17 +103,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl linearize", progress
             "dc_singular_values": None if freq.dc_sigma is None else freq.dc_sigma.tolist(),
         },
     }
-    arrays = {
-        "A": lin.A, "B": lin.B, "C": lin.C, "D": lin.D,
-        "states": np.array(lin.states), "inputs": np.array(lin.inputs), "outputs": np.array(lin.outputs),
-        "A_full": A, "B_full": B, "full_states": np.array(STATE_NAMES),
-        "full_inputs": np.array(model.input_names),
-        "x_trim": tp.x, "u_trim": tp.u,
-        "poles": modal.poles, "mode_shapes": modal.shapes, "detailed_modes": np.array(modal.detailed),
-        "omega": omega, "sigma": freq.sigma, "channel_gain": freq.channel_gain,
-    }
+    record = LinearizeRecord(
+        A=lin.A, B=lin.B, C=lin.C, D=lin.D, states=lin.states, inputs=lin.inputs, outputs=lin.outputs,
+        A_full=A, B_full=B, full_states=STATE_NAMES, full_inputs=model.input_names,
+        x_trim=tp.x, u_trim=tp.u,
+        poles=modal.poles, mode_shapes=modal.shapes, detailed_modes=np.array(modal.detailed, dtype=int),
+        omega=omega, sigma=freq.sigma, channel_gain=freq.channel_gain,
+    )
     prov = make_provenance(KIND, command, study,
                            {"operating_point": op, "linearize": cfg, "jacobian": "complex step, h=1e-30"})
-    path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, arrays)
+    path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, record.to_npz())
     say(f"wrote {path}")
     return path

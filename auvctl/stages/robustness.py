@@ -221,13 +221,13 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         raise SpecError(study.path, SECTION, "a robustness section", "nothing")
     lin_path = out_dir / contract.LINEARIZE.manifest
     lin = read_artifact(lin_path, kind=contract.LINEARIZE.kind)
-    la = lin.arrays
+    la = read_record(lin)
     model = build_model(study.vehicle)
     params = uncertain_parameters(study, model)
-    lft = parametric_lft(model, la["x_trim"], la["u_trim"], params, states=[str(s) for s in la["states"]],
-                         inputs=[str(s) for s in la["inputs"]], outputs=[str(s) for s in la["outputs"]])
+    lft = parametric_lft(model, la.x_trim, la.u_trim, params, states=list(la.states),
+                         inputs=list(la.inputs), outputs=list(la.outputs))
     A0, B0, _, _ = lft.evaluate(np.zeros(len(params)))
-    err = max(np.abs(A0 - la["A"]).max(), np.abs(B0 - la["B"]).max()) / max(np.abs(la["A"]).max(), 1.0)
+    err = max(np.abs(A0 - la.A).max(), np.abs(B0 - la.B).max()) / max(np.abs(la.A).max(), 1.0)
     if not err <= 1e-8:
         raise ModelError(f"{lin_path.with_suffix('.npz')}: the parametric model at the nominal parameters differs "
                          f"from the linearize stage's A, B (relative {err:.2e}); rerun `auvctl linearize`")
@@ -325,7 +325,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                    "cases": {}}
             for sc in scenarios:
                 t0 = time.perf_counter()
-                sr = run_parameter_set(study.vehicle, la["x_trim"], la["u_trim"], sim_ctrls[name], sc, settings,
+                sr = run_parameter_set(study.vehicle, la.x_trim, la.u_trim, sim_ctrls[name], sc, settings,
                                        params, row["values"], criteria=criteria,
                                        settling_band=sim["settling_band"], final_window=sim["final_window"])
                 row["cases"][sc.name] = {**sr.metrics, "status": sr.result.status}

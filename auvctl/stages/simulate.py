@@ -102,12 +102,12 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
                         "baseline it designs)", "nothing")
     ctrls, parents = load_controllers(out_dir, names)
     model = build_model(study.vehicle)
-    x_trim, u_trim = lin.arrays["x_trim"], lin.arrays["u_trim"]
+    lr = read_record(lin)
+    x_trim, u_trim = lr.x_trim, lr.u_trim
     settings = settings_from_spec(sim)
     scenarios = scenarios_from_spec(sim)
-    la = lin.arrays
     try:
-        linear = attitude_model(la["A_full"], la["B_full"], la["full_states"], la["full_inputs"],
+        linear = attitude_model(lr.A_full, lr.B_full, lr.full_states, lr.full_inputs,
                                 model.input_names[:model.n_fins])
     except KeyError as exc:
         raise ArtifactError(f"{lin_path}: cannot build the linear attitude model for the linear "
