@@ -90,6 +90,15 @@ def _load(spec):
     return load_study(spec, allow_external_vehicle=bool(ctx.meta.get(_ALLOW_EXTERNAL, False)))
 
 
+def _run_one(name: str, spec, out_dir, **options):
+    """Load SPEC, run the stage ``name`` alone (:func:`auvctl.pipeline.run_stage`); return (manifest path, summary)."""
+    from .artifacts import read_artifact
+    from .pipeline import run_stage
+    study = _load(spec)
+    path = run_stage(name, study, _out_dir(study, out_dir), _command_line(), _progress, **options)
+    return path, read_artifact(path).summary
+
+
 def _complex(p, fmt: str) -> str:
     """A pole {'re', 'im'} as text (non-finite parts as nan/inf)."""
     im = p["im"]
@@ -333,11 +342,7 @@ def design_smc(spec, out_dir):
 
     Writes design_smc.yaml (poles, rho bound, verification) and design_smc.npz.
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    study = _load(spec)
-    path = run_stage("design smc", study, _out_dir(study, out_dir), _command_line(), _progress)
-    s = read_artifact(path).summary
+    path, s = _run_one("design smc", spec, out_dir)
     fmt = lambda ps: ", ".join(_complex({"re": p[0], "im": p[1]}, ".4g") for p in ps)
     click.echo(f"sliding poles: {fmt(s['sliding_poles'])}")
     click.echo("estimator poles: " + ", ".join(_complex(p, ".4g") for p in s["estimator"]["continuous_poles"]))
@@ -356,11 +361,7 @@ def design_mu(spec, out_dir):
     Writes design_mu.yaml (mu upper/lower bound per iteration and final, controller
     order, verification) and design_mu.npz (controller K_A..K_D, mu over frequency, D fits).
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    study = _load(spec)
-    path = run_stage("design mu", study, _out_dir(study, out_dir), _command_line(), _progress)
-    s = read_artifact(path).summary
+    path, s = _run_one("design mu", spec, out_dir)
     for it in s["iterations"]:
         click.echo(f"iteration {it['iteration']}: gamma {_num(it['gamma'], '.4g')}, mu upper bound peak "
                    f"{_num(it['mu_upper_bound_peak'], '.4g')}, D orders {it['d_orders']}, "
@@ -383,11 +384,7 @@ def design_lqr(spec, out_dir):
     Needs a design_lqr section in SPEC. Writes design_lqr.yaml (weights, poles, verification)
     and design_lqr.npz (gains, continuous controller Kc_A..Kc_D, sampled controller Kd_A..Kd_D).
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    study = _load(spec)
-    path = run_stage("design lqr", study, _out_dir(study, out_dir), _command_line(), _progress)
-    s = read_artifact(path).summary
+    path, s = _run_one("design lqr", spec, out_dir)
     click.echo("state-feedback poles: " + ", ".join(_complex(p, ".4g") for p in s["state_feedback_poles"]))
     click.echo("estimator poles: " + ", ".join(_complex(p, ".4g") for p in s["estimator"]["continuous_poles"]))
     v = s["verification"]
@@ -407,11 +404,8 @@ def analyze(spec, out_dir):
     Singular values of S_o, T_o, K S_o against the bounds, nominal performance, robust
     stability, robust performance mu (upper and lower bounds), classical and disk margins.
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    study = _load(spec)
-    path = run_stage("analyze", study, _out_dir(study, out_dir), _command_line(), _progress)
-    _print_analysis_summary(read_artifact(path).summary)
+    path, s = _run_one("analyze", spec, out_dir)
+    _print_analysis_summary(s)
     click.echo(f"wrote {path}")
 
 
@@ -797,12 +791,8 @@ def simulate(spec, out_dir, controllers):
     Writes simulate.yaml (metrics per case, controller and channel; working ranges)
     and simulate.npz (time series).
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    study = _load(spec)
-    path = run_stage("simulate", study, _out_dir(study, out_dir), _command_line(), _progress,
-                     controllers=list(controllers) or None)
-    _print_simulation_summary(read_artifact(path).summary)
+    path, s = _run_one("simulate", spec, out_dir, controllers=list(controllers) or None)
+    _print_simulation_summary(s)
     click.echo(f"wrote {path}")
 
 
@@ -845,11 +835,8 @@ def robustness(spec, out_dir):
     the worst-case gains and the worst cases on the nonlinear vehicle judged by the
     campaign's criteria. Writes robustness.yaml and robustness.npz.
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    study = _load(spec)
-    path = run_stage("robustness", study, _out_dir(study, out_dir), _command_line(), _progress)
-    _print_robustness_summary(read_artifact(path).summary)
+    path, s = _run_one("robustness", spec, out_dir)
+    _print_robustness_summary(s)
     click.echo(f"wrote {path}")
 
 
@@ -877,12 +864,8 @@ def compare(spec, out_dir):
     Reads both designs and, when present, the analysis and the simulations; writes
     compare.yaml (rule, rows, verdicts with their rules and evidence, headlines).
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    from .spec import load_study
-    study = load_study(spec)
-    path = run_stage("compare", study, _out_dir(study, out_dir), _command_line(), _progress)
-    for c in read_artifact(path).summary["conclusions"]:
+    path, s = _run_one("compare", spec, out_dir)
+    for c in s["conclusions"]:
         click.echo(c["headline"])
     click.echo(f"wrote {path}")
 
@@ -898,11 +881,7 @@ def report(spec, out_dir):
     section whose artifacts are absent is left out. Writes report.html and its
     manifest report.yaml (parents: the artifacts used).
     """
-    from .artifacts import read_artifact
-    from .pipeline import run_stage
-    study = _load(spec)
-    path = run_stage("report", study, _out_dir(study, out_dir), _command_line(), _progress)
-    s = read_artifact(path).summary
+    path, s = _run_one("report", spec, out_dir)
     click.echo(f"sections: {', '.join(s['sections'])}")
     if s["stages_missing"]:
         click.echo(f"not in this run folder: {', '.join(s['stages_missing'])}")

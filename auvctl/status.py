@@ -72,19 +72,17 @@ def pipeline_status(study, out_dir, *, force: bool = False) -> list[StageStatus]
     if study.spec.get("campaign") is None:
         rows.append(StageStatus(CAMPAIGN.name, NOT_ASKED, "no campaign section in the spec", (), "auvctl campaign"))
     else:
-        reason, found = stale_changes(CAMPAIGN, study, out_dir)
-        if reason is None:
-            parent = next((p for p in CAMPAIGN.parents + CAMPAIGN.optional_parents if p in remade), None)
-            if parent is not None:
-                reason = f"parent artifact '{parent}' would be remade by auvctl run"
-        rows.append(StageStatus(CAMPAIGN.name, UP_TO_DATE if reason is None else WOULD_RUN, reason, tuple(found),
-                                "auvctl campaign"))
+        rows.append(_separate_command_status(CAMPAIGN, study, out_dir, remade))
     if study.spec.get("sweep") is not None:  # listed only when asked for (auvctl sweep)
-        reason, found = stale_changes(SWEEP, study, out_dir)
-        if reason is None:
-            parent = next((p for p in SWEEP.parents + SWEEP.optional_parents if p in remade), None)
-            if parent is not None:
-                reason = f"parent artifact '{parent}' would be remade by auvctl run"
-        rows.append(StageStatus(SWEEP.name, UP_TO_DATE if reason is None else WOULD_RUN, reason, tuple(found),
-                                "auvctl sweep"))
+        rows.append(_separate_command_status(SWEEP, study, out_dir, remade))
     return rows
+
+
+def _separate_command_status(st, study, out_dir, remade: set) -> StageStatus:
+    """The status of a stage ``auvctl run`` does not run (campaign, sweep): its own command reruns it."""
+    reason, found = stale_changes(st, study, out_dir)
+    if reason is None:
+        parent = next((p for p in st.parents + st.optional_parents if p in remade), None)
+        if parent is not None:
+            reason = f"parent artifact '{parent}' would be remade by auvctl run"
+    return StageStatus(st.name, UP_TO_DATE if reason is None else WOULD_RUN, reason, tuple(found), f"auvctl {st.name}")
