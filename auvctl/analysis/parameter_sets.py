@@ -7,7 +7,7 @@ are perturbed, simulated and judged by the same code (it lives here, not in
 ``auvctl.campaign``, because it reads the LFT's parameters: the campaign depends on no
 analysis):
 
-- the vehicle is perturbed by :func:`auvctl.campaign.worker.apply_sample` (the
+- the vehicle is perturbed by :func:`auvctl.campaign.worker.perturb` (the
   campaign's perturbation), each parameter given as an absolute offset from its
   nominal (``fins.<attr>`` as a factor: its nominal is 1); an added-mass term
   ``hull.<E><v>dot``, which the campaign does not sample, is applied afterwards by
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..campaign.worker import METRIC_NAMES, CampaignJob, apply_sample, evaluate_run
+from ..campaign.worker import METRIC_NAMES, evaluate_run, perturb
 from ..simulation.runner import simulate
 from .parametric import apply_parameters
 
@@ -53,19 +53,16 @@ def perturbed_vehicle(vehicle: dict, x_trim, params, values) -> tuple:
     values : sequence of float
         Physical values, one per parameter (``UncertainParameter.value``).
     """
-    camp, extra, extra_values = [], [], []
+    modes, camp, extra, extra_values = {}, {}, [], []
     for p, v in zip(params, values):
         if is_added_mass(p.name):
             extra.append(p)
             extra_values.append(float(v))
         elif p.name.startswith("fins."):
-            camp.append(({"name": p.name, "mode": "relative"}, float(v)))          # nominal factor 1
+            modes[p.name], camp[p.name] = "relative", float(v)          # nominal factor 1
         else:
-            camp.append(({"name": p.name, "mode": "absolute"}, float(v) - p.nominal))
-    job = CampaignJob(vehicle=vehicle, x_trim=np.asarray(x_trim, float), u_trim=None, controllers=(),
-                      scenarios=(), settings=None, parameters=tuple(c[0] for c in camp), seed=0, criteria={},
-                      settling_band=0.0, final_window=0.0)
-    model, x0, _ = apply_sample(job, {c[0]["name"]: c[1] for c in camp})
+            modes[p.name], camp[p.name] = "absolute", float(v) - p.nominal
+    model, x0, _ = perturb(vehicle, np.asarray(x_trim, float), modes, camp)
     if extra:
         model = apply_parameters(model, extra, extra_values)
     return model, x0

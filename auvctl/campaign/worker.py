@@ -26,7 +26,7 @@ from ..vehicle.model import STATE_NAMES, build_model, with_mass_properties
 from .sampling import draw, noise_seed
 
 __all__ = ["CampaignJob", "run_chunk", "simulate_sample", "METRIC_NAMES", "worker_init", "parent_gone",
-           "apply_sample", "evaluate_run"]
+           "apply_sample", "perturb", "evaluate_run"]
 
 #: metrics recorded per (scenario, controller, sample)
 METRIC_NAMES = ("passed", "diverged", "iae_sum", "peak_error_max", "steady_state_error_max",
@@ -65,12 +65,21 @@ def apply_sample(job: CampaignJob, values: dict):
     """(model, x0, current (earth)) for one sample: the vehicle perturbed by ``values``.
 
     ``values`` by parameter name, in the mode of ``job.parameters`` (relative: a factor
-    on the nominal, absolute: an offset); the robustness stage perturbs its worst-case
-    parameter sets through this same function (:mod:`auvctl.analysis.parameter_sets`).
+    on the nominal, absolute: an offset); see :func:`perturb`.
+    """
+    return perturb(job.vehicle, job.x_trim, {p["name"]: p["mode"] for p in job.parameters}, values)
+
+
+def perturb(vehicle: dict, x_trim, modes: dict, values: dict):
+    """(model, x0, current (earth)): the vehicle spec ``vehicle`` perturbed by ``values``.
+
+    ``values`` by parameter name (the campaign's vocabulary), ``modes`` by the same names
+    ("relative": a factor on the nominal, "absolute": an offset); x0 is ``x_trim`` plus
+    the ``initial.*`` offsets. The campaign's samples and the robustness stage's worst-case
+    parameter sets (:mod:`auvctl.analysis.parameter_sets`) are perturbed by this one function.
     """
     body = {k[5:]: v for k, v in values.items() if k.startswith("body.")}
-    modes = {p["name"]: p["mode"] for p in job.parameters}
-    model = _nominal(job.vehicle)
+    model = _nominal(vehicle)
     if body:
         def scaled(nominal, key):
             v = body[key]
@@ -118,7 +127,7 @@ def apply_sample(job: CampaignJob, values: dict):
         if name.startswith("hull."):
             hull[name[5:]] = {"scale": v} if modes[name] == "relative" else {"offset": v}
     model = perturbed_model(model, hull)
-    x0 = np.array(job.x_trim, float)
+    x0 = np.array(x_trim, float)
     for name, v in values.items():
         if name.startswith("initial."):
             x0[STATE_NAMES.index(name[8:])] += v

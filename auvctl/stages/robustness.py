@@ -274,7 +274,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         "nonlinear_check": {"scenarios": [sc.name for sc in scenarios], "pass_criteria": criteria,
                             "pass_criteria_source": "robustness.nonlinear.pass_criteria" if nl["pass_criteria"]
                             else "campaign.pass_criteria",
-                            "perturbation": "the campaign's (auvctl.campaign.worker.apply_sample); nominal trim "
+                            "perturbation": "the campaign's (auvctl.campaign.worker.perturb); nominal trim "
                                             "inputs, the controllers' nominal design",
                             "sets": dict(SET_LABELS)},
         "controllers": {},
