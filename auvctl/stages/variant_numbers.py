@@ -51,13 +51,20 @@ def _smc_design(art) -> dict:
     cfg = art.provenance["parameters"]["design_smc"]
     enabled = bool(ia.get("enabled"))
     q = _vec((cfg.get("integral_action") or {}).get("Q_diagonal")) if enabled else []
+    # the tuning that sets the loop's gains: a row whose SMC differs in it says so
+    est = cfg.get("estimator") or {}
+    tuning = (f"Q = [{', '.join(format(v, 'g') for v in _vec(cfg.get('Q_diagonal')))}], "
+              f"phi_lambda {cfg.get('phi_lambda', 'default')} 1/s, rho {cfg.get('rho')} rad, "
+              f"estimator V = [{', '.join(format(v, 'g') for v in _vec(est.get('V_diagonal')))}]"
+              + (", reference feed-forward" if cfg.get("feedforward") else ""))
+    integral = f"integral action, Q_I = [{', '.join(format(v, 'g') for v in q)}]" if enabled else "no integral action"
     return {"label": "SMC + integral action" if enabled else "SMC",
             "order": int(s["n_states"]) + int(s.get("n_integrators") or 0),
             "integral_action": enabled, "integral_Q_diagonal": q,
-            "note": (f"integrators of the measured attitude error in the surface, Q_I = "
-                     f"[{', '.join(format(v, 'g') for v in q)}]" if enabled else "no integral action"),
-            "short": f"integral action, Q_I = [{', '.join(format(v, 'g') for v in q)}]" if enabled
-            else "no integral action"}
+            "note": ((f"integrators of the measured attitude error in the surface, Q_I = "
+                      f"[{', '.join(format(v, 'g') for v in q)}]" if enabled else "no integral action")
+                     + f"; {tuning}"),
+            "short": integral}
 
 
 def _mu_design(art, s_corner) -> dict:
