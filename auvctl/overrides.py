@@ -21,10 +21,14 @@ import copy
 
 from .errors import SpecError
 
-__all__ = ["VARIANT_SECTIONS", "STUDY_ROW", "deep_merge", "override_paths", "variant_error", "variant_document"]
+__all__ = ["VARIANT_SECTIONS", "STUDY_ROW", "DERIVED_DROPPED", "deep_merge", "override_paths", "variant_error",
+           "variant_document", "operating_point_override"]
 
 #: the study sections a variant may override (read by the stages from design smc to compare)
 VARIANT_SECTIONS = ("design_smc", "design_mu", "design_lqr", "simulate")
+#: the sections a derived study (a variant, a sweep point, a schedule point) does not have: it runs
+#: linearize .. compare only, so it has no variants, campaign, sweep or schedule of its own
+DERIVED_DROPPED = ("variants", "campaign", "sweep", "schedule")
 #: the name of the study's own rows beside its variants (so no variant may be called this)
 STUDY_ROW = "study"
 
@@ -70,14 +74,14 @@ def variant_document(raw: dict, spec: dict, overrides: dict) -> dict:
     """The study document of a variant, to be validated as a whole.
 
     ``raw`` is the study's YAML document and ``spec`` the same document validated
-    (defaults filled in). The variant's document is ``raw`` without ``variants``,
-    ``campaign`` and ``sweep`` (a variant runs the stages linearize .. compare only), each overridden
+    (defaults filled in). The variant's document is ``raw`` without :data:`DERIVED_DROPPED`
+    (a variant runs the stages linearize .. compare only), each overridden
     section being the study's validated section with the override merged in, so an
     override of one key of a default (``design_mu.performance_bound.log10_corner_freq``)
     keeps the default's other keys. ``overrides`` maps section names of
     :data:`VARIANT_SECTIONS` to the mapping of keys to override, or None (not overridden).
     """
-    doc = {k: v for k, v in raw.items() if k not in ("variants", "campaign", "sweep")}
+    doc = {k: v for k, v in raw.items() if k not in DERIVED_DROPPED}
     for section in VARIANT_SECTIONS:
         if overrides.get(section) is not None:
             doc[section] = deep_merge(spec.get(section) or {}, overrides[section])
@@ -94,3 +98,19 @@ def variant_error(name: str, overrides: dict, error: SpecError) -> SpecError:
                          detail=detail)
     note = "in the spec with the variant's overrides merged" + (f"; {detail}" if detail else "")
     return SpecError(error.path, f"variants.{name}: {key}", error.expected, error.received, detail=note)
+
+
+def operating_point_override(operating_point: dict, speed: float, pitch: float) -> dict:
+    """The override of a schedule point (:mod:`auvctl.schedule`): ``{"operating_point": {...}}``.
+
+    The study's validated ``operating_point`` with its ``speed`` [m/s] and its trim pitch
+    ``attitude[1]`` [rad] replaced (roll and heading kept). Not a variant override: a variant
+    changes the designs and simulations at the study's operating point (:data:`VARIANT_SECTIONS`),
+    a schedule point the operating point alone, and only these two keys.
+
+    >>> operating_point_override({"speed": 3.0, "attitude": [0.0, 0.0, 0.1]}, 1.5, 0.05)
+    {'operating_point': {'speed': 1.5, 'attitude': [0.0, 0.05, 0.1]}}
+    """
+    attitude = list(operating_point["attitude"])
+    attitude[1] = float(pitch)
+    return {"operating_point": {"speed": float(speed), "attitude": attitude}}

@@ -25,7 +25,8 @@ from .artifacts import canonical_hash
 from .errors import SpecError
 from .package_data import data_folder
 from .yaml_file import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, _read_bounded, read_yaml  # noqa: F401
-from .overrides import STUDY_ROW, VARIANT_SECTIONS, variant_document, variant_error
+from .overrides import DERIVED_DROPPED, STUDY_ROW, VARIANT_SECTIONS, variant_document, variant_error
+from .schedule import MAX_POINTS as SCHEDULE_MAX_POINTS, check_schedule
 from .vehicle.hydrodynamics import parse_term
 
 __all__ = [
@@ -616,6 +617,16 @@ _SWEEP = s.Record({
                                              "metric range)"), False),
 })
 
+#: schedule: operating points of a gain schedule, each run in <run folder>/schedule/<point>/ (auvctl.schedule)
+_SCHEDULE = s.Record({
+    "speeds": s.Vector(None, "m/s", "surge speeds of the operating points, strictly increasing (each point: the "
+                                    "operating point with this speed; named u1p5, u2p0, ...)",
+                       minimum=0.0, exclusive_minimum=True, maximum=50.0, max_length=SCHEDULE_MAX_POINTS),
+    "pitch": s.Optional(s.Vector(None, "rad", "trim pitch attitude (operating_point.attitude[1]) at each point, one "
+                                              "per speed (null: the study's)", minimum=-_PI / 2, maximum=_PI / 2,
+                                 max_length=SCHEDULE_MAX_POINTS), None),
+})
+
 STUDY_SCHEMA = s.Record({
     "kind": s.Choice(("study",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="study spec schema version"),
@@ -636,6 +647,7 @@ STUDY_SCHEMA = s.Record({
                                        "<run folder>/variants/<name>/ with its overrides merged in"), None),
     "sweep": s.Optional(_SWEEP, None),
     "robustness": s.Optional(_ROBUSTNESS, None),
+    "schedule": s.Optional(_SCHEDULE, None),
 })
 
 
@@ -1035,6 +1047,10 @@ def _check_sweep(spec: dict, vehicle: dict, path, errors: list):
     check_sweep(spec, _SECTION_NODES, path, errors)
 
 
+def _check_schedule(spec: dict, vehicle: dict, path, errors: list):
+    check_schedule(spec, path, errors)
+
+
 def sweep_integer_keys(spec: dict) -> tuple:
     """The keys of ``spec['sweep']``'s parameters that are integer settings."""
     from .sweep.checks import integer_keys
@@ -1043,8 +1059,10 @@ def sweep_integer_keys(spec: dict) -> tuple:
 
 def point_study(study: "Study", overrides: dict) -> "Study":
     """The Study of a sweep point: ``study`` with ``overrides`` ({section: mapping}) deep-merged
-    into its validated sections (:func:`auvctl.overrides.deep_merge`), without variants,
-    campaign and sweep, validated as a whole like any study.
+    into its validated sections (:func:`auvctl.overrides.deep_merge`), without the sections
+    :data:`auvctl.overrides.DERIVED_DROPPED` (variants, campaign, sweep, schedule: a point runs
+    linearize .. compare only), validated as a whole like any study. A sweep point overrides design
+    and simulate keys; a schedule point the operating point (:func:`auvctl.overrides.operating_point_override`).
 
     Raises
     ------
@@ -1052,7 +1070,7 @@ def point_study(study: "Study", overrides: dict) -> "Study":
         The merged spec is not valid (a cross-field rule the point's values break).
     """
     from .overrides import deep_merge
-    doc = {k: v for k, v in study.spec.items() if k not in ("variants", "campaign", "sweep")}
+    doc = {k: v for k, v in study.spec.items() if k not in DERIVED_DROPPED}
     for section, o in overrides.items():
         doc[section] = deep_merge(study.spec.get(section) or {}, o)
     errors = []
@@ -1207,7 +1225,8 @@ def _complete(spec: dict, vehicle: dict, path, errors: list) -> None:
                       (_check_simulate, ("simulate", "design_smc", "design_mu", "design_lqr", "(vehicle)")),
                       (_check_campaign, ("campaign", "simulate", "(vehicle)")),
                       (_check_sweep, ("sweep", "design_smc", "design_mu", "design_lqr", "simulate")),
-                      (_check_robustness, ("robustness", "campaign", "simulate", "design_lqr", "(vehicle)"))):
+                      (_check_robustness, ("robustness", "campaign", "simulate", "design_lqr", "(vehicle)")),
+                      (_check_schedule, ("schedule", "operating_point"))):
         if spec.get(needs[0]) is None:
             continue
         if not dirty.intersection(needs):
