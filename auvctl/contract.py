@@ -17,7 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["ArtifactName", "LINEARIZE", "DESIGN_SMC", "DESIGN_MU", "DESIGN_LQR", "ANALYZE", "SIMULATE", "COMPARE",
-           "VARIANTS", "ROBUSTNESS", "REPORT", "CAMPAIGN", "ARTIFACTS", "REPORT_HTML", "VARIANTS_FOLDER", "by_manifest"]
+           "VARIANTS", "ROBUSTNESS", "SCHEDULE", "REPORT", "CAMPAIGN", "ARTIFACTS", "REPORT_HTML", "VARIANTS_FOLDER",
+           "SCHEDULE_FOLDER", "by_manifest"]
 
 
 @dataclass(frozen=True)
@@ -59,13 +60,14 @@ SIMULATE = ArtifactName("simulate", "simulate.yaml", "simulation")
 COMPARE = ArtifactName("compare", "compare.yaml", "comparison")
 VARIANTS = ArtifactName("variants", "variants.yaml", "variants")
 ROBUSTNESS = ArtifactName("robustness", "robustness.yaml", "robustness")
+SCHEDULE = ArtifactName("schedule", "schedule.yaml", "schedule")
 REPORT = ArtifactName("report", "report.yaml", "report")
 CAMPAIGN = ArtifactName("campaign", "campaign.yaml", "campaign")
 SWEEP = ArtifactName("sweep", "sweep.yaml", "sweep")
 
 #: every stage's artifact, in pipeline order (campaign and sweep last: separate commands)
-ARTIFACTS = (LINEARIZE, DESIGN_SMC, DESIGN_MU, DESIGN_LQR, ANALYZE, SIMULATE, COMPARE, ROBUSTNESS, VARIANTS, REPORT,
-             CAMPAIGN, SWEEP)
+ARTIFACTS = (LINEARIZE, DESIGN_SMC, DESIGN_MU, DESIGN_LQR, ANALYZE, SIMULATE, COMPARE, ROBUSTNESS, VARIANTS, SCHEDULE,
+             REPORT, CAMPAIGN, SWEEP)
 #: the folder of a sweep's run folder that holds one run folder per design point
 SWEEP_FOLDER = "sweep"
 
@@ -73,6 +75,8 @@ SWEEP_FOLDER = "sweep"
 REPORT_HTML = "report.html"
 #: the folder of a run folder that holds one run folder per study variant
 VARIANTS_FOLDER = "variants"
+#: the folder of a run folder that holds one run folder per operating point of the gain schedule
+SCHEDULE_FOLDER = "schedule"
 
 
 def by_manifest(manifest: str) -> ArtifactName:

@@ -10,7 +10,9 @@ optional: it runs only when the spec has its ``design_lqr`` section, and an arti
 of it left in the folder by an earlier spec is then neither read nor checked; so is
 ``variants`` (the spec's ``variants`` section), which runs linearize .. compare
 again for each study variant in ``variants/<name>/`` through :func:`run_pipeline`
-(:mod:`auvctl.stages.variants`).
+(:mod:`auvctl.stages.variants`), and ``schedule`` (the spec's ``schedule`` section), which
+runs linearize .. analyze at each operating point of a gain schedule in ``schedule/<point>/``
+(:mod:`auvctl.stages.schedule`).
 
 Inputs record (as DVC separates the stage definition from its lock entry): a
 stage's :func:`inputs_record` is the hash of each spec section it reads, of the
@@ -85,6 +87,9 @@ class Stage:
     extra_sections: object = None
     #: an optional stage: it runs only when the spec has this section (None: always)
     only_with_section: str | None = None
+    #: stages this one runs after when both run, without reading their artifacts (order only: not in the
+    #: inputs record; the schedule's points run after the study's own comparison and variants)
+    after: tuple = ()
 
     def sections_for(self, study) -> tuple:
         """The spec sections the stage reads for ``study``."""
@@ -142,9 +147,16 @@ STAGES = (
     Stage("robustness", "robustness", ("robustness", "simulate"), True, ("linearize",),
           ("design smc", "design mu", "design lqr", "simulate", "campaign"), extra_sections=_robustness_sections,
           only_with_section="robustness"),
+    # the gain schedule (auvctl.stages.schedule): each operating point runs linearize .. analyze in
+    # schedule/<point>/ with the operating point's speed (and pitch) replaced; it reads the sections those
+    # stages read (the study's artifacts are optional parents: the points are seeded from them)
+    Stage("schedule", "schedule", ("schedule", "operating_point", "linearize", "design_smc", "design_mu",
+                                   "design_lqr"), True, (), ("linearize", "design smc", "design mu", "design lqr",
+                                                              "analyze"),
+          extra_sections=_mu_weight_sections, only_with_section="schedule", after=("compare", "variants")),
     Stage("report", "report", ("name", "description"), True, (),
           ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "variants",
-           "campaign", "sweep", "robustness")),
+           "campaign", "sweep", "robustness", "schedule")),
 )
 #: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
 CAMPAIGN = Stage("campaign", "campaign", ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
@@ -168,7 +180,8 @@ def stage(name: str) -> Stage:
 
 def stage_order(stages=STAGES) -> list[Stage]:
     names = {s.name for s in stages}
-    ts = TopologicalSorter({s.name: (set(s.parents) | set(s.optional_parents)) & names for s in stages})
+    ts = TopologicalSorter({s.name: (set(s.parents) | set(s.optional_parents) | set(s.after)) & names
+                            for s in stages})
     order = list(ts.static_order())
     return [_BY_NAME[n] for n in order]
 

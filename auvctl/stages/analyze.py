@@ -30,6 +30,7 @@ margins are computed at the exact crossovers inside that band.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import control
@@ -38,8 +39,7 @@ import numpy as np
 from .. import contract
 from ..records import LinearizeRecord, SmcLinearRecord, read_record
 from ..analysis import input_side as inside
-from ..analysis.loops import closed_loop_poles, loop_margins, loop_responses, multivariable_disk_margin
-from ..analysis.mu import mu_frequency_response
+from ..analysis.loop_robustness import LoopRobustness, loop_robustness
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, ModelError
 from ..linearize import reduce
@@ -50,7 +50,8 @@ from . import design_smc as smc_stage
 from . import linearize as linearize_stage
 from . import mu_weights
 
-__all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller", "current_input_matrix",
+__all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller", "current_input_matrix", "folder_controllers",
+           "loop_weights", "LoopWeights", "loop_summary",
            "FIN_BIAS_GROUP", "FIN_BIAS_DEG", "CURRENT_NAMES", "CURRENT_M_S"]
 
 KIND = contract.ANALYZE.kind
@@ -114,9 +115,93 @@ def smc_equivalent_controller(z: SmcLinearRecord | dict) -> control.StateSpace:
     return control.ss(Ak, Bk, Ck, np.zeros((Kx.shape[0], p)), name="K_smc")
 
 
-def _sv(M):
-    s = np.linalg.svd(M, compute_uv=False)
-    return s[:, 0], s[:, -1]
+def folder_controllers(study: Study, out_dir) -> tuple[dict, list, object]:
+    """The designed controllers of a run folder as LTI systems u = K(s) e, for analysis.
+
+    Returns ``({name: control.StateSpace}, [design manifests read], the mu design artifact or None)``,
+    in the order smc, mu, lqr: the SMC's small-signal equivalent (:func:`smc_equivalent_controller`),
+    the mu controller as synthesised, the continuous LQI baseline with its estimator (only when
+    the spec has ``design_lqr``). A design artifact absent from the folder is left out.
+    """
+    out_dir = Path(out_dir)
+    controllers, parents, mu_art = {}, [], None
+    smc_path = out_dir / smc_stage.MANIFEST
+    if smc_path.exists():
+        controllers["smc"] = smc_equivalent_controller(read_record(read_artifact(smc_path, kind=smc_stage.KIND)))
+        parents.append(smc_path)
+    mu_path = out_dir / mu_stage.MANIFEST
+    if mu_path.exists():
+        mu_art = read_artifact(mu_path, kind=mu_stage.KIND)
+        r = read_record(mu_art)
+        controllers["mu"] = control.ss(r.K_A, r.K_B, r.K_C, r.K_D, name="K_mu")
+        parents.append(mu_path)
+    lqr_path = out_dir / lqr_stage.MANIFEST
+    if study.spec.get(lqr_stage.SECTION) is not None and lqr_path.exists():  # the optional baseline
+        r = read_record(read_artifact(lqr_path, kind=lqr_stage.KIND))
+        controllers["lqr"] = control.ss(r.Kc_A, r.Kc_B, r.Kc_C, r.Kc_D, name="K_lqr")
+        parents.append(lqr_path)
+    return controllers, parents, mu_art
+
+
+@dataclass(frozen=True)
+class LoopWeights:
+    """The weights a loop is judged with: the design weights, their generalized plant on G, the bounds sampled.
+
+    weights : auvctl.stages.mu_weights.DesignWeights; P : GeneralizedPlant on G (true plant, no shift);
+    bound_S, bound_KS : (nw,) |bound of S_o| and |bound of K S_o| on the grid [rad/rad].
+    """
+
+    weights: object
+    P: object
+    bound_S: np.ndarray
+    bound_KS: np.ndarray
+
+
+def loop_weights(study: Study, G, mu_art, omega, progress=None) -> LoopWeights:
+    """The analysis's weights for plant ``G``: the mu design's as it recorded them (``mu_art``, so the
+    robust-performance mu is the design's), or without a mu design the weights the spec asks for."""
+    dw = (mu_weights.weights_from_summary(mu_art.summary["weights"]) if mu_art is not None
+          else mu_weights.design_weights(study, G, progress=progress))
+    P = mu_stage.generalized_plant(G, dw.bound_S, dw.bound_M, None, dw.dist_level)
+
+    def mag(tf):
+        return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
+
+    return LoopWeights(dw, P, mag(dw.bound_S.bound()), mag(dw.bound_M.bound()))
+
+
+def loop_summary(res: LoopRobustness, ny: int, nu: int) -> dict:
+    """The analysis's record of one loop (analyze.yaml ``controllers.<name>``, without order and input side)."""
+    rp = res.robust_performance
+    mimo = res.multivariable
+    return {
+        "closed_loop_stable": res.stable,
+        "closed_loop_max_real_pole": res.max_real_pole,
+        "peaks": {"sigma_max_S": float(np.max(res.sigma_S[:, 0])), "sigma_max_T": float(np.max(res.sigma_T[:, 0])),
+                  "sigma_max_KS": float(np.max(res.sigma_KS[:, 0]))},
+        "nominal_performance": {"value": res.nominal_performance,
+                                "peak_frequency_rad_s": res.nominal_performance_frequency,
+                                "definition": "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"},
+        "robust_stability": {"value": res.robust_stability, "peak_frequency_rad_s": res.robust_stability_frequency,
+                             "uncertainty_block": [ny, nu],
+                             "definition": f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive "
+                                           f"uncertainty block Delta_A, which sees the {nu}x{ny} W_unc K S_o "
+                                           "(exact for one full block; < 1: robustly stable)"},
+        "robust_performance": None if rp is None else {
+            "mu_upper_bound_peak": rp.peak_upper, "mu_lower_bound_peak": rp.peak_lower,
+            "peak_frequency_rad_s": rp.peak_upper_omega,
+            "achieved": bool(rp.peak_upper < 1.0)},
+        "loop_margins": None if res.margins is None else [
+            {"output": m.output, "gain_margin": m.gain_margin, "gain_margin_db": float(20 * np.log10(m.gain_margin))
+             if np.isfinite(m.gain_margin) and m.gain_margin > 0 else None,
+             "phase_margin_deg": m.phase_margin, "crossover_rad_s": m.phase_margin_frequency,
+             "disk_margin": m.disk_margin, "disk_gain_range": list(m.disk_gain_range),
+             "disk_phase_margin_deg": m.disk_phase_margin} for m in res.margins],
+        "multivariable_disk_margin": None if mimo is None else {
+            "alpha_guaranteed_from_mu_upper_bound": mimo["alpha_guaranteed"],
+            "alpha_destabilising_from_mu_lower_bound": mimo["alpha_destabilising"],
+            "mu_upper_bound_peak": mimo["mu_upper_peak"], "mu_lower_bound_peak": mimo["mu_lower_peak"]},
+    }
 
 
 def _response_summary(r) -> dict | None:
@@ -166,37 +251,13 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     G = mu_stage.plant_from_artifact(lr)
     omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s]
 
-    controllers, parents = {}, [lin_path]
-    smc_path = out_dir / smc_stage.MANIFEST
-    if smc_path.exists():
-        controllers["smc"] = smc_equivalent_controller(read_record(read_artifact(smc_path, kind=smc_stage.KIND)))
-        parents.append(smc_path)
-    mu_path = out_dir / mu_stage.MANIFEST
-    mu_art = None
-    if mu_path.exists():
-        mu_art = read_artifact(mu_path, kind=mu_stage.KIND)
-        r = read_record(mu_art)
-        controllers["mu"] = control.ss(r.K_A, r.K_B, r.K_C, r.K_D, name="K_mu")
-        parents.append(mu_path)
-    # the weights of the mu design as it recorded them (so the robust-performance mu here is the design's);
-    # without a mu design, the weights the spec asks for
-    dw = (mu_weights.weights_from_summary(mu_art.summary["weights"]) if mu_art is not None
-          else mu_weights.design_weights(study, G, progress=say))
-    bound_S, bound_M = dw.bound_S, dw.bound_M
-    P = mu_stage.generalized_plant(G, bound_S, bound_M, None, dw.dist_level)
-    lqr_path = out_dir / lqr_stage.MANIFEST
-    if study.spec.get(lqr_stage.SECTION) is not None and lqr_path.exists():  # the optional baseline
-        r = read_record(read_artifact(lqr_path, kind=lqr_stage.KIND))
-        controllers["lqr"] = control.ss(r.Kc_A, r.Kc_B, r.Kc_C, r.Kc_D, name="K_lqr")
-        parents.append(lqr_path)
-
-    def mag(tf):
-        return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
-
-    bS, bM = mag(bound_S.bound()), mag(bound_M.bound())
+    controllers, parents, mu_art = folder_controllers(study, out_dir)
+    parents = [lin_path] + parents
+    lw = loop_weights(study, G, mu_art, omega, say)
+    dw, P, bS, bM = lw.weights, lw.P, lw.bound_S, lw.bound_KS
     summary = {"open_loop": {"poles": lin.summary["poles"], "source": str(lin_path.name)},
                "frequency_grid_rad_s": [float(omega[0]), float(omega[-1]), len(omega)],
-               "weights": {"option": dw.option, "source": mu_path.name if mu_art is not None else "spec",
+               "weights": {"option": dw.option, "source": mu_stage.MANIFEST if mu_art is not None else "spec",
                            "disturbance_weight": dw.dist_level},
                "controllers": {}}
     arrays = {"omega": omega, "bound_S": bS, "bound_KS": bM}
@@ -225,56 +286,17 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     }
     for name, K in controllers.items():
         say(f"analysing {name} (order {K.nstates})")
-        poles = closed_loop_poles(G, K)
-        lr = loop_responses(G, K, omega)
-        sS, sT, sKS = _sv(lr.S), _sv(lr.T), _sv(lr.KS)
-        Wp, Wu = 1.0 / bS, 1.0 / bM
-        nominal_perf = float(np.max(sS[0] * Wp))
-        robust_stab = float(np.max(sKS[0] * Wu))
-        np_freq = float(omega[np.argmax(sS[0] * Wp)])
-        rs_freq = float(omega[np.argmax(sKS[0] * Wu)])
-        N = P.closed_loop(K)
-        stable = bool(np.max(poles.real) < 0)
-        rp = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), omega, P.blocks, refine=True) if stable \
-            else None
-        margins = loop_margins(G, K, omega, outputs)
-        mimo = multivariable_disk_margin(G, K, omega)
-        summary["controllers"][name] = {
-            "order": int(K.nstates),
-            "closed_loop_stable": stable,
-            "closed_loop_max_real_pole": float(np.max(poles.real)),
-            "peaks": {"sigma_max_S": float(np.max(sS[0])), "sigma_max_T": float(np.max(sT[0])),
-                      "sigma_max_KS": float(np.max(sKS[0]))},
-            "nominal_performance": {"value": nominal_perf, "peak_frequency_rad_s": np_freq,
-                                    "definition": "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"},
-            "robust_stability": {"value": robust_stab, "peak_frequency_rad_s": rs_freq,
-                                 "uncertainty_block": [ny, nu],
-                                 "definition": f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive "
-                                               f"uncertainty block Delta_A, which sees the {nu}x{ny} W_unc K S_o "
-                                               "(exact for one full block; < 1: robustly stable)"},
-            "robust_performance": None if rp is None else {
-                "mu_upper_bound_peak": rp.peak_upper, "mu_lower_bound_peak": rp.peak_lower,
-                "peak_frequency_rad_s": rp.peak_upper_omega,
-                "achieved": bool(rp.peak_upper < 1.0)},
-            "loop_margins": [
-                {"output": m.output, "gain_margin": m.gain_margin, "gain_margin_db": float(20 * np.log10(m.gain_margin))
-                 if np.isfinite(m.gain_margin) and m.gain_margin > 0 else None,
-                 "phase_margin_deg": m.phase_margin, "crossover_rad_s": m.phase_margin_frequency,
-                 "disk_margin": m.disk_margin, "disk_gain_range": list(m.disk_gain_range),
-                 "disk_phase_margin_deg": m.disk_phase_margin} for m in margins],
-            "multivariable_disk_margin": {
-                "alpha_guaranteed_from_mu_upper_bound": mimo["alpha_guaranteed"],
-                "alpha_destabilising_from_mu_lower_bound": mimo["alpha_destabilising"],
-                "mu_upper_bound_peak": mimo["mu_upper_peak"], "mu_lower_bound_peak": mimo["mu_lower_peak"]},
-        }
+        res = loop_robustness(G, K, P, omega, bS, bM, outputs)
+        summary["controllers"][name] = {"order": int(K.nstates), **loop_summary(res, ny, nu)}
         ins = inside.input_side(G, K, omega, bias, B_current, np.asarray(CURRENT_M_S, float))
         summary["controllers"][name]["input_side"] = _input_side_summary(ins, group)
         arrays.update({f"{name}.sigma_Si": ins.sensitivity.sigma_Si, f"{name}.sigma_SoG": ins.sensitivity.sigma_SoG})
         if ins.fin_bias is not None:
             arrays.update({f"{name}.bias_t": ins.fin_bias.t, f"{name}.bias_y": ins.fin_bias.y,
                            f"{name}.current_t": ins.current.t, f"{name}.current_y": ins.current.y})
-        arrays.update({f"{name}.sigma_S": np.column_stack(sS), f"{name}.sigma_T": np.column_stack(sT),
-                       f"{name}.sigma_KS": np.column_stack(sKS), f"{name}.poles": poles})
+        arrays.update({f"{name}.sigma_S": res.sigma_S, f"{name}.sigma_T": res.sigma_T,
+                       f"{name}.sigma_KS": res.sigma_KS, f"{name}.poles": res.poles})
+        rp = res.robust_performance
         if rp is not None:
             arrays.update({f"{name}.rp_omega": rp.omega, f"{name}.rp_upper": rp.upper,
                            f"{name}.rp_lower": rp.lower})

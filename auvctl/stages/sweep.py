@@ -6,7 +6,7 @@ keys, ``simulate.controllers`` cut to that controller, ``simulate.range_search``
 unless ``sweep.range_search``) are deep-merged into the study spec and validated
 (:func:`auvctl.spec.point_study`), then the point runs exactly as a variant of the
 ``variants`` stage does (:mod:`auvctl.stages.variants`): its folder ``sweep/<id>/`` is
-seeded with the study's artifacts it would make identically (:func:`~auvctl.stages.variants.seed`:
+seeded with the study's artifacts it would make identically (:func:`~auvctl.stages.derived.seed`:
 ``linearize``, the designs it does not change), :func:`auvctl.pipeline.run_pipeline` runs
 linearize .. compare there (an up-to-date artifact is skipped, so an interrupted sweep
 resumes with the points it had not finished), and its numbers are read by
@@ -46,7 +46,8 @@ from ..spec import Study, point_study, sweep_integer_keys
 from ..sweep.points import point_overrides, study_value, sweep_points
 from ..sweep.results import judge, judge_row
 from .variant_numbers import folder_rows
-from .variants import VARIANT_STAGES, seed
+from .derived import seed
+from .variants import VARIANT_STAGES
 
 __all__ = ["KIND", "MANIFEST", "FOLDER", "FAILED", "run", "run_point", "point_folder", "points_changed"]
 
@@ -91,7 +92,7 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
                     "ran": False, "seconds": time.perf_counter() - t0}
     try:
         with run_folder_lock(pdir):
-            copied = [] if force else seed(study, out_dir, pstudy, pdir)
+            copied = [] if force else seed(study, out_dir, pstudy, pdir, VARIANT_STAGES)
             outcomes = run_pipeline(pstudy, pdir, force=force, only=VARIANT_STAGES, command=command)
             rows, used = folder_rows(pdir)
             fail_path.unlink(missing_ok=True)

@@ -1,0 +1,227 @@
+"""Stage ``schedule``: the designs at each operating point of a gain schedule, and each design at every point.
+
+The study's ``schedule`` section lists operating points (speeds, optionally trim pitch
+attitudes; :mod:`auvctl.schedule`). For each point this stage
+
+1. builds the point's study: the study with ``operating_point.speed`` and
+   ``operating_point.attitude[1]`` replaced (:func:`auvctl.overrides.operating_point_override`,
+   merged and validated by :func:`auvctl.spec.point_study`);
+2. runs linearize, design smc, design mu, design lqr (when the spec has it) and analyze for
+   it in ``<run folder>/schedule/<point>/`` (:func:`auvctl.stages.derived.run_derived`: seeded
+   with the study's artifacts it would make identically, so the point at the study's own
+   operating point copies the study's, then :func:`auvctl.pipeline.run_pipeline`; each point
+   is a full run folder with provenance, and a rerun with nothing changed skips every stage).
+   The points do not simulate: the nonlinear cases and the range search cost more than the
+   designs (the mission simulator of the scheduled controller is another stage's);
+
+then it judges the controller designed at point i on the plant linearised at point j, for
+every controller and every pair (i, j) (the *design grid*), with the analysis's own function
+(:func:`auvctl.analysis.loop_robustness.loop_robustness`, the weights of plant j's analysis:
+its mu design's recorded weights, :func:`auvctl.stages.analyze.loop_weights`), so the grid's
+diagonal is each point's analysis. Each controller is taken as the analysis takes it
+(:func:`auvctl.stages.analyze.folder_controllers`: the SMC through its small-signal equivalent,
+the mu controller as synthesised, the continuous LQI with its estimator); the loop is the
+linear deviation loop about plant j's trim, the controller's own trim not transferred.
+
+``schedule.yaml`` holds the points (name, speed, pitch, folder, manifests: what a reader of a
+point loads) and per controller the grid's entries (closed-loop stability, largest real part of
+the closed-loop poles, loop-at-a-time classical and disk margins, the multivariable disk margin,
+robust stability and robust performance mu with upper and lower bounds); its provenance parents
+are every point's manifests.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .. import contract
+from ..analysis.loop_robustness import loop_robustness
+from ..artifacts import fval, make_provenance, read_artifact, write_artifact
+from ..errors import SpecError
+from ..overrides import operating_point_override
+from ..records import read_record
+from ..schedule import SchedulePoint, schedule_points
+from ..spec import Study, point_study
+from . import analyze as analyze_stage
+from . import design_mu as mu_stage
+from . import linearize as linearize_stage
+from .derived import run_derived
+from .variant_numbers import CONTROLLERS, DESIGN_MANIFESTS
+
+__all__ = ["KIND", "MANIFEST", "FOLDER", "SCHEDULE_STAGES", "run", "point_folder", "point_studies", "grid_entry",
+           "DEFINITIONS"]
+
+KIND = contract.SCHEDULE.kind
+MANIFEST = contract.SCHEDULE.manifest
+#: the points' run folders are <run folder>/schedule/<point name>/
+FOLDER = contract.SCHEDULE_FOLDER
+#: the stages a point runs (in pipeline order); no simulate (see the module docstring)
+SCHEDULE_STAGES = ("linearize", "design smc", "design mu", "design lqr", "analyze")
+
+
+def point_folder(out_dir, name: str) -> Path:
+    """The run folder of schedule point ``name`` of the study whose run folder is ``out_dir``."""
+    return Path(out_dir) / FOLDER / name
+
+
+def point_studies(study: Study) -> list[tuple[SchedulePoint, Study]]:
+    """Each point of the study's schedule with its study (the operating point's speed and pitch replaced).
+
+    Raises
+    ------
+    SpecError
+        A point's study is not valid; the error names the point's ``schedule.speeds[i]``.
+    """
+    out = []
+    for i, p in enumerate(schedule_points(study.spec)):
+        try:
+            pstudy = point_study(study, operating_point_override(study.spec["operating_point"], p.speed, p.pitch))
+        except SpecError as exc:
+            raise SpecError(study.path, f"schedule.speeds[{i}]", "an operating point whose study is valid",
+                            f"{p.speed:g} m/s", detail=f"point {p.name}: {exc}") from exc
+        out.append((p, pstudy))
+    return out
+
+
+def _plain(x):
+    """A float for YAML (None for None; inf and NaN kept, as the analysis writes them)."""
+    return None if x is None else float(x)
+
+
+def grid_entry(summary: dict) -> dict:
+    """A grid cell from the analysis record of its loop (:func:`auvctl.stages.analyze.loop_summary`).
+
+    The same numbers, without the definitions (in :data:`DEFINITIONS`), plus the smallest
+    loop-at-a-time margins over the outputs and robust stability's mu as both bounds (exact for
+    one full block). An unstable loop keeps only its poles: its margins and mu mean nothing.
+    """
+    stable = summary["closed_loop_stable"]
+    entry = {"closed_loop_stable": stable, "closed_loop_max_real_pole": summary["closed_loop_max_real_pole"]}
+    if not stable:
+        return {**entry, "nominal_performance": None, "robust_stability": None, "robust_performance": None,
+                "loop_margins": None, "min_loop_margins": None, "multivariable_disk_margin": None}
+    rs = summary["robust_stability"]
+    margins = summary["loop_margins"]
+    gm = [m["gain_margin_db"] for m in margins if m["gain_margin_db"] is not None]
+    return {**entry,
+            "nominal_performance": summary["nominal_performance"]["value"],
+            "robust_stability": {"mu_upper_bound_peak": rs["value"], "mu_lower_bound_peak": rs["value"],
+                                 "peak_frequency_rad_s": rs["peak_frequency_rad_s"]},
+            "robust_performance": summary["robust_performance"],
+            "loop_margins": [{k: m[k] for k in ("output", "gain_margin_db", "phase_margin_deg", "crossover_rad_s",
+                                                "disk_margin")} for m in margins],
+            "min_loop_margins": {"gain_margin_db": min(gm) if gm else None,
+                                 "phase_margin_deg": min(m["phase_margin_deg"] for m in margins),
+                                 "disk_margin": min(m["disk_margin"] for m in margins)},
+            "multivariable_disk_margin": summary["multivariable_disk_margin"]}
+
+
+def _point_record(p: SchedulePoint, pdir: Path, out_dir: Path, stages: dict, seconds: float) -> dict:
+    rec = {"name": p.name, "speed": p.speed, "pitch": p.pitch,
+           "folder": str(pdir.relative_to(out_dir)), "stages": stages, "seconds": seconds}
+    for key, art in (("linearize", contract.LINEARIZE), ("design_smc", contract.DESIGN_SMC),
+                     ("design_mu", contract.DESIGN_MU), ("design_lqr", contract.DESIGN_LQR),
+                     ("analyze", contract.ANALYZE)):
+        rec[key] = art.manifest if (pdir / art.manifest).exists() else None
+    return rec
+
+
+def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None) -> Path:
+    say = progress or (lambda msg: None)
+    out_dir = Path(out_dir)
+    if study.spec.get("schedule") is None:
+        raise SpecError(study.path, "schedule", "a schedule section (the schedule stage runs it)", "nothing")
+    t_stage = time.perf_counter()
+    points, parents, plants, loops, outputs = [], [], [], [], []
+    for p, pstudy in point_studies(study):
+        t0 = time.perf_counter()
+        pdir = point_folder(out_dir, p.name)
+        done = run_derived(study, out_dir, pstudy, pdir, SCHEDULE_STAGES, command=command, label=p.name,
+                           progress=say)
+        points.append(_point_record(p, pdir, out_dir, done.stages, time.perf_counter() - t0))
+        lin_path = pdir / linearize_stage.MANIFEST
+        lr = read_record(read_artifact(lin_path, kind=linearize_stage.KIND))
+        G = mu_stage.plant_from_artifact(lr)
+        outputs.append(list(lr.outputs))
+        controllers, design_paths, mu_art = analyze_stage.folder_controllers(pstudy, pdir)
+        parents += [lin_path, *design_paths, pdir / analyze_stage.MANIFEST]
+        plants.append(G)
+        loops.append((controllers, mu_art, pstudy))
+    omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s], every point's
+    t_grid = time.perf_counter()
+    weights = [analyze_stage.loop_weights(pstudy, G, mu_art, omega, say)
+               for G, (_, mu_art, pstudy) in zip(plants, loops)]
+    names = [p["name"] for p in points]
+    grid = {}
+    for c in CONTROLLERS:
+        if not all(c in ctrls for ctrls, _, _ in loops):
+            continue
+        say(f"design grid of {c}: {len(names)} x {len(names)} loops")
+        rows = []
+        for ctrls, _, _ in loops:
+            K = ctrls[c]
+            row = []
+            for G, lw, names_j in zip(plants, weights, outputs):
+                res = loop_robustness(G, K, lw.P, omega, lw.bound_S, lw.bound_KS, names_j, margins_if_unstable=False)
+                row.append(grid_entry(analyze_stage.loop_summary(res, G.noutputs, G.ninputs)))
+            rows.append(row)
+        grid[c] = {"orders": [int(ctrls[c].nstates) for ctrls, _, _ in loops], "entries": rows}
+    seconds_grid = time.perf_counter() - t_grid
+    study_point = _study_point(study, points)
+    summary = {"points": points, "design_points": names, "plant_points": names, "study_point": study_point,
+               "weights": [lw.weights.option for lw in weights], "grid": grid,
+               "timing_s": {"points": sum(p["seconds"] for p in points), "grid": seconds_grid,
+                            "stage": time.perf_counter() - t_stage},
+               "definitions": DEFINITIONS}
+    prov = make_provenance(KIND, command, study, {"schedule": study.spec["schedule"],
+                                                  "stages": list(SCHEDULE_STAGES),
+                                                  "omega": [float(omega[0]), float(omega[-1]), len(omega)]},
+                           parents=[q for q in parents if q.exists()])
+    path = write_artifact(out_dir / MANIFEST, prov, summary)
+    say(f"wrote {path} (points {summary['timing_s']['points']:.1f} s, grid {seconds_grid:.1f} s)")
+    return path
+
+
+def _study_point(study: Study, points: list) -> str | None:
+    """The point at the study's own operating point (same speed and pitch), or None."""
+    op = study.spec["operating_point"]
+    for p in points:
+        if p["speed"] == float(op["speed"]) and p["pitch"] == float(op["attitude"][1]):
+            return p["name"]
+    return None
+
+
+def design_at(summary: dict, controller: str, i: int, j: int) -> dict:
+    """The grid entry of ``controller`` designed at point i on the plant of point j."""
+    return summary["grid"][controller]["entries"][i][j]
+
+
+def mu_cell(entry: dict, key: str = "robust_performance") -> tuple[float, float]:
+    """(mu upper bound, mu lower bound) of a grid entry's ``robust_performance`` or ``robust_stability``
+    (NaN for an unstable loop)."""
+    m = entry.get(key)
+    return (fval(None), fval(None)) if m is None else (fval(m["mu_upper_bound_peak"]), fval(m["mu_lower_bound_peak"]))
+
+
+#: what the numbers of schedule.yaml are
+DEFINITIONS = {
+    "grid": "grid.<controller>.entries[i][j]: the controller designed at point i (design_points[i]) in the loop "
+            "with the plant linearised at point j (plant_points[j]), u = K_i(s) (r - y), y = G_j(s) u, about "
+            "plant j's trim; the diagonal is each point's own analysis (analyze.yaml of its folder)",
+    "closed_loop_max_real_pole": "largest real part of the closed-loop poles [1/s] (< 0: stable)",
+    "nominal_performance": "sup sigma_max(W_perf S_o) with plant j's analysis weights (< 1: S_o inside its bound)",
+    "robust_stability": "sup sigma_max(W_unc K S_o): mu of the full additive uncertainty block, exact, so its upper "
+                        "and lower bound are the same number (< 1: robustly stable)",
+    "robust_performance": "robust-performance mu of F_l(P_j, K_i) for the [uncertainty, performance] blocks with plant "
+                          "j's analysis weights: mu_upper_bound_peak and mu_lower_bound_peak over the analysis grid "
+                          "(< 1 for the upper bound: robust performance achieved)",
+    "loop_margins": "loop-at-a-time margins at each output (the other loops closed): classical gain margin [dB], "
+                    "phase margin [deg] at its crossover [rad/s], balanced disk margin alpha; min_loop_margins: the "
+                    "smallest over the outputs",
+    "multivariable_disk_margin": "simultaneous balanced disk margin at all outputs: alpha guaranteed from the mu "
+                                 "upper bound, alpha destabilising from the mu lower bound",
+    "unstable": "an unstable loop (closed_loop_stable false) has no margins and no mu: null",
+    "weights": "per plant point, the option of the mu weights its analysis uses (the design's recorded weights)",
+    "study_point": "the point at the study's own operating point (its artifacts are copies of the study's)",
+}
