@@ -50,7 +50,7 @@ from .derived import run_derived
 from .variant_numbers import CONTROLLERS, DESIGN_MANIFESTS
 
 __all__ = ["KIND", "MANIFEST", "FOLDER", "SCHEDULE_STAGES", "run", "point_folder", "point_studies", "grid_entry",
-           "DEFINITIONS"]
+           "fixed_design", "design_at", "mu_cell", "DEFINITIONS"]
 
 KIND = contract.SCHEDULE.kind
 MANIFEST = contract.SCHEDULE.manifest
@@ -171,6 +171,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
     study_point = _study_point(study, points)
     summary = {"points": points, "design_points": names, "plant_points": names, "study_point": study_point,
                "weights": [lw.weights.option for lw in weights], "grid": grid,
+               "fixed_design": fixed_design(grid, names, study_point),
                "timing_s": {"points": sum(p["seconds"] for p in points), "grid": seconds_grid,
                             "stage": time.perf_counter() - t_stage},
                "definitions": DEFINITIONS}
@@ -190,6 +191,48 @@ def _study_point(study: Study, points: list) -> str | None:
         if p["speed"] == float(op["speed"]) and p["pitch"] == float(op["attitude"][1]):
             return p["name"]
     return None
+
+
+def _min_disk(entry: dict) -> float | None:
+    m = entry.get("min_loop_margins")
+    return None if m is None else m["disk_margin"]
+
+
+def _mimo(entry: dict) -> float | None:
+    m = entry.get("multivariable_disk_margin")
+    return None if m is None else m["alpha_guaranteed_from_mu_upper_bound"]
+
+
+def fixed_design(grid: dict, names: list, design_point: str | None) -> dict | None:
+    """How the designs of one point (the study's) fare at every point, beside each point's own design.
+
+    Per controller: ``unstable_at`` (the plant points where the fixed design's loop is
+    unstable), ``smallest_disk_margin_at`` (the plant point of its smallest loop-at-a-time disk
+    margin among the stable loops), and per plant point the fixed design's and the point's own
+    design's smallest loop-at-a-time disk margin, guaranteed multivariable disk margin (from the mu
+    upper bound) and robust-performance mu upper and lower bounds. None without a design point.
+    """
+    if design_point is None:
+        return None
+    i = names.index(design_point)
+    out = {"design_point": design_point, "controllers": {}}
+    for c, g in grid.items():
+        rows = g["entries"]
+        per = []
+        for j, plant in enumerate(names):
+            fixed, own = rows[i][j], rows[j][j]
+            per.append({"plant_point": plant, "stable": fixed["closed_loop_stable"],
+                        "max_real_pole": fixed["closed_loop_max_real_pole"],
+                        "min_disk_margin": _min_disk(fixed), "own_min_disk_margin": _min_disk(own),
+                        "mimo_disk_margin_guaranteed": _mimo(fixed), "own_mimo_disk_margin_guaranteed": _mimo(own),
+                        "rp_mu_upper_bound": mu_cell(fixed)[0], "rp_mu_lower_bound": mu_cell(fixed)[1],
+                        "own_rp_mu_upper_bound": mu_cell(own)[0], "own_rp_mu_lower_bound": mu_cell(own)[1]})
+        stable = [r for r in per if r["stable"]]
+        out["controllers"][c] = {
+            "unstable_at": [r["plant_point"] for r in per if not r["stable"]],
+            "smallest_disk_margin_at": min(stable, key=lambda r: r["min_disk_margin"])["plant_point"] if stable else None,
+            "plants": per}
+    return out
 
 
 def design_at(summary: dict, controller: str, i: int, j: int) -> dict:
@@ -224,4 +267,7 @@ DEFINITIONS = {
     "unstable": "an unstable loop (closed_loop_stable false) has no margins and no mu: null",
     "weights": "per plant point, the option of the mu weights its analysis uses (the design's recorded weights)",
     "study_point": "the point at the study's own operating point (its artifacts are copies of the study's)",
+    "fixed_design": "the study point's designs (a single-point design) at every plant point beside each point's "
+                    "own design: smallest loop-at-a-time disk margin, guaranteed multivariable disk margin, "
+                    "robust-performance mu bounds (NaN: unstable loop)",
 }

@@ -1,0 +1,120 @@
+"""Report chapter "Gain schedule", from the ``schedule`` artifact (nothing is computed here).
+
+Every number comes from ``schedule.yaml``, written by the ``schedule`` stage
+(:mod:`auvctl.stages.schedule`): the points (speed, pitch, folder), per point and controller
+the point's own analysis (the grid's diagonal: margins, mu bounds each labelled upper or lower),
+the study point's designs at every point beside each point's own (``fixed_design``), and the
+design-i / plant-j grid drawn as heat maps (:mod:`auvctl.report.schedule_figure`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .. import contract
+from ..artifacts import fval
+from .analysis_section import controller_label
+from .schedule_figure import design_grid
+from .section import RunData, Section
+
+__all__ = ["SECTION", "schedule_context", "SECTION_TITLE"]
+
+SECTION_TITLE = "Gain schedule"
+MANIFEST, KIND = contract.SCHEDULE.requires
+
+
+def _g(v, spec=".3g") -> str:
+    x = fval(v)
+    if math.isnan(x):
+        return "n/a"
+    return "inf" if math.isinf(x) else format(x + 0.0, spec)
+
+
+def _diagonal_rows(s) -> list[dict]:
+    rows = []
+    for k, p in enumerate(s["points"]):
+        for c, g in s["grid"].items():
+            e = g["entries"][k][k]
+            m = e.get("min_loop_margins") or {}
+            mimo = e.get("multivariable_disk_margin") or {}
+            rp = e.get("robust_performance") or {}
+            rs = e.get("robust_stability") or {}
+            rows.append({"point": p["name"], "speed": _g(p["speed"], "g"), "pitch": _g(p["pitch"], ".3g"),
+                         "controller": controller_label(c), "order": g["orders"][k],
+                         "stable": e["closed_loop_stable"], "pole": _g(e["closed_loop_max_real_pole"], ".3g"),
+                         "gm": _g(m.get("gain_margin_db"), ".3g"), "pm": _g(m.get("phase_margin_deg"), ".3g"),
+                         "disk": _g(m.get("disk_margin"), ".3g"),
+                         "mimo_upper": _g(mimo.get("alpha_guaranteed_from_mu_upper_bound"), ".3g"),
+                         "mimo_lower": _g(mimo.get("alpha_destabilising_from_mu_lower_bound"), ".3g"),
+                         "rs": _g(rs.get("mu_upper_bound_peak"), ".4g"),
+                         "rp_upper": _g(rp.get("mu_upper_bound_peak"), ".4g"),
+                         "rp_lower": _g(rp.get("mu_lower_bound_peak"), ".4g"),
+                         "first": c == next(iter(s["grid"]))})
+    return rows
+
+
+def _fixed_rows(fixed) -> list[dict]:
+    rows = []
+    for c, f in fixed["controllers"].items():
+        for r in f["plants"]:
+            rows.append({"controller": controller_label(c), "plant": r["plant_point"], "stable": r["stable"],
+                         "disk": _g(r["min_disk_margin"]), "own_disk": _g(r["own_min_disk_margin"]),
+                         "mimo": _g(r["mimo_disk_margin_guaranteed"]), "own_mimo": _g(r["own_mimo_disk_margin_guaranteed"]),
+                         "rp_upper": _g(r["rp_mu_upper_bound"], ".4g"), "rp_lower": _g(r["rp_mu_lower_bound"], ".4g"),
+                         "own_rp_upper": _g(r["own_rp_mu_upper_bound"], ".4g"),
+                         "own_rp_lower": _g(r["own_rp_mu_lower_bound"], ".4g")})
+    return rows
+
+
+def _first_screen_text(s) -> str:
+    """One sentence: at the slowest point, the study point's designs beside that point's own."""
+    names = s["design_points"]
+    fixed = s.get("fixed_design")
+    speeds = ", ".join(_g(p["speed"], "g") for p in s["points"])
+    if not fixed:
+        return f"Gain schedule designed at {speeds} m/s (no point at the study's operating point)."
+    j = 0 if names[0] != fixed["design_point"] else len(names) - 1
+    other = names[j]
+    parts = []
+    for c, f in fixed["controllers"].items():
+        r = f["plants"][j]
+        if not r["stable"]:
+            parts.append(f"{controller_label(c)} unstable")
+        else:
+            parts.append(f"{controller_label(c)} disk margin {_g(r['min_disk_margin'])} (own design "
+                         f"{_g(r['own_min_disk_margin'])}), robust-performance mu upper bound "
+                         f"{_g(r['rp_mu_upper_bound'])} (own {_g(r['own_rp_mu_upper_bound'])})")
+    return (f"Gain schedule over {speeds} m/s: the designs of {fixed['design_point']} (the study's) on the plant "
+            f"of {other}: " + "; ".join(parts) + ".")
+
+
+def schedule_context(run: RunData) -> dict:
+    s = run[MANIFEST].summary
+    labels = [controller_label(c) for c in s["grid"]]
+
+    def matrix(c, fn):
+        return [[fn(e) for e in row] for row in s["grid"][c]["entries"]]
+
+    svg = design_grid(
+        s["design_points"], labels,
+        {controller_label(c): matrix(c, lambda e: (e.get("multivariable_disk_margin") or {}).get(
+            "alpha_guaranteed_from_mu_upper_bound")) for c in s["grid"]},
+        {controller_label(c): matrix(c, lambda e: (e.get("robust_performance") or {}).get("mu_upper_bound_peak"))
+         for c in s["grid"]},
+        {controller_label(c): matrix(c, lambda e: bool(e["closed_loop_stable"])) for c in s["grid"]})
+    fixed = s.get("fixed_design")
+    unstable = ([f"{controller_label(c)} at {', '.join(f['unstable_at'])}" for c, f in fixed["controllers"].items()
+                 if f["unstable_at"]] if fixed else [])
+    points = [{"name": p["name"], "speed": _g(p["speed"], "g"), "pitch": _g(p["pitch"], ".3g"), "folder": p["folder"],
+               "stages": ", ".join(f"{k}: {v}" for k, v in p["stages"].items())} for p in s["points"]]
+    line = {"text": _first_screen_text(s), "href": "#schedule", "chapter": SECTION_TITLE}
+    timing = s.get("timing_s") or {}
+    return {"points": points, "rows": _diagonal_rows(s), "fixed": fixed, "fixed_rows": _fixed_rows(fixed) if fixed else [],
+            "unstable": unstable, "svg": svg, "definitions": s["definitions"],
+            "weights": sorted(set(s["weights"])), "timing": {k: _g(v, ".3g") for k, v in timing.items()},
+            "first_screen_lines": [line],
+            "key_numbers": [("gain schedule points", ", ".join(p["name"] for p in s["points"]))]}
+
+
+SECTION = Section(key="schedule", title=SECTION_TITLE, stage="schedule", requires=(contract.SCHEDULE.requires,),
+                  template="section_schedule.j2", context=schedule_context, spec_section="schedule")
