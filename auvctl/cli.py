@@ -252,7 +252,7 @@ def main(ctx, quiet, verbose):
     """Robust attitude control design for autonomous underwater vehicles.
 
     Pipeline: linearize -> design smc | design mu | design lqr -> analyze -> simulate -> compare
-    -> variants -> report.
+    -> variants -> schedule -> report.
     SPEC is a study spec (YAML) or the name of a built-in one; the default is the
     built-in study of the NPS AUV II at 3 m/s. Numerical libraries run single-threaded
     (AUVCTL_THREADS=N to change; 0 keeps their defaults).
@@ -717,10 +717,11 @@ def _run_summary(outcomes, out: Path, total: float) -> dict:
 @json_option
 @domain_errors
 def run(spec, out_dir, force, as_json):
-    """Run the whole pipeline on SPEC: linearize, the designs, analyze, simulate, compare, variants, report.
+    """Run the whole pipeline on SPEC: linearize, designs, analyze, simulate, compare, variants, schedule, report.
 
     The variants stage (when SPEC has variants) runs linearize .. compare once more per
-    variant, in <run folder>/variants/<name>/. Stages whose inputs (spec sections, vehicle, parent artifacts, auvctl version) are
+    variant, in <run folder>/variants/<name>/; the schedule stage (when SPEC has a schedule)
+    linearize .. analyze at each operating point, in <run folder>/schedule/<point>/. Stages whose inputs (spec sections, vehicle, parent artifacts, auvctl version) are
     unchanged are skipped; the log says why each stage ran or was skipped.
     """
     import time as _time
@@ -754,6 +755,8 @@ def run(spec, out_dir, force, as_json):
             click.echo(f"  {c['headline']}")
     if "variants" in by and by["variants"].reason != "not in the spec":
         _print_variants_summary(read_artifact(by["variants"].manifest).summary)
+    if "schedule" in by and by["schedule"].reason != "not in the spec":
+        _print_schedule_summary(read_artifact(by["schedule"].manifest).summary)
     if "report" in by:
         click.echo(f"report: {by['report'].manifest.with_suffix('.html')}")
 
@@ -821,6 +824,47 @@ def _print_simulation_summary(s):
             lo, hi = r["largest_passing_amplitude_rad"], r["smallest_failing_amplitude_rad"]
             click.echo(f"working range ({ctrl}): tracks {_num(lo) if lo is not None else 'nothing'} rad"
                        + (f", fails at {_num(hi, '.3g')} rad" if hi is not None else " (the maximum tried)"))
+
+
+@main.command(context_settings=CONTEXT)
+@spec_argument
+@out_option
+@domain_errors
+def schedule(spec, out_dir):
+    """Gain schedule: linearize .. analyze at each operating point of SPEC's schedule, the design grid.
+
+    Needs a schedule section in SPEC. Each point runs in <run folder>/schedule/<point>/ (seeded
+    with the study's artifacts it would make identically, when present); schedule.yaml holds the
+    points and, per controller, every design on every point's plant (stability, margins, mu bounds).
+    """
+    path, s = _run_one("schedule", spec, out_dir)
+    _print_schedule_summary(s)
+    click.echo(f"wrote {path}")
+
+
+def _print_schedule_summary(s):
+    """Per point and controller its own design's margins and mu; the study point's designs at the others."""
+    click.echo(f"{'point':<8}{'controller':<12}{'stable':>7}{'max Re':>10}{'GM dB':>7}{'PM deg':>8}{'disk':>6}"
+               f"{'RS mu':>8}{'RP mu upper':>12}{'RP mu lower':>12}")
+    for k, p in enumerate(s["points"]):
+        for c, g in s["grid"].items():
+            e = g["entries"][k][k]
+            m = e.get("min_loop_margins") or {}
+            rp = e.get("robust_performance") or {}
+            rs = e.get("robust_stability") or {}
+            click.echo(f"{p['name']:<8}{c:<12}{'yes' if e['closed_loop_stable'] else 'NO':>7}"
+                       f"{_num(e['closed_loop_max_real_pole'], '.3g'):>10}{_num(m.get('gain_margin_db'), '.3g'):>7}"
+                       f"{_num(m.get('phase_margin_deg'), '.3g'):>8}{_num(m.get('disk_margin'), '.3g'):>6}"
+                       f"{_num(rs.get('mu_upper_bound_peak'), '.4g'):>8}{_num(rp.get('mu_upper_bound_peak'), '.4g'):>12}"
+                       f"{_num(rp.get('mu_lower_bound_peak'), '.4g'):>12}")
+    fixed = s.get("fixed_design")
+    if fixed:
+        for c, f in fixed["controllers"].items():
+            cells = ", ".join(f"{r['plant_point']} " + (f"disk {_num(r['min_disk_margin'], '.3g')}" if r["stable"]
+                                                        else "UNSTABLE") for r in f["plants"])
+            click.echo(f"  {c} designed at {fixed['design_point']}: {cells}")
+    click.echo("(own design at each point: smallest loop-at-a-time margins, robust stability mu (exact), robust "
+               "performance mu upper and lower bounds; schedule.yaml has every design on every plant)")
 
 
 @main.command(context_settings=CONTEXT)

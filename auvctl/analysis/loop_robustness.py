@@ -102,6 +102,7 @@ def loop_robustness(G, K, P, omega, bound_S, bound_KS, outputs=None, *,
         mimo = multivariable_disk_margin(G, K, omega)
     return LoopRobustness(poles=poles, stable=stable, max_real_pole=float(np.max(poles.real)),
                           sigma_S=sS, sigma_T=sT, sigma_KS=sKS,
-                          nominal_performance=float(np.max(wp)), nominal_performance_frequency=float(omega[np.argmax(wp)]),
+                          nominal_performance=float(np.max(wp)),
+                          nominal_performance_frequency=float(omega[np.argmax(wp)]),
                           robust_stability=float(np.max(wu)), robust_stability_frequency=float(omega[np.argmax(wu)]),
                           robust_performance=rp, margins=margins, multivariable=mimo)

@@ -82,8 +82,8 @@ def design_grid(names: Sequence[str], controllers: Sequence[str], margin: Mappin
         u_norm = (LogNorm(vmin=float(u_all.min()), vmax=float(max(u_all.max(), u_all.min() * 1.01)))
                   if u_all.size and u_all.min() > 0 else Normalize(0.0, 1.0))
         for col, c in enumerate(controllers):
-            _panel(fig, axes[0, col], margin[c], stable[c], names, f"{c}\nmultivariable disk margin (mu upper bound)", m_norm,
-                   "viridis", ".2f")
+            _panel(fig, axes[0, col], margin[c], stable[c], names, f"{c}\nmultivariable disk margin (mu upper bound)",
+                   m_norm, "viridis", ".2f")
             _panel(fig, axes[1, col], mu_upper[c], stable[c], names, f"{c}\nrobust performance, mu upper bound",
                    u_norm, "viridis_r", ".3g")
         buf = io.StringIO()

@@ -59,7 +59,8 @@ def _fixed_rows(fixed) -> list[dict]:
         for r in f["plants"]:
             rows.append({"controller": controller_label(c), "plant": r["plant_point"], "stable": r["stable"],
                          "disk": _g(r["min_disk_margin"]), "own_disk": _g(r["own_min_disk_margin"]),
-                         "mimo": _g(r["mimo_disk_margin_guaranteed"]), "own_mimo": _g(r["own_mimo_disk_margin_guaranteed"]),
+                         "mimo": _g(r["mimo_disk_margin_guaranteed"]),
+                         "own_mimo": _g(r["own_mimo_disk_margin_guaranteed"]),
                          "rp_upper": _g(r["rp_mu_upper_bound"], ".4g"), "rp_lower": _g(r["rp_mu_lower_bound"], ".4g"),
                          "own_rp_upper": _g(r["own_rp_mu_upper_bound"], ".4g"),
                          "own_rp_lower": _g(r["own_rp_mu_lower_bound"], ".4g")})
@@ -109,7 +110,8 @@ def schedule_context(run: RunData) -> dict:
                "stages": ", ".join(f"{k}: {v}" for k, v in p["stages"].items())} for p in s["points"]]
     line = {"text": _first_screen_text(s), "href": "#schedule", "chapter": SECTION_TITLE}
     timing = s.get("timing_s") or {}
-    return {"points": points, "rows": _diagonal_rows(s), "fixed": fixed, "fixed_rows": _fixed_rows(fixed) if fixed else [],
+    return {"points": points, "rows": _diagonal_rows(s), "fixed": fixed,
+            "fixed_rows": _fixed_rows(fixed) if fixed else [],
             "unstable": unstable, "svg": svg, "definitions": s["definitions"],
             "weights": sorted(set(s["weights"])), "timing": {k: _g(v, ".3g") for k, v in timing.items()},
             "first_screen_lines": [line],

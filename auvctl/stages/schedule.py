@@ -230,7 +230,8 @@ def fixed_design(grid: dict, names: list, design_point: str | None) -> dict | No
         stable = [r for r in per if r["stable"]]
         out["controllers"][c] = {
             "unstable_at": [r["plant_point"] for r in per if not r["stable"]],
-            "smallest_disk_margin_at": min(stable, key=lambda r: r["min_disk_margin"])["plant_point"] if stable else None,
+            "smallest_disk_margin_at": (min(stable, key=lambda r: r["min_disk_margin"])["plant_point"]
+                                        if stable else None),
             "plants": per}
     return out
 
