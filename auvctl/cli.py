@@ -1074,6 +1074,7 @@ def spec_reference():
         click.echo("")
     from . import limits as L
     from . import spec as S
+    from . import schedule as SCH
     from .schema import DEFAULT_MAGNITUDE, MAX_ITEMS, MAX_TEXT
     click.echo("## Rules and limits\n")
     for line in (
@@ -1091,6 +1092,10 @@ def spec_reference():
             f"study's with its overrides deep-merged into the study's sections (defaults filled in; mappings key by "
             f"key, lists replaced) and is checked like a study spec; an error is named at "
             f"`variants.<name>.overrides.<key>` when it lies in an overridden key, else `variants.<name>: <key>`.",
+            f"- `schedule`: {SCH.MIN_POINTS} to {SCH.MAX_POINTS} speeds, strictly increasing, with distinct point "
+            f"names (`u` + the speed with `p` for the decimal point, at most {SCH.NAME_DECIMALS} decimals: u1p5, "
+            f"u2p0); `pitch`, when given, one value per speed. A point's spec is the study's with "
+            f"`operating_point.speed` and `operating_point.attitude[1]` replaced, checked like a study spec.",
             f"- Sample times: {S.SAMPLE_TIME_RANGE[0]:g} to {S.SAMPLE_TIME_RANGE[1]:g} s; times and durations "
             f"at most {S.MAX_TIME_S:g} s; a scenario at least one sample of each controller long.",
             f"- The simulate stage: at most {L.MAX_SIMULATION_MEMORY_BYTES / 2**30:g} GiB estimated memory and "

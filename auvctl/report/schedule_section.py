@@ -113,7 +113,7 @@ def schedule_context(run: RunData) -> dict:
     return {"points": points, "rows": _diagonal_rows(s), "fixed": fixed,
             "fixed_rows": _fixed_rows(fixed) if fixed else [],
             "unstable": unstable, "svg": svg, "definitions": s["definitions"],
-            "weights": sorted(set(s["weights"])), "timing": {k: _g(v, ".3g") for k, v in timing.items()},
+            "weights": sorted(set(s["weights"])), "timing": {k: _g(timing.get(k), ".3g") for k in ("points", "grid", "grid_cpu")},
             "first_screen_lines": [line],
             "key_numbers": [("gain schedule points", ", ".join(p["name"] for p in s["points"]))]}
 

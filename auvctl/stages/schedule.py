@@ -149,7 +149,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
         plants.append(G)
         loops.append((controllers, mu_art, pstudy))
     omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s], every point's
-    t_grid = time.perf_counter()
+    t_grid, cpu_grid = time.perf_counter(), time.process_time()
     weights = [analyze_stage.loop_weights(pstudy, G, mu_art, omega, say)
                for G, (_, mu_art, pstudy) in zip(plants, loops)]
     names = [p["name"] for p in points]
@@ -167,20 +167,21 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
                 row.append(grid_entry(analyze_stage.loop_summary(res, G.noutputs, G.ninputs)))
             rows.append(row)
         grid[c] = {"orders": [int(ctrls[c].nstates) for ctrls, _, _ in loops], "entries": rows}
-    seconds_grid = time.perf_counter() - t_grid
+    seconds_grid, cpu_grid = time.perf_counter() - t_grid, time.process_time() - cpu_grid
     study_point = _study_point(study, points)
     summary = {"points": points, "design_points": names, "plant_points": names, "study_point": study_point,
                "weights": [lw.weights.option for lw in weights], "grid": grid,
                "fixed_design": fixed_design(grid, names, study_point),
                "timing_s": {"points": sum(p["seconds"] for p in points), "grid": seconds_grid,
-                            "stage": time.perf_counter() - t_stage},
+                            "grid_cpu": cpu_grid, "stage": time.perf_counter() - t_stage},
                "definitions": DEFINITIONS}
     prov = make_provenance(KIND, command, study, {"schedule": study.spec["schedule"],
                                                   "stages": list(SCHEDULE_STAGES),
                                                   "omega": [float(omega[0]), float(omega[-1]), len(omega)]},
                            parents=[q for q in parents if q.exists()])
     path = write_artifact(out_dir / MANIFEST, prov, summary)
-    say(f"wrote {path} (points {summary['timing_s']['points']:.1f} s, grid {seconds_grid:.1f} s)")
+    say(f"wrote {path} (points {summary['timing_s']['points']:.1f} s, grid {seconds_grid:.1f} s wall, "
+        f"{cpu_grid:.1f} s CPU)")
     return path
 
 
@@ -267,6 +268,8 @@ DEFINITIONS = {
                                  "upper bound, alpha destabilising from the mu lower bound",
     "unstable": "an unstable loop (closed_loop_stable false) has no margins and no mu: null",
     "weights": "per plant point, the option of the mu weights its analysis uses (the design's recorded weights)",
+    "timing_s": "wall-clock seconds of the points (their pipelines) and of the grid, the grid's CPU seconds "
+                "(this process), the whole stage",
     "study_point": "the point at the study's own operating point (its artifacts are copies of the study's)",
     "fixed_design": "the study point's designs (a single-point design) at every plant point beside each point's "
                     "own design: smallest loop-at-a-time disk margin, guaranteed multivariable disk margin, "
