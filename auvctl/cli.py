@@ -846,17 +846,14 @@ def _print_schedule_summary(s):
     """Per point and controller its own design's margins and mu; the study point's designs at the others."""
     click.echo(f"{'point':<8}{'controller':<12}{'stable':>7}{'max Re':>10}{'GM dB':>7}{'PM deg':>8}{'disk':>6}"
                f"{'RS mu':>8}{'RP mu upper':>12}{'RP mu lower':>12}")
-    for k, p in enumerate(s["points"]):
-        for c, g in s["grid"].items():
-            e = g["entries"][k][k]
-            m = e.get("min_loop_margins") or {}
-            rp = e.get("robust_performance") or {}
-            rs = e.get("robust_stability") or {}
-            click.echo(f"{p['name']:<8}{c:<12}{'yes' if e['closed_loop_stable'] else 'NO':>7}"
-                       f"{_num(e['closed_loop_max_real_pole'], '.3g'):>10}{_num(m.get('gain_margin_db'), '.3g'):>7}"
-                       f"{_num(m.get('phase_margin_deg'), '.3g'):>8}{_num(m.get('disk_margin'), '.3g'):>6}"
-                       f"{_num(rs.get('mu_upper_bound_peak'), '.4g'):>8}{_num(rp.get('mu_upper_bound_peak'), '.4g'):>12}"
-                       f"{_num(rp.get('mu_lower_bound_peak'), '.4g'):>12}")
+    from .schedule import own_designs
+    for _, p, c, e, parts in own_designs(s):
+        m, rp, rs = parts["min_loop_margins"], parts["robust_performance"], parts["robust_stability"]
+        click.echo(f"{p['name']:<8}{c:<12}{'yes' if e['closed_loop_stable'] else 'NO':>7}"
+                   f"{_num(e['closed_loop_max_real_pole'], '.3g'):>10}{_num(m.get('gain_margin_db'), '.3g'):>7}"
+                   f"{_num(m.get('phase_margin_deg'), '.3g'):>8}{_num(m.get('disk_margin'), '.3g'):>6}"
+                   f"{_num(rs.get('mu_upper_bound_peak'), '.4g'):>8}{_num(rp.get('mu_upper_bound_peak'), '.4g'):>12}"
+                   f"{_num(rp.get('mu_lower_bound_peak'), '.4g'):>12}")
     fixed = s.get("fixed_design")
     if fixed:
         for c, f in fixed["controllers"].items():

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 
 from .errors import SpecError
 
-__all__ = ["SchedulePoint", "point_name", "schedule_points", "check_schedule", "MAX_POINTS", "MIN_POINTS",
-           "NAME_DECIMALS"]
+__all__ = ["SchedulePoint", "point_name", "schedule_points", "check_schedule", "own_designs", "MAX_POINTS",
+           "MIN_POINTS", "NAME_DECIMALS"]
 
 #: most points of a schedule (each runs linearize and three designs; the grid grows as the square)
 MAX_POINTS = 8
@@ -101,3 +101,18 @@ def check_schedule(spec: dict, path, errors: list) -> None:
     if pitch is not None and len(pitch) != len(speeds):
         E("schedule.pitch", f"a list of {len(speeds)} numbers (rad, one per schedule.speeds)",
           f"{len(pitch)} number{'s' if len(pitch) != 1 else ''}")
+
+
+def own_designs(summary: dict):
+    """Each point's own design in a ``schedule.yaml`` summary (the grid's diagonal), point by point.
+
+    Yields ``(k, point, controller, entry, parts)``: the point's index and record, the controller
+    name, its grid entry at (k, k), and the entry's parts that may be null for an unstable loop
+    as mappings (``min_loop_margins``, ``multivariable_disk_margin``, ``robust_performance``,
+    ``robust_stability``; ``{}`` when null).
+    """
+    keys = ("min_loop_margins", "multivariable_disk_margin", "robust_performance", "robust_stability")
+    for k, p in enumerate(summary["points"]):
+        for c, g in summary["grid"].items():
+            e = g["entries"][k][k]
+            yield k, p, c, e, {key: e.get(key) or {} for key in keys}

@@ -29,8 +29,8 @@ from auvctl.schedule import point_name, schedule_points
 from auvctl.spec import builtin_spec_path, load_study
 from auvctl.stages import schedule as schedule_stage
 
-FAST_MU = {"frequency": {"min": 1e-3, "max": 1e3, "points": 30}, "max_iterations": 2, "patience": 1,
-           "verification_points": 60, "analysis_frequency": {"min": 1e-4, "max": 1e4, "points": 100}}
+FAST_MU = {"frequency": {"min": 1e-3, "max": 1e3, "points": 30}, "max_iterations": 1, "patience": 1,
+           "verification_points": 40, "analysis_frequency": {"min": 1e-4, "max": 1e4, "points": 60}}
 STUDY_STAGES = ["linearize", "design smc", "design mu", "design lqr", "analyze"]
 DESIGNS = ("design_smc", "design_mu", "design_lqr")
 
@@ -177,6 +177,13 @@ def test_grid_diagonal_is_each_point_s_analysis(run):
     f = s["fixed_design"]["controllers"]["mu"]["plants"][0]
     assert f["rp_mu_upper_bound"] == s["grid"]["mu"]["entries"][1][0]["robust_performance"]["mu_upper_bound_peak"]
     assert f["own_rp_mu_upper_bound"] == s["grid"]["mu"]["entries"][0][0]["robust_performance"]["mu_upper_bound_peak"]
+    # the least-margin transfer: the smallest disk margin off the diagonal (every loop here is stable)
+    names = s["design_points"]
+    for c, w in s["worst_transfer"].items():
+        cells = [(s["grid"][c]["entries"][i][j], i, j) for i in range(len(names)) for j in range(len(names)) if i != j]
+        assert all(e["closed_loop_stable"] for e, _, _ in cells)
+        _, i, j = min(cells, key=lambda x: x[0]["min_loop_margins"]["disk_margin"])
+        assert (w["design_point"], w["plant_point"]) == (names[i], names[j])
 
 
 def _ss(z, prefix):

@@ -13,7 +13,9 @@ import math
 
 from .. import contract
 from ..artifacts import fval
+from ..schedule import own_designs
 from .analysis_section import controller_label
+from .render import num
 from .schedule_figure import design_grid
 from .section import RunData, Section
 
@@ -24,32 +26,27 @@ MANIFEST, KIND = contract.SCHEDULE.requires
 
 
 def _g(v, spec=".3g") -> str:
+    """A recorded number for a cell (:func:`auvctl.report.render.num`), n/a where it was not computed."""
     x = fval(v)
-    if math.isnan(x):
-        return "n/a"
-    return "inf" if math.isinf(x) else format(x + 0.0, spec)
+    return "n/a" if math.isnan(x) else num(x, spec)
 
 
 def _diagonal_rows(s) -> list[dict]:
     rows = []
-    for k, p in enumerate(s["points"]):
-        for c, g in s["grid"].items():
-            e = g["entries"][k][k]
-            m = e.get("min_loop_margins") or {}
-            mimo = e.get("multivariable_disk_margin") or {}
-            rp = e.get("robust_performance") or {}
-            rs = e.get("robust_stability") or {}
-            rows.append({"point": p["name"], "speed": _g(p["speed"], "g"), "pitch": _g(p["pitch"], ".3g"),
-                         "controller": controller_label(c), "order": g["orders"][k],
-                         "stable": e["closed_loop_stable"], "pole": _g(e["closed_loop_max_real_pole"], ".3g"),
-                         "gm": _g(m.get("gain_margin_db"), ".3g"), "pm": _g(m.get("phase_margin_deg"), ".3g"),
-                         "disk": _g(m.get("disk_margin"), ".3g"),
-                         "mimo_upper": _g(mimo.get("alpha_guaranteed_from_mu_upper_bound"), ".3g"),
-                         "mimo_lower": _g(mimo.get("alpha_destabilising_from_mu_lower_bound"), ".3g"),
-                         "rs": _g(rs.get("mu_upper_bound_peak"), ".4g"),
-                         "rp_upper": _g(rp.get("mu_upper_bound_peak"), ".4g"),
-                         "rp_lower": _g(rp.get("mu_lower_bound_peak"), ".4g"),
-                         "first": c == next(iter(s["grid"]))})
+    for k, p, c, e, parts in own_designs(s):
+        m, mimo, rp, rs = (parts[key] for key in ("min_loop_margins", "multivariable_disk_margin",
+                                                  "robust_performance", "robust_stability"))
+        rows.append({"point": p["name"], "speed": _g(p["speed"], "g"), "pitch": _g(p["pitch"], ".3g"),
+                     "controller": controller_label(c), "order": s["grid"][c]["orders"][k],
+                     "stable": e["closed_loop_stable"], "pole": _g(e["closed_loop_max_real_pole"], ".3g"),
+                     "gm": _g(m.get("gain_margin_db"), ".3g"), "pm": _g(m.get("phase_margin_deg"), ".3g"),
+                     "disk": _g(m.get("disk_margin"), ".3g"),
+                     "mimo_upper": _g(mimo.get("alpha_guaranteed_from_mu_upper_bound"), ".3g"),
+                     "mimo_lower": _g(mimo.get("alpha_destabilising_from_mu_lower_bound"), ".3g"),
+                     "rs": _g(rs.get("mu_upper_bound_peak"), ".4g"),
+                     "rp_upper": _g(rp.get("mu_upper_bound_peak"), ".4g"),
+                     "rp_lower": _g(rp.get("mu_lower_bound_peak"), ".4g"),
+                     "first": c == next(iter(s["grid"]))})
     return rows
 
 
@@ -85,8 +82,14 @@ def _first_screen_text(s) -> str:
             parts.append(f"{controller_label(c)} disk margin {_g(r['min_disk_margin'])} (own design "
                          f"{_g(r['own_min_disk_margin'])}), robust-performance mu upper bound "
                          f"{_g(r['rp_mu_upper_bound'])} (own {_g(r['own_rp_mu_upper_bound'])})")
-    return (f"Gain schedule over {speeds} m/s: the designs of {fixed['design_point']} (the study's) on the plant "
+    text = (f"Gain schedule over {speeds} m/s: the designs of {fixed['design_point']} (the study's) on the plant "
             f"of {other}: " + "; ".join(parts) + ".")
+    worst = s.get("worst_transfer") or {}
+    cells = [f"{controller_label(c)} of {w['design_point']} on {w['plant_point']} "
+             + (f"unstable (pole {_g(w['max_real_pole'])} 1/s)" if not w["stable"] else
+                f"disk margin {_g(w['min_disk_margin'])}, phase margin {_g(w['min_phase_margin_deg'])} deg")
+             for c, w in worst.items()]
+    return text + (" Least margin of a design away from its point: " + "; ".join(cells) + "." if cells else "")
 
 
 def schedule_context(run: RunData) -> dict:

@@ -50,7 +50,7 @@ from .derived import run_derived
 from .variant_numbers import CONTROLLERS, DESIGN_MANIFESTS
 
 __all__ = ["KIND", "MANIFEST", "FOLDER", "SCHEDULE_STAGES", "run", "point_folder", "point_studies", "grid_entry",
-           "fixed_design", "design_at", "mu_cell", "DEFINITIONS"]
+           "fixed_design", "worst_transfer", "design_at", "mu_cell", "DEFINITIONS"]
 
 KIND = contract.SCHEDULE.kind
 MANIFEST = contract.SCHEDULE.manifest
@@ -172,6 +172,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
     summary = {"points": points, "design_points": names, "plant_points": names, "study_point": study_point,
                "weights": [lw.weights.option for lw in weights], "grid": grid,
                "fixed_design": fixed_design(grid, names, study_point),
+               "worst_transfer": worst_transfer(grid, names),
                "timing_s": {"points": sum(p["seconds"] for p in points), "grid": seconds_grid,
                             "grid_cpu": cpu_grid, "stage": time.perf_counter() - t_stage},
                "definitions": DEFINITIONS}
@@ -237,6 +238,33 @@ def fixed_design(grid: dict, names: list, design_point: str | None) -> dict | No
     return out
 
 
+def worst_transfer(grid: dict, names: list) -> dict:
+    """Per controller the off-diagonal cell (a design used at another point) with the least margin.
+
+    An unstable loop is the worst (the one with the largest real closed-loop pole among several);
+    else the smallest loop-at-a-time disk margin. ``{controller: {design_point, plant_point,
+    stable, max_real_pole, min_disk_margin, min_phase_margin_deg}}`` (empty for one point).
+    """
+    out = {}
+    for c, g in grid.items():
+        cells = [(i, j, g["entries"][i][j]) for i in range(len(names)) for j in range(len(names)) if i != j]
+        if not cells:
+            continue
+
+        def badness(cell):
+            e = cell[2]
+            if not e["closed_loop_stable"]:
+                return (0, -e["closed_loop_max_real_pole"])
+            return (1, e["min_loop_margins"]["disk_margin"])
+
+        i, j, e = min(cells, key=badness)
+        m = e.get("min_loop_margins") or {}
+        out[c] = {"design_point": names[i], "plant_point": names[j], "stable": e["closed_loop_stable"],
+                  "max_real_pole": e["closed_loop_max_real_pole"], "min_disk_margin": m.get("disk_margin"),
+                  "min_phase_margin_deg": m.get("phase_margin_deg")}
+    return out
+
+
 def design_at(summary: dict, controller: str, i: int, j: int) -> dict:
     """The grid entry of ``controller`` designed at point i on the plant of point j."""
     return summary["grid"][controller]["entries"][i][j]
@@ -270,6 +298,8 @@ DEFINITIONS = {
     "weights": "per plant point, the option of the mu weights its analysis uses (the design's recorded weights)",
     "timing_s": "wall-clock seconds of the points (their pipelines) and of the grid, the grid's CPU seconds "
                 "(this process), the whole stage",
+    "worst_transfer": "per controller the design used at another point with the least margin: an unstable loop "
+                      "first, else the smallest loop-at-a-time disk margin",
     "study_point": "the point at the study's own operating point (its artifacts are copies of the study's)",
     "fixed_design": "the study point's designs (a single-point design) at every plant point beside each point's "
                     "own design: smallest loop-at-a-time disk margin, guaranteed multivariable disk margin, "
