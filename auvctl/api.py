@@ -218,6 +218,10 @@ class Run:
     def study(self) -> Study:
         """The study the run was made from (the spec path recorded by ``linearize``, or ``spec``).
 
+        In a variant's folder (``variants/<name>/``) or a schedule point's (``schedule/<point>/``)
+        it is that variant's or point's study (the study with its overrides merged in), when its
+        hash is the one ``linearize`` recorded.
+
         Its vehicle must be the one ``linearize`` used (the vehicle hash recorded in its
         provenance), else :class:`~auvctl.errors.ParentMismatchError`.
         """
@@ -231,6 +235,8 @@ class Run:
                 raise ArtifactError(f"{lin.path}: the study spec it was made from, {path}, does not exist "
                                     f"(moved, or a relative path from another folder): pass spec= to load_run")
             study = load_study(path, allow_external_vehicle=self._allow_external)
+            if rec.get("sha256") not in (None, study.sha256):  # a variant's or a schedule point's folder
+                study = _derived_study(study, self.folder, rec["sha256"]) or study
             if rec.get("vehicle_sha256") not in (None, canonical_hash(study.vehicle)):
                 raise ParentMismatchError(f"{lin.path}: made from another vehicle spec than the one of "
                                           f"{study.path} ({study.vehicle_path}); rerun `auvctl linearize`")
@@ -401,6 +407,19 @@ class Run:
         r = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), omega, P.blocks, refine=True)
         return LoopMu(controller, r.omega, r.upper, r.lower, float(r.peak_upper), float(r.peak_lower),
                       float(r.peak_upper_omega), P.blocks.tolist(), f"{dw.option} ({source})", r)
+
+
+def _derived_study(study: Study, folder: Path, sha256: str) -> Study | None:
+    """The variant or schedule point of ``study`` whose folder is ``folder`` and whose hash is ``sha256``."""
+    from . import contract
+    kind, name = folder.resolve().parent.name, folder.resolve().name
+    found = None
+    if kind == contract.VARIANTS_FOLDER:
+        found = study.variants.get(name)
+    elif kind == contract.SCHEDULE_FOLDER and study.spec.get("schedule") is not None:
+        from .stages.schedule import point_studies
+        found = next((s for p, s in point_studies(study) if p.name == name), None)
+    return found if found is not None and found.sha256 == sha256 else None
 
 
 def load_run(folder, spec=None, *, allow_external_vehicle: bool = False) -> Run:

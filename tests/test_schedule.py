@@ -17,6 +17,7 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
+from auvctl.api import load_run
 from auvctl.artifacts import read_artifact
 from auvctl.cli import main
 from auvctl.errors import SpecError
@@ -145,6 +146,10 @@ def test_points_are_run_folders_and_the_study_point_is_copied(run):
     assert parents == {f"{p['folder']}/{p[key]}" for p in s["points"]
                        for key in ("linearize", "design_smc", "design_mu", "design_lqr", "analyze")}
     assert why_stale(stage("schedule"), run["study"], out) is None
+    # a point's folder loads as a run whose study is the point's (how the mission stage reads a point)
+    r = load_run(out / "schedule/u2p5")
+    assert r.study.spec["operating_point"]["speed"] == 2.5 and r.study.spec.get("schedule") is None
+    np.testing.assert_array_equal(r.controller("mu").A, np.load(out / "schedule/u2p5/design_mu.npz")["K_A"])
 
 
 def test_the_point_at_the_study_speed_is_the_study_design(run):
