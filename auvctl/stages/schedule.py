@@ -50,7 +50,7 @@ from .derived import run_derived
 from .variant_numbers import CONTROLLERS, DESIGN_MANIFESTS
 
 __all__ = ["KIND", "MANIFEST", "FOLDER", "SCHEDULE_STAGES", "run", "point_folder", "point_studies", "grid_entry",
-           "fixed_design", "worst_transfer", "design_at", "mu_cell", "DEFINITIONS"]
+           "fixed_design", "worst_transfer", "mu_cell", "DEFINITIONS"]
 
 KIND = contract.SCHEDULE.kind
 MANIFEST = contract.SCHEDULE.manifest
@@ -82,11 +82,6 @@ def point_studies(study: Study) -> list[tuple[SchedulePoint, Study]]:
                             f"{p.speed:g} m/s", detail=f"point {p.name}: {exc}") from exc
         out.append((p, pstudy))
     return out
-
-
-def _plain(x):
-    """A float for YAML (None for None; inf and NaN kept, as the analysis writes them)."""
-    return None if x is None else float(x)
 
 
 def grid_entry(summary: dict) -> dict:
@@ -263,11 +258,6 @@ def worst_transfer(grid: dict, names: list) -> dict:
                   "max_real_pole": e["closed_loop_max_real_pole"], "min_disk_margin": m.get("disk_margin"),
                   "min_phase_margin_deg": m.get("phase_margin_deg")}
     return out
-
-
-def design_at(summary: dict, controller: str, i: int, j: int) -> dict:
-    """The grid entry of ``controller`` designed at point i on the plant of point j."""
-    return summary["grid"][controller]["entries"][i][j]
 
 
 def mu_cell(entry: dict, key: str = "robust_performance") -> tuple[float, float]:
