@@ -860,6 +860,11 @@ def _print_schedule_summary(s):
             cells = ", ".join(f"{r['plant_point']} " + (f"disk {_num(r['min_disk_margin'], '.3g')}" if r["stable"]
                                                         else "UNSTABLE") for r in f["plants"])
             click.echo(f"  {c} designed at {fixed['design_point']}: {cells}")
+    for c, w in (s.get("worst_transfer") or {}).items():
+        click.echo(f"  least margin away from its point, {c}: designed at {w['design_point']}, on {w['plant_point']}: "
+                   + (f"disk margin {_num(w['min_disk_margin'], '.3g')}, phase margin "
+                      f"{_num(w['min_phase_margin_deg'], '.3g')} deg" if w["stable"] else
+                      f"UNSTABLE (max Re {_num(w['max_real_pole'], '.3g')} 1/s)"))
     click.echo("(own design at each point: smallest loop-at-a-time margins, robust stability mu (exact), robust "
                "performance mu upper and lower bounds; schedule.yaml has every design on every plant)")
 
