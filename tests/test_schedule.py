@@ -26,7 +26,7 @@ from auvctl.pipeline import run_pipeline, stage, why_stale
 from auvctl.report import schedule_section
 from auvctl.report.render import environment, render_chapter
 from auvctl.report.section import RunData
-from auvctl.schedule import point_name, schedule_points
+from auvctl.schedule import point_name, point_studies, schedule_points
 from auvctl.spec import builtin_spec_path, load_study
 from auvctl.stages import schedule as schedule_stage
 
@@ -155,7 +155,7 @@ def test_points_are_run_folders_and_the_study_point_is_copied(run):
 def test_the_point_at_the_study_speed_is_the_study_design(run):
     # the study's point computed afresh (not copied) in another folder gives the study's arrays
     study = run["study"]
-    (point, pstudy), = [(p, s) for p, s in schedule_stage.point_studies(study) if p.name == "u3p0"]
+    (point, pstudy), = [(p, s) for p, s in point_studies(study) if p.name == "u3p0"]
     fresh = run["dir"] / "fresh_u3p0"
     run_pipeline(pstudy, fresh, only=["linearize", "design smc", "design mu", "design lqr"])
     for name in DESIGNS:

@@ -39,17 +39,16 @@ from .. import contract
 from ..analysis.loop_robustness import loop_robustness
 from ..artifacts import fval, make_provenance, read_artifact, write_artifact
 from ..errors import SpecError
-from ..overrides import operating_point_override
 from ..records import read_record
-from ..schedule import SchedulePoint, schedule_points
-from ..spec import Study, point_study
+from ..schedule import SchedulePoint, point_studies
+from ..spec import Study
 from . import analyze as analyze_stage
 from . import design_mu as mu_stage
 from . import linearize as linearize_stage
 from .derived import run_derived
 from .variant_numbers import CONTROLLERS, DESIGN_MANIFESTS
 
-__all__ = ["KIND", "MANIFEST", "FOLDER", "SCHEDULE_STAGES", "run", "point_folder", "point_studies", "grid_entry",
+__all__ = ["KIND", "MANIFEST", "FOLDER", "SCHEDULE_STAGES", "run", "point_folder", "grid_entry",
            "fixed_design", "worst_transfer", "mu_cell", "DEFINITIONS"]
 
 KIND = contract.SCHEDULE.kind
@@ -63,25 +62,6 @@ SCHEDULE_STAGES = ("linearize", "design smc", "design mu", "design lqr", "analyz
 def point_folder(out_dir, name: str) -> Path:
     """The run folder of schedule point ``name`` of the study whose run folder is ``out_dir``."""
     return Path(out_dir) / FOLDER / name
-
-
-def point_studies(study: Study) -> list[tuple[SchedulePoint, Study]]:
-    """Each point of the study's schedule with its study (the operating point's speed and pitch replaced).
-
-    Raises
-    ------
-    SpecError
-        A point's study is not valid; the error names the point's ``schedule.speeds[i]``.
-    """
-    out = []
-    for i, p in enumerate(schedule_points(study.spec)):
-        try:
-            pstudy = point_study(study, operating_point_override(study.spec["operating_point"], p.speed, p.pitch))
-        except SpecError as exc:
-            raise SpecError(study.path, f"schedule.speeds[{i}]", "an operating point whose study is valid",
-                            f"{p.speed:g} m/s", detail=f"point {p.name}: {exc}") from exc
-        out.append((p, pstudy))
-    return out
 
 
 def grid_entry(summary: dict) -> dict:
