@@ -849,14 +849,14 @@ def schedule(spec, out_dir):
 def _print_schedule_summary(s):
     """Per point and controller its own design's margins and mu; the study point's designs at the others."""
     click.echo(f"{'point':<8}{'controller':<12}{'stable':>7}{'max Re':>10}{'GM dB':>7}{'PM deg':>8}{'disk':>6}"
-               f"{'RS mu':>8}{'RP mu upper':>12}{'RP mu lower':>12}")
+               f"{'RS mu (up=low)':>15}{'RP mu upper':>12}{'RP mu lower':>12}")
     from .schedule import own_designs
     for _, p, c, e, parts in own_designs(s):
         m, rp, rs = parts["min_loop_margins"], parts["robust_performance"], parts["robust_stability"]
         click.echo(f"{p['name']:<8}{c:<12}{'yes' if e['closed_loop_stable'] else 'NO':>7}"
                    f"{_num(e['closed_loop_max_real_pole'], '.3g'):>10}{_num(m.get('gain_margin_db'), '.3g'):>7}"
                    f"{_num(m.get('phase_margin_deg'), '.3g'):>8}{_num(m.get('disk_margin'), '.3g'):>6}"
-                   f"{_num(rs.get('mu_upper_bound_peak'), '.4g'):>8}{_num(rp.get('mu_upper_bound_peak'), '.4g'):>12}"
+                   f"{_num(rs.get('mu_upper_bound_peak'), '.4g'):>15}{_num(rp.get('mu_upper_bound_peak'), '.4g'):>12}"
                    f"{_num(rp.get('mu_lower_bound_peak'), '.4g'):>12}")
     fixed = s.get("fixed_design")
     if fixed:
@@ -869,8 +869,9 @@ def _print_schedule_summary(s):
                    + (f"disk margin {_num(w['min_disk_margin'], '.3g')}, phase margin "
                       f"{_num(w['min_phase_margin_deg'], '.3g')} deg" if w["stable"] else
                       f"UNSTABLE (max Re {_num(w['max_real_pole'], '.3g')} 1/s)"))
-    click.echo("(own design at each point: smallest loop-at-a-time margins, robust stability mu (exact), robust "
-               "performance mu upper and lower bounds; schedule.yaml has every design on every plant)")
+    click.echo("(own design at each point: smallest loop-at-a-time margins, robust stability mu (exact for its one "
+               "full block: upper bound = lower bound), robust performance mu upper and lower bounds; schedule.yaml "
+               "has every design on every plant)")
 
 
 @main.command(context_settings=CONTEXT)

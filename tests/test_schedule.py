@@ -226,3 +226,18 @@ def test_chapter_formats_schedule_yaml(run):
     assert "<svg" not in html and "data:image/svg+xml" in html  # the heat map, inline
     line = ctx["first_screen_lines"][0]["text"]
     assert line.startswith("Gain schedule over 2.5, 3 m/s: the designs of u3p0 (the study's) on the plant of u2p5:")
+
+
+def test_schedule_command_prints_each_point_and_the_least_margin(run):
+    # the command reruns the stage alone (the points are up to date: only the grid is computed again)
+    res = CliRunner().invoke(main, ["schedule", str(run["spec"]), "-o", str(run["out"])])
+    assert res.exit_code == 0, res.output
+    s = read_artifact(run["out"] / "schedule.yaml").summary
+    e = s["grid"]["mu"]["entries"][0][0]
+    rp = e["robust_performance"]
+    assert any(line.startswith("u2p5    mu ") and f"{rp['mu_upper_bound_peak']:.4g}" in line
+               and line.rstrip().endswith(f"{rp['mu_lower_bound_peak']:.4g}") for line in res.output.splitlines())
+    w = s["worst_transfer"]["mu"]
+    assert f"least margin away from its point, mu: designed at {w['design_point']}, on {w['plant_point']}: " \
+           f"disk margin {w['min_disk_margin']:.3g}" in res.output
+    assert "[u2p5] [1/5] linearize: up to date, skipped (inputs unchanged)" in res.output
