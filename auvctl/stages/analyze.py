@@ -22,6 +22,11 @@ For each controller on the linear attitude model G (from ``linearize``):
   1 deg bias on the rudder pair and to a steady 0.5 m/s beam current, and closed-loop poles
   left on plant poles (cancellations) or slow, visible in those responses.
 
+The per-loop numbers (poles, singular values, nominal performance, robust stability and
+performance, margins) come from :func:`auvctl.analysis.loop_robustness.loop_robustness`, which
+the gain schedule's design grid also uses (:mod:`auvctl.stages.schedule`), with the controllers
+of :func:`folder_controllers` and the weights of :func:`loop_weights`.
+
 Every frequency response is sampled on ``design_mu.analysis_frequency`` (rad/s, log-spaced;
 default 1e-4..1e4 rad/s, 400 points), a key of the design_mu section because design mu's
 final mu checks span it (:func:`auvctl.stages.design_mu.verification_range`); the classical
