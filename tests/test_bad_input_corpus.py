@@ -41,6 +41,8 @@ BASE["study"]["sweep"] = {"controllers": ["smc"], "parameters": [{"key": "design
 BASE["study"]["robustness"] = {"parameters": [{"name": "hull.Muw", "relative": 0.3}],
                                "nonlinear": {"scenarios": ["A"],
                                              "pass_criteria": {"steady_state_error_max": 0.05, "peak_error_max": 0.12}}}
+# the optional schedule section (examples/10_gain_schedule has one), so that its keys are broken from a valid base
+BASE["study"]["schedule"] = {"speeds": [2.0, 3.0], "pitch": [0.0, 0.0]}
 FILES = {"study": "study.yaml", "vehicle": "nps_auv2.yaml"}
 DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
