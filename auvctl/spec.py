@@ -623,7 +623,9 @@ _SCHEDULE = s.Record({
                                     "operating point with this speed; named u1p5, u2p0, ...)",
                        minimum=0.0, exclusive_minimum=True, maximum=50.0, max_length=SCHEDULE_MAX_POINTS),
     "pitch": s.Optional(s.Vector(None, "rad", "trim pitch attitude (operating_point.attitude[1]) at each point, one "
-                                              "per speed (null: the study's)", minimum=-_PI / 2, maximum=_PI / 2,
+                                              "per speed (null: the study's); a nonzero pitch needs free inputs "
+                                              "that hold it (operating_point.free_tau or free_fins)",
+                                 minimum=-_PI / 2, maximum=_PI / 2,
                                  max_length=SCHEDULE_MAX_POINTS), None),
 })
 
