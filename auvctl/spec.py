@@ -616,6 +616,65 @@ _SWEEP = s.Record({
                                              "metric range)"), False),
 })
 
+#: longest mission [s] (100 Hz controllers: 360 000 samples, about 100 MB of time series per run)
+MAX_MISSION_S = 3600.0
+
+#: mission: outer loops around the attitude controllers on the nonlinear vehicle (auvctl.simulation.mission)
+_MISSION = s.Record({
+    "description": s.Optional(s.Text(), ""),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True,
+                                       doc="attitude controllers flown: each fixed-point (the study's design) "
+                                           "and, when the run folder has schedule.yaml, scheduled"),
+                              ["smc", "mu"]),
+    "scheduled": s.Optional(s.Boolean(doc="also fly the scheduled controllers of schedule.yaml when the run "
+                                          "folder has one"), True),
+    "duration": s.positive("s", "simulated time", maximum=MAX_MISSION_S),
+    "start": s.Optional(s.Record({
+        "position": s.Optional(s.Vector(3, "m", "start position north, east, down (NED)", minimum=-1e5,
+                                        maximum=1e5), [0.0, 0.0, 0.0]),
+        "heading": s.Optional(s.Number("rad", "start heading psi", minimum=-_PI, maximum=_PI), 0.0),
+    }), {"position": [0.0, 0.0, 0.0], "heading": 0.0}),
+    "waypoints": s.ListOf(s.Vector(2, "m", "waypoint north, east (NED)", minimum=-1e5, maximum=1e5),
+                          min_length=1, max_length=100, doc="horizontal waypoints, flown in order from the start"),
+    "depth": s.Optional(s.Number("m", "target depth z (positive down) from t = 0", minimum=-1e4, maximum=1e4), 0.0),
+    "depth_profile": s.Optional(s.Record({
+        "times": s.Vector(None, "s", "times (increasing)", minimum=0.0, maximum=MAX_MISSION_S, max_length=100),
+        "values": s.Vector(None, "m", "depths z (positive down)", minimum=-1e4, maximum=1e4, max_length=100),
+    }, doc="piecewise-linear depth reference (instead of depth), held after the last point"), None),
+    "speed": s.Record({
+        "start": s.positive("m/s", "surge speed at t = 0", maximum=20.0),
+        "target": s.positive("m/s", "surge speed after the ramp", maximum=20.0),
+        "ramp_start": s.Optional(s.non_negative("s", "time the speed ramp starts", maximum=MAX_MISSION_S), 0.0),
+        "ramp_time": s.Optional(s.non_negative("s", "duration of the linear ramp (0: a step)",
+                                               maximum=MAX_MISSION_S), 0.0),
+    }, doc="speed schedule: start, then a linear ramp to target"),
+    "current": s.Optional(s.Vector(3, "m/s", "constant current in the earth frame (north, east, down)",
+                                   minimum=-10.0, maximum=10.0), [0.0, 0.0, 0.0]),
+    "guidance": s.Optional(s.Record({
+        "lookahead": s.Optional(s.positive("m", "LOS lookahead distance Delta", maximum=1e4), 20.0),
+        "acceptance_radius": s.Optional(s.positive("m", "circle of acceptance of a waypoint", maximum=1e4), 10.0),
+        "max_heading_rate": s.Optional(s.positive("rad/s", "rate limit of the heading reference", maximum=10.0),
+                                       0.1),
+    }), {"lookahead": 20.0, "acceptance_radius": 10.0, "max_heading_rate": 0.1}),
+    "depth_autopilot": s.Optional(s.Record({
+        "kp": s.Optional(s.non_negative("rad/m", "pitch command per metre of depth error", maximum=10.0), 0.05),
+        "ki": s.Optional(s.non_negative("rad/(m s)", "integral gain", maximum=10.0), 0.001),
+        "max_pitch": s.Optional(s.positive("rad", "largest pitch command", maximum=1.2), 0.3),
+        "max_pitch_rate": s.Optional(s.positive("rad/s", "rate limit of the pitch reference", maximum=10.0), 0.1),
+    }), {"kp": 0.05, "ki": 0.001, "max_pitch": 0.3, "max_pitch_rate": 0.1}),
+    "speed_controller": s.Optional(s.Record({
+        "kp": s.Optional(s.non_negative("N s/m", "surge force per m/s of speed error", maximum=1e7), 2000.0),
+        "ki": s.Optional(s.non_negative("N/m", "integral gain", maximum=1e7), 240.0),
+        "max_force": s.Optional(s.positive("N", "largest surge force (propulsion limit)", maximum=1e7), 2000.0),
+    }), {"kp": 2000.0, "ki": 240.0, "max_force": 2000.0}),
+    "speed_bound": s.Optional(s.positive("m/s", "|u - u_d| beyond which a run is diverged", maximum=100.0), 2.0),
+    "metrics": s.Optional(s.Record({
+        "depth_band": s.Optional(s.positive("m", "depth reached when |z - z_d| is within this", maximum=1e3), 0.5),
+        "turn_window": s.Optional(s.non_negative("s", "time after a waypoint switch left out of "
+                                                      "cross_track_max_on_legs", maximum=MAX_MISSION_S), 15.0),
+    }), {"depth_band": 0.5, "turn_window": 15.0}),
+})
+
 STUDY_SCHEMA = s.Record({
     "kind": s.Choice(("study",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="study spec schema version"),
@@ -636,6 +695,7 @@ STUDY_SCHEMA = s.Record({
                                        "<run folder>/variants/<name>/ with its overrides merged in"), None),
     "sweep": s.Optional(_SWEEP, None),
     "robustness": s.Optional(_ROBUSTNESS, None),
+    "mission": s.Optional(_MISSION, None),
 })
 
 
@@ -1030,6 +1090,31 @@ def _check_robustness(spec: dict, vehicle: dict, path, errors: list):
           "are then used)", "nothing")
 
 
+def _check_mission(spec: dict, vehicle: dict, path, errors: list):
+    """Mission controllers against the design sections, the depth profile, the legs, the duration."""
+    E = lambda *a: errors.append(SpecError(path, *a))
+    m = spec["mission"]
+    for i, c in enumerate(m["controllers"]):
+        if spec.get(f"design_{c}") is None:
+            E(f"mission.controllers[{i}]", f"a controller with a design_{c} section in the spec", s._show(c))
+    dts = {c: spec[f"design_{c}"]["sample_time"] for c in m["controllers"] if spec.get(f"design_{c}") is not None}
+    for c, dt in dts.items():
+        if dt is not None and m["duration"] < dt:
+            E("mission.duration", f">= design_{c}.sample_time = {dt:g} s (at least one controller sample)",
+              m["duration"])
+    prof = m["depth_profile"]
+    if prof is not None:
+        tt, vv = prof["times"], prof["values"]
+        if len(tt) < 1 or len(tt) != len(vv) or any(b <= a for a, b in zip(tt, tt[1:])):
+            E("mission.depth_profile.times", "increasing times, as many as values", tt)
+    prev = m["start"]["position"][:2]
+    for i, wp in enumerate(m["waypoints"]):
+        if wp[0] == prev[0] and wp[1] == prev[1]:
+            E(f"mission.waypoints[{i}]", "a waypoint other than the one before (or the start): a leg of length > 0",
+              wp)
+        prev = wp
+
+
 def _check_sweep(spec: dict, vehicle: dict, path, errors: list):
     from .sweep.checks import check_sweep
     check_sweep(spec, _SECTION_NODES, path, errors)
@@ -1207,7 +1292,8 @@ def _complete(spec: dict, vehicle: dict, path, errors: list) -> None:
                       (_check_simulate, ("simulate", "design_smc", "design_mu", "design_lqr", "(vehicle)")),
                       (_check_campaign, ("campaign", "simulate", "(vehicle)")),
                       (_check_sweep, ("sweep", "design_smc", "design_mu", "design_lqr", "simulate")),
-                      (_check_robustness, ("robustness", "campaign", "simulate", "design_lqr", "(vehicle)"))):
+                      (_check_robustness, ("robustness", "campaign", "simulate", "design_lqr", "(vehicle)")),
+                      (_check_mission, ("mission", "design_smc", "design_mu", "design_lqr"))):
         if spec.get(needs[0]) is None:
             continue
         if not dirty.intersection(needs):
