@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = ["ArtifactName", "LINEARIZE", "DESIGN_SMC", "DESIGN_MU", "DESIGN_LQR", "ANALYZE", "SIMULATE", "COMPARE",
-           "VARIANTS", "ROBUSTNESS", "REPORT", "CAMPAIGN", "ARTIFACTS", "REPORT_HTML", "VARIANTS_FOLDER", "by_manifest"]
+           "VARIANTS", "ROBUSTNESS", "SCHEDULE", "MISSION", "REPORT", "CAMPAIGN", "ARTIFACTS", "REPORT_HTML", "VARIANTS_FOLDER", "by_manifest"]
 
 
 @dataclass(frozen=True)
@@ -59,13 +59,18 @@ SIMULATE = ArtifactName("simulate", "simulate.yaml", "simulation")
 COMPARE = ArtifactName("compare", "compare.yaml", "comparison")
 VARIANTS = ArtifactName("variants", "variants.yaml", "variants")
 ROBUSTNESS = ArtifactName("robustness", "robustness.yaml", "robustness")
+#: the gain schedule's design points (stage ``schedule``): ``summary.points[]`` with ``name``, ``speed`` [m/s]
+#: and ``folder`` (a run folder relative to this one, with linearize and the design artifacts of that point)
+SCHEDULE = ArtifactName("schedule", "schedule.yaml", "schedule")
+#: missions with outer loops (stage ``mission``): metrics per controller, time series in mission.npz
+MISSION = ArtifactName("mission", "mission.yaml", "mission")
 REPORT = ArtifactName("report", "report.yaml", "report")
 CAMPAIGN = ArtifactName("campaign", "campaign.yaml", "campaign")
 SWEEP = ArtifactName("sweep", "sweep.yaml", "sweep")
 
 #: every stage's artifact, in pipeline order (campaign and sweep last: separate commands)
-ARTIFACTS = (LINEARIZE, DESIGN_SMC, DESIGN_MU, DESIGN_LQR, ANALYZE, SIMULATE, COMPARE, ROBUSTNESS, VARIANTS, REPORT,
-             CAMPAIGN, SWEEP)
+ARTIFACTS = (LINEARIZE, DESIGN_SMC, DESIGN_MU, DESIGN_LQR, ANALYZE, SIMULATE, COMPARE, ROBUSTNESS, VARIANTS, SCHEDULE,
+             MISSION, REPORT, CAMPAIGN, SWEEP)
 #: the folder of a sweep's run folder that holds one run folder per design point
 SWEEP_FOLDER = "sweep"
 

@@ -144,8 +144,19 @@ STAGES = (
           only_with_section="robustness"),
     Stage("report", "report", ("name", "description"), True, (),
           ("linearize", "design smc", "design mu", "design lqr", "analyze", "simulate", "compare", "variants",
-           "campaign", "sweep", "robustness")),
+           "campaign", "sweep", "robustness", "mission")),
 )
+
+
+def _with_mission(stages: tuple) -> tuple:
+    """``stages`` and the mission stage (auvctl.stages.mission), which reads the designs and, when the pipeline
+    has the gain schedule's stage ``schedule``, its schedule.yaml (so it runs after it and again when it changes)."""
+    schedule = ("schedule",) if any(s.name == "schedule" for s in stages) else ()
+    return stages + (Stage("mission", "mission", ("mission", "operating_point", "simulate"), True, ("linearize",),
+                           ("design smc", "design mu", "design lqr", *schedule), only_with_section="mission"),)
+
+
+STAGES = _with_mission(STAGES)
 #: the Monte Carlo campaign: a stage with the same record and checks, not run by ``auvctl run``
 CAMPAIGN = Stage("campaign", "campaign", ("campaign", "simulate"), True, ("linearize",), ("design smc", "design mu"))
 #: the design sweep (auvctl.stages.sweep): like campaign, a separate command (``auvctl sweep``); its points run

@@ -652,16 +652,17 @@ _MISSION = s.Record({
                                    minimum=-10.0, maximum=10.0), [0.0, 0.0, 0.0]),
     "guidance": s.Optional(s.Record({
         "lookahead": s.Optional(s.positive("m", "LOS lookahead distance Delta", maximum=1e4), 20.0),
-        "acceptance_radius": s.Optional(s.positive("m", "circle of acceptance of a waypoint", maximum=1e4), 10.0),
+        "acceptance_radius": s.Optional(s.positive("m", "circle of acceptance of a waypoint", maximum=1e4), 20.0),
         "max_heading_rate": s.Optional(s.positive("rad/s", "rate limit of the heading reference", maximum=10.0),
-                                       0.1),
-    }), {"lookahead": 20.0, "acceptance_radius": 10.0, "max_heading_rate": 0.1}),
+                                       0.15),
+    }), {"lookahead": 20.0, "acceptance_radius": 20.0, "max_heading_rate": 0.15}),
     "depth_autopilot": s.Optional(s.Record({
         "kp": s.Optional(s.non_negative("rad/m", "pitch command per metre of depth error", maximum=10.0), 0.05),
-        "ki": s.Optional(s.non_negative("rad/(m s)", "integral gain", maximum=10.0), 0.001),
+        "ki": s.Optional(s.non_negative("rad/(m s)", "integral gain (0: none; the NPS AUV II, neutrally buoyant, "
+                                                     "trims at zero pitch at every speed)", maximum=10.0), 0.0),
         "max_pitch": s.Optional(s.positive("rad", "largest pitch command", maximum=1.2), 0.3),
         "max_pitch_rate": s.Optional(s.positive("rad/s", "rate limit of the pitch reference", maximum=10.0), 0.1),
-    }), {"kp": 0.05, "ki": 0.001, "max_pitch": 0.3, "max_pitch_rate": 0.1}),
+    }), {"kp": 0.05, "ki": 0.0, "max_pitch": 0.3, "max_pitch_rate": 0.1}),
     "speed_controller": s.Optional(s.Record({
         "kp": s.Optional(s.non_negative("N s/m", "surge force per m/s of speed error", maximum=1e7), 2000.0),
         "ki": s.Optional(s.non_negative("N/m", "integral gain", maximum=1e7), 240.0),

@@ -75,10 +75,10 @@ class Mission:
     speed_ramp_time: float = 0.0
     current: tuple = (0.0, 0.0, 0.0)
     lookahead: float = 20.0
-    acceptance_radius: float = 10.0
-    max_heading_rate: float = 0.1
+    acceptance_radius: float = 20.0
+    max_heading_rate: float = 0.15
     depth_kp: float = 0.05
-    depth_ki: float = 0.001
+    depth_ki: float = 0.0
     max_pitch: float = 0.3
     max_pitch_rate: float = 0.1
     speed_kp: float = 2000.0
