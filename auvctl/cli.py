@@ -868,13 +868,13 @@ def mission(spec, out_dir):
     """
     path, s = _run_one("mission", spec, out_dir)
     click.echo(f"{'run':<16}{'status':<11}{'x-track RMS':>12}{'max':>8}{'depth RMS':>11}{'max':>8}"
-               f"{'heading RMS':>13}{'rate lim':>10}  waypoints [s]")
+               f"{'heading RMS':>13}{'rate lim':>10}{'path dev':>10}  waypoints [s]")
     for label, m in s["runs"].items():
         wps = ", ".join("-" if v is None else _num(v, ".0f") for v in m["waypoint_times_s"])
         click.echo(f"{label:<16}{m['status']:<11}{_num(m['cross_track_rms_m'], '.2f'):>10} m"
                    f"{_num(m['cross_track_max_m'], '.1f'):>6} m{_num(m['depth_error_rms_m'], '.2f'):>9} m"
                    f"{_num(m['depth_error_max_m'], '.2f'):>6} m{_num(m['heading_error_rms_rad'], '.3f'):>9} rad"
-                   f"{_num(100 * float(m['fins']['rate_limit_fraction']), '.1f'):>9}%  {wps}")
+                   f"{_num(100 * float(m['fins']['rate_limit_fraction']), '.1f'):>9}%{_num(m['path_deviation_max_m'], '.1f'):>8} m  {wps}")
     for k, v in (s.get("notes") or {}).items():
         click.echo(f"{k}: {v}")
     click.echo(f"wrote {path}")

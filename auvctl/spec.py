@@ -628,7 +628,10 @@ _MISSION = s.Record({
                               ["smc", "mu"]),
     "scheduled": s.Optional(s.Boolean(doc="also fly the scheduled controllers of schedule.yaml when the run "
                                           "folder has one"), True),
-    "duration": s.positive("s", "simulated time", maximum=MAX_MISSION_S),
+    "duration": s.positive("s", "longest simulated time (the mission ends earlier at its last waypoint, "
+                                "see end)", maximum=MAX_MISSION_S),
+    "end": s.Optional(s.Choice(("last_waypoint", "duration"), doc="end the run when the last waypoint is reached, "
+                               "or fly on along the last leg until duration"), "last_waypoint"),
     "start": s.Optional(s.Record({
         "position": s.Optional(s.Vector(3, "m", "start position north, east, down (NED)", minimum=-1e5,
                                         maximum=1e5), [0.0, 0.0, 0.0]),
@@ -653,9 +656,9 @@ _MISSION = s.Record({
     "guidance": s.Optional(s.Record({
         "lookahead": s.Optional(s.positive("m", "LOS lookahead distance Delta", maximum=1e4), 20.0),
         "acceptance_radius": s.Optional(s.positive("m", "circle of acceptance of a waypoint", maximum=1e4), 20.0),
-        "max_heading_rate": s.Optional(s.positive("rad/s", "rate limit of the heading reference", maximum=10.0),
-                                       0.15),
-    }), {"lookahead": 20.0, "acceptance_radius": 20.0, "max_heading_rate": 0.15}),
+        "turn_radius": s.Optional(s.positive("m", "smallest turn radius R: the heading reference turns at most at "
+                                                  "u / R", maximum=1e4), 20.0),
+    }), {"lookahead": 20.0, "acceptance_radius": 20.0, "turn_radius": 20.0}),
     "depth_autopilot": s.Optional(s.Record({
         "kp": s.Optional(s.non_negative("rad/m", "pitch command per metre of depth error", maximum=10.0), 0.05),
         "ki": s.Optional(s.non_negative("rad/(m s)", "integral gain (0: none; the NPS AUV II, neutrally buoyant, "
@@ -670,10 +673,11 @@ _MISSION = s.Record({
     }), {"kp": 2000.0, "ki": 240.0, "max_force": 2000.0}),
     "speed_bound": s.Optional(s.positive("m/s", "|u - u_d| beyond which a run is diverged", maximum=100.0), 2.0),
     "metrics": s.Optional(s.Record({
-        "depth_band": s.Optional(s.positive("m", "depth reached when |z - z_d| is within this", maximum=1e3), 0.5),
+        "depth_band": s.Optional(s.positive("m", "depth reached when z crosses z_d or |z - z_d| is within this",
+                                            maximum=1e3), 0.1),
         "turn_window": s.Optional(s.non_negative("s", "time after a waypoint switch left out of "
                                                       "cross_track_max_on_legs", maximum=MAX_MISSION_S), 15.0),
-    }), {"depth_band": 0.5, "turn_window": 15.0}),
+    }), {"depth_band": 0.1, "turn_window": 15.0}),
 })
 
 STUDY_SCHEMA = s.Record({

@@ -34,14 +34,14 @@ from __future__ import annotations
 
 from . import (analysis_section, campaign_section, comparison_section, linearize_sections, mu_section,
                simulation_section, smc_section, sweep_section, variants_section)
-from . import robustness_section
+from . import mission_section, robustness_section
 from .section import RunData, Section
 
 __all__ = ["SECTIONS", "PIPELINE", "Section", "RunData", "required_artifacts"]
 
 #: Pipeline stages in order (method.md); the summary box says which are present.
 PIPELINE = ("linearize", "design smc", "design mu", "analyze", "simulate", "compare", "variants", "campaign", "sweep",
-            "robustness")
+            "robustness", "mission")
 
 #: Report chapters in reading order: the pipeline's order (the comparison draws on every chapter before it).
 SECTIONS = (
@@ -56,6 +56,7 @@ SECTIONS = (
     campaign_section.SECTION,
     sweep_section.SECTION,
     robustness_section.SECTION,
+    mission_section.SECTION,
 )
 
 

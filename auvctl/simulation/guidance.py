@@ -21,8 +21,9 @@ Motion Control, 2nd ed., Wiley 2021 (below "Fossen 2021"):
 - Speed: surge force X = X_trim(u_d) + k_p (u_d - u) + k_i int (u_d - u) dt, saturated at
   +/- X_max; X_trim(u) is the trim surge force at speed u (feed-forward, from the trims the mission
   computes), the PI corrects the acceleration phases and model error. Conditional integration.
-- The attitude references are rate limited (heading and pitch: ``max_heading_rate``,
-  ``max_pitch_rate``), the rate limit of a reference model (Fossen 2021 ch. 12, reference models): the attitude controllers were designed for small, slow reference changes (the study's
+- The attitude references are rate limited (heading: u / ``turn_radius``, u the measured surge speed,
+  so the commanded turn radius does not shrink at low speed, where the fins have u^2 less authority;
+  pitch: ``max_pitch_rate``), the rate limit of a reference model (Fossen 2021 ch. 12, reference models): the attitude controllers were designed for small, slow reference changes (the study's
   0.1 rad/s ramps), not for the 90 degree heading step of a waypoint switch.
 
 Heading references are continuous (unwrapped): the limiter moves from its last value toward the

@@ -57,10 +57,12 @@ class Mission:
     depth_profile : ((times [s]), (depths [m])) piecewise linear, held after the last point, or None
     speed_start, speed_target [m/s]; speed_ramp_start [s]; speed_ramp_time [s] (0: a step)
     current : (3,) [m/s] constant current in the earth frame (north, east, down)
-    lookahead, acceptance_radius [m]; max_heading_rate [rad/s]
+    lookahead, acceptance_radius [m]; turn_radius [m]: the heading reference turns at most at u / turn_radius
     depth_kp [rad/m], depth_ki [rad/(m s)], max_pitch [rad], max_pitch_rate [rad/s]
     speed_kp [N s/m], speed_ki [N/m], max_surge_force [N]
     speed_bound [m/s] |u - u_d| beyond which the run is diverged
+    stop_at_last_waypoint : the run ends (status 'completed') when the last waypoint is reached; else it
+        flies on along the last leg until ``duration``
     """
 
     duration: float
@@ -76,7 +78,7 @@ class Mission:
     current: tuple = (0.0, 0.0, 0.0)
     lookahead: float = 20.0
     acceptance_radius: float = 20.0
-    max_heading_rate: float = 0.15
+    turn_radius: float = 20.0
     depth_kp: float = 0.05
     depth_ki: float = 0.0
     max_pitch: float = 0.3
@@ -85,6 +87,7 @@ class Mission:
     speed_ki: float = 240.0
     max_surge_force: float = 2000.0
     speed_bound: float = 2.0
+    stop_at_last_waypoint: bool = True
     name: str = "mission"
 
     def speed(self, t: float):
@@ -269,10 +272,13 @@ def simulate_mission(model, controller, mission: Mission, feedforward, *, packed
         psi_d, e, reached = los.update(x[0], x[1])
         if reached >= 0 and math.isnan(wp_times[reached]):
             wp_times[reached] = t
+            if mission.stop_at_last_waypoint and reached == los.n_waypoints - 1:
+                done = k
+                break
         z_d = depth_reference(mission, t)
         theta_d = depth.update(x[2], z_d, dt)
         prev = ref.copy()
-        ref[2] = rate_limit(ref[2], ref[2] + wrap_angle(psi_d - ref[2]), mission.max_heading_rate, dt)
+        ref[2] = rate_limit(ref[2], ref[2] + wrap_angle(psi_d - ref[2]), max(x[6], 0.0) / mission.turn_radius, dt)
         ref[1] = rate_limit(ref[1], theta_d, mission.max_pitch_rate, dt)
         ref[0] = 0.0
         u_d, _ = mission.speed(t)
@@ -297,9 +303,13 @@ def simulate_mission(model, controller, mission: Mission, feedforward, *, packed
             break
     # the last sample's references and path errors (for plots and metrics)
     t_end = done * dt
-    psi_d, e, reached = los.update(x[0], x[1])
-    if reached >= 0 and math.isnan(wp_times[reached]):
-        wp_times[reached] = t_end
+    if los.state.done:
+        _, e = los.errors(x[0], x[1], los.state.leg)
+        psi_d = LOS[done - 1] if done else x[5]
+    else:
+        psi_d, e, reached = los.update(x[0], x[1])
+        if reached >= 0 and math.isnan(wp_times[reached]):
+            wp_times[reached] = t_end
     REF[done], LOS[done], ZD[done], UD[done], ECT[done], LEG[done] = (
         ref, psi_d, depth_reference(mission, t_end), mission.speed(t_end)[0], e, los.state.leg)
     s = slice(0, done + 1)

@@ -4,9 +4,14 @@
   ``cross_track_rms_m`` and ``cross_track_max_m`` over the whole run (the turns included), and
   ``cross_track_max_on_legs_m`` over the samples at least ``turn_window`` seconds after the last
   waypoint switch (the straight parts of the legs; NaN if there are none).
-- Depth error z - z_d [m]: ``depth_capture_time_s`` is the first time |z - z_d| <= ``depth_band``
-  (NaN if never); ``depth_error_rms_m`` and ``depth_error_max_m`` from then on (the dive itself is
-  the autopilot's transient, not an error).
+- Path deviation [m]: the distance from the vehicle to the path, the polyline start -> waypoints
+  (:func:`path_distance`): unlike the cross-track error it does not jump at a waypoint switch, so its
+  max measures how far a turn cuts or overshoots the corner. ``path_deviation_rms_m``,
+  ``path_deviation_max_m``.
+- Depth error z - z_d [m]: ``depth_capture_time_s`` is the first time the depth reaches its reference:
+  the error changes sign (z crosses z_d) or comes within ``depth_band`` of 0 (NaN if never);
+  ``depth_error_rms_m`` and ``depth_error_max_m`` from then on (the dive itself is the autopilot's
+  transient, not an error; an overshoot beyond the target counts).
 - Heading and pitch error [rad]: the attitude loop's tracking error psi - psi_ref, theta - theta_ref
   against the rate-limited references the outer loops gave it (RMS and max over the run).
 - Speed error u - u_d [m/s]: RMS over the run, max after the speed ramp has ended.
@@ -24,10 +29,10 @@ import numpy as np
 
 from .metrics import fin_metrics
 
-__all__ = ["mission_metrics", "HEADLINE_KEYS"]
+__all__ = ["mission_metrics", "path_distance", "HEADLINE_KEYS"]
 
 #: the metrics of the report's table and of the mission chapter's headline, in order
-HEADLINE_KEYS = ("cross_track_rms_m", "cross_track_max_m", "cross_track_max_on_legs_m", "depth_capture_time_s",
+HEADLINE_KEYS = ("cross_track_rms_m", "cross_track_max_on_legs_m", "path_deviation_max_m", "depth_capture_time_s",
                  "depth_error_rms_m", "depth_error_max_m", "heading_error_rms_rad", "heading_error_max_rad",
                  "speed_error_rms_m_s")
 
@@ -42,7 +47,19 @@ def _max(a) -> float:
     return float(np.max(np.abs(a))) if a.size else math.nan
 
 
-def mission_metrics(result, depth_band: float = 0.5, turn_window: float = 15.0) -> dict:
+def path_distance(points, north, east) -> np.ndarray:
+    """Distance [m] of each position (north, east) to the polyline through ``points`` ((n, 2) north, east)."""
+    P = np.asarray(points, float).reshape(-1, 2)
+    q = np.column_stack([np.asarray(north, float), np.asarray(east, float)])
+    best = np.linalg.norm(q - P[0], axis=1)
+    for a, b in zip(P[:-1], P[1:]):
+        d = b - a
+        s = np.clip(((q - a) @ d) / max(float(d @ d), 1e-300), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(q - (a + s[:, None] * d), axis=1))
+    return best
+
+
+def mission_metrics(result, depth_band: float = 0.1, turn_window: float = 15.0) -> dict:
     """Metrics of a :class:`~auvctl.simulation.mission.MissionResult` (module docstring); plain floats."""
     t = result.t
     m = result.mission
@@ -53,11 +70,13 @@ def mission_metrics(result, depth_band: float = 0.5, turn_window: float = 15.0) 
         since = np.where(t >= ts, np.minimum(since, t - ts), since)
     on_legs = since >= turn_window
     ez = result.x[:, 2] - result.depth_reference
-    inside = np.flatnonzero(np.abs(ez) <= depth_band)
+    inside = np.flatnonzero((np.abs(ez) <= depth_band) | (np.sign(ez) != np.sign(ez[0])))
     capture = float(t[inside[0]]) if inside.size else math.nan
     after = t >= capture if inside.size else np.zeros(t.size, bool)
     att_err = result.x[:, 3:6] - result.references
     eu = result.x[:, 6] - result.speed_reference
+    dev = path_distance(np.vstack([np.asarray(m.start_position, float)[:2], np.asarray(m.waypoints, float)]),
+                        result.x[:, 0], result.x[:, 1])
     ramp_end = m.speed_ramp_start + m.speed_ramp_time
     times = [None if not math.isfinite(v) else float(v) for v in result.waypoint_times]
     return {
@@ -67,6 +86,8 @@ def mission_metrics(result, depth_band: float = 0.5, turn_window: float = 15.0) 
         "cross_track_rms_m": _rms(e),
         "cross_track_max_m": _max(e),
         "cross_track_max_on_legs_m": _max(e[on_legs]),
+        "path_deviation_rms_m": _rms(dev),
+        "path_deviation_max_m": _max(dev),
         "depth_capture_time_s": capture,
         "depth_error_rms_m": _rms(ez[after]),
         "depth_error_max_m": _max(ez[after]),

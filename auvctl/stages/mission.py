@@ -65,9 +65,9 @@ def mission_from_spec(m: dict) -> Mission:
         speed_start=m["speed"]["start"], speed_target=m["speed"]["target"],
         speed_ramp_start=m["speed"]["ramp_start"], speed_ramp_time=m["speed"]["ramp_time"],
         current=tuple(m["current"]), lookahead=g["lookahead"], acceptance_radius=g["acceptance_radius"],
-        max_heading_rate=g["max_heading_rate"], depth_kp=d["kp"], depth_ki=d["ki"], max_pitch=d["max_pitch"],
+        turn_radius=g["turn_radius"], depth_kp=d["kp"], depth_ki=d["ki"], max_pitch=d["max_pitch"],
         max_pitch_rate=d["max_pitch_rate"], speed_kp=v["kp"], speed_ki=v["ki"], max_surge_force=v["max_force"],
-        speed_bound=m["speed_bound"])
+        speed_bound=m["speed_bound"], stop_at_last_waypoint=m["end"] == "last_waypoint")
 
 
 def feedforward_table(model, operating_point: dict, speeds, points: int = FEEDFORWARD_POINTS):
@@ -194,7 +194,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
 
 def _mission_record(mission: Mission, m: dict) -> dict:
     """The mission as flown (units in the keys)."""
-    return {"duration_s": mission.duration, "waypoints_m": [list(w) for w in mission.waypoints],
+    return {"duration_s": mission.duration, "end": m["end"], "waypoints_m": [list(w) for w in mission.waypoints],
             "start_position_m": list(mission.start_position), "start_heading_rad": mission.start_heading,
             "depth_m": mission.depth, "depth_profile": m["depth_profile"],
             "speed_m_s": {"start": mission.speed_start, "target": mission.speed_target,

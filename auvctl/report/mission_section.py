@@ -1,0 +1,101 @@
+"""Report chapter "Mission", from the ``mission`` artifact (nothing is computed here).
+
+Every number comes from ``mission.yaml`` and the time series from ``mission.npz``, written by the
+``mission`` stage (:mod:`auvctl.stages.mission`; metrics defined in
+:mod:`auvctl.simulation.mission_metrics`). This module orders the runs (each controller
+fixed-point, then scheduled), formats the metrics table and draws the plan view and the depth,
+speed and cross-track profiles (:mod:`auvctl.report.mission_figure`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import contract
+from ..artifacts import fval
+from .analysis_section import controller_label
+from .mission_figure import mission_profiles, plan_view
+from .section import RunData, Section
+
+__all__ = ["SECTION", "mission_context", "run_label"]
+
+SECTION_TITLE = "Mission"
+
+
+def _num(v, spec=".3g") -> str:
+    x = fval(v)
+    return "n/a" if not math.isfinite(x) else format(x + 0.0, spec)
+
+
+def run_label(label: str, m: dict) -> str:
+    """``SMC, fixed-point (study, 3 m/s)`` or ``mu, scheduled (4 points, 1.5 .. 3 m/s)``."""
+    pts = m.get("design_points") or []
+    name = controller_label(m.get("controller", label))
+    if m.get("scheduled"):
+        sp = [fval(p["speed_m_s"]) for p in pts]
+        return f"{name}, scheduled ({len(pts)} points, {min(sp):g} .. {max(sp):g} m/s)"
+    speed = f", {fval(pts[0]['speed_m_s']):g} m/s" if pts else ""
+    return f"{name}, fixed-point (the study's design{speed})"
+
+
+def _row(label: str, m: dict, n_wp: int) -> dict:
+    f = m["fins"]
+    times = ["not reached" if v is None else _num(v, ".1f") for v in m["waypoint_times_s"]]
+    return {"label": run_label(label, m), "status": m["status"],
+            "xt_rms": _num(m["cross_track_rms_m"]), "xt_max": _num(m["cross_track_max_m"]),
+            "xt_legs": _num(m["cross_track_max_on_legs_m"]), "dev_max": _num(m["path_deviation_max_m"]),
+            "capture": _num(m["depth_capture_time_s"], ".1f"), "z_rms": _num(m["depth_error_rms_m"]),
+            "z_max": _num(m["depth_error_max_m"]), "psi_rms": _num(m["heading_error_rms_rad"]),
+            "psi_max": _num(m["heading_error_max_rad"]), "u_rms": _num(m["speed_error_rms_m_s"]),
+            "angle": _num(100 * fval(f["angle_limit_fraction"]), ".2g"),
+            "rate": _num(100 * fval(f["rate_limit_fraction"]), ".2g"), "fin_rms": _num(f["rms_deg"]),
+            "times": times + ["n/a"] * (n_wp - len(times)), "wall": _num(m.get("wall_time_s"), ".3g")}
+
+
+def mission_context(run: RunData) -> dict:
+    art = run[contract.MISSION.manifest]
+    s, z = art.summary, art.arrays
+    ms = s["mission"]
+    n_wp = len(ms["waypoints_m"])
+    labels = list(s["runs"])
+    rows = [_row(k, s["runs"][k], n_wp) for k in labels]
+    plan, profiles = [], []
+    for k in labels:
+        x = z[f"{k}.x"]
+        name = run_label(k, s["runs"][k])
+        plan.append({"label": name, "north": x[:, 0], "east": x[:, 1]})
+        profiles.append({"label": name, "t": z[f"{k}.t"], "depth": x[:, 2], "speed": x[:, 6],
+                         "cross_track": z[f"{k}.cross_track"]})
+    svg_plan = svg_profiles = None
+    if labels:
+        first = labels[0]
+        svg_plan = plan_view(z["waypoints"], z["start"], plan)
+        svg_profiles = mission_profiles(profiles, z[f"{first}.t"], z[f"{first}.depth_reference"],
+                                        z[f"{first}.speed_reference"])
+    sp = ms["speed_m_s"]
+    first_run = next(iter(s["runs"].values()), {})
+    line = {"text": _first_screen_text(s), "href": "#mission", "chapter": SECTION_TITLE}
+    return {"rows": rows, "n_waypoints": n_wp, "mission": ms, "speed": sp, "notes": s.get("notes") or {},
+            "feedforward": s["feedforward"], "plan": svg_plan, "profiles": svg_profiles,
+            "schedule": s.get("schedule"), "first_screen_lines": [line],
+            "turn_window": first_run.get("turn_window_s"), "depth_band": first_run.get("depth_band_m"),
+            "key_numbers": [("mission runs", ", ".join(labels) or "none")]}
+
+
+def _first_screen_text(s: dict) -> str:
+    """One sentence: each run's cross-track error RMS and time with a fin at its rate limit."""
+    parts = []
+    for k, m in s["runs"].items():
+        status = "" if m["status"] == "completed" else f" ({m['status']})"
+        parts.append(f"{run_label(k, m)}: {_num(m['cross_track_rms_m'])} m{status}, "
+                     f"{_num(100 * fval(m['fins']['rate_limit_fraction']), '.2g')} %")
+    if not parts:
+        return "The mission was flown by no controller."
+    return ("Mission (speed change, dive, waypoints, current), cross-track error RMS and time with a fin at its "
+            "rate limit: " + "; ".join(parts) + ".")
+
+
+SECTION = Section(key="mission", title=SECTION_TITLE, stage="mission", requires=(contract.MISSION.requires,),
+                  template="section_mission.j2", context=mission_context, spec_section="mission")
