@@ -241,3 +241,26 @@ def test_bad_mission_spec_names_the_key(tmp_path):
     doc["mission"] = {**SHORT_MISSION, "controllers": ["smc"], "guidance": {"lookahead": -1.0}}
     with pytest.raises(SpecError, match=r"mission\.guidance\.lookahead: expected a finite number > 0 \[m\]"):
         load_study(_write_study(tmp_path / "c", doc))
+
+
+def test_mission_chapter_renders_the_artifact(two_speeds):
+    """The report chapter shows each run of mission.yaml with its numbers, the plan view and the profiles
+    (expected values: the artifact's own summary, formatted as the chapter formats them)."""
+    from auvctl.artifacts import read_artifact
+    from auvctl.pipeline import run_stage
+    from auvctl.report import SECTIONS
+    from auvctl.report.mission_section import SECTION, run_label
+    from auvctl.report.render import environment, render_chapter
+    from auvctl.report.section import RunData
+    from markupsafe import escape
+    study, run, _ = two_speeds
+    if not (run / contract.MISSION.manifest).exists():
+        run_stage("mission", study, run)
+    assert SECTION in SECTIONS
+    art = read_artifact(run / contract.MISSION.manifest, kind=contract.MISSION.kind)
+    html, ctx = render_chapter(environment(), SECTION, RunData(study, run, {contract.MISSION.manifest: art}))
+    for label, m in art.summary["runs"].items():
+        assert str(escape(run_label(label, m))) in html  # autoescaped
+        assert format(float(m["cross_track_rms_m"]), ".3g") in html
+    assert html.count("<img") == 2  # plan view and profiles
+    assert "scheduled (2 points, 2 .. 3 m/s)" in ctx["first_screen_lines"][0]["text"]
