@@ -264,3 +264,19 @@ def test_mission_chapter_renders_the_artifact(two_speeds):
         assert format(float(m["cross_track_rms_m"]), ".3g") in html
     assert html.count("<img") == 2  # plan view and profiles
     assert "scheduled (2 points, 2 .. 3 m/s)" in ctx["first_screen_lines"][0]["text"]
+
+
+def test_los_offset_in_a_cross_current_matches_the_closed_form(fixed_smc):
+    """Nonlinear vehicle at 3 m/s on a northward leg, 0.2 m/s current towards the east: plain LOS settles where
+    its heading atan(-e / Delta) is the crab angle that cancels the current, sin(psi) = -v_c / U, so
+    e = Delta v_c / sqrt(U^2 - v_c^2) = 1.34 m (Delta = 20 m, U = 3 m/s through the water); within 10 %
+    (the hull's small drift angle in the turn-free steady state and U's split between ground and water)."""
+    model, d, ctrl, ff = fixed_smc
+    mission = Mission(duration=90.0, waypoints=((5000.0, 0.0),), speed_start=3.0, speed_target=3.0,
+                      current=(0.0, 0.2, 0.0), lookahead=20.0)
+    res = simulate_mission(model, ctrl, mission, ff)
+    assert res.status == "completed"
+    expected = 20.0 * 0.2 / np.sqrt(3.0 ** 2 - 0.2 ** 2)
+    last = res.t >= res.t[-1] - 10.0
+    assert np.mean(res.cross_track[last]) == pytest.approx(expected, rel=0.1)
+    assert np.ptp(res.cross_track[last]) < 0.05  # settled

@@ -3,7 +3,8 @@
 Reads ``linearize`` (the study's trim) and the design artifacts of ``mission.controllers``: each is
 flown *fixed-point* (the study's own design, one design point). When the run folder has
 ``schedule.yaml`` (:data:`auvctl.contract.SCHEDULE`, written by the ``schedule`` stage) and
-``mission.scheduled`` is true, each controller is flown *scheduled* as well: the local designs of
+``mission.scheduled`` is true (and the spec has a ``schedule`` section when the pipeline has that stage:
+:func:`schedule_asked`), each controller is flown *scheduled* as well: the local designs of
 the schedule's points (``points[].name``, ``speed``, ``folder``; each folder a run folder with its
 own ``linearize`` and design artifacts) blended over the measured speed
 (:mod:`auvctl.simulation.scheduling`). A point folder without a design of a controller leaves that
@@ -43,7 +44,8 @@ from ..vehicle.compiled import compilation_pending, pack
 from ..vehicle.model import build_model
 from .simulate import load_controllers, settings_from_spec
 
-__all__ = ["KIND", "MANIFEST", "run", "mission_from_spec", "feedforward_table", "local_design", "FEEDFORWARD_POINTS"]
+__all__ = ["KIND", "MANIFEST", "run", "mission_from_spec", "feedforward_table", "local_design", "schedule_asked",
+           "FEEDFORWARD_POINTS"]
 
 KIND = contract.MISSION.kind
 MANIFEST = contract.MISSION.manifest
@@ -108,6 +110,15 @@ def _schedule_points(out_dir: Path, controller: str, n_fins: int):
     return designs, paths, None
 
 
+def schedule_asked(study: Study) -> bool:
+    """Whether the study's schedule.yaml may be read: the pipeline's ``schedule`` stage is active for the study
+    (its spec has the section), or the pipeline has no such stage (schedule.yaml made outside the pipeline).
+    An artifact an optional stage left from an earlier spec is not read (auvctl.pipeline)."""
+    from ..pipeline import STAGES
+    st = next((s for s in STAGES if s.name == "schedule"), None)
+    return st is None or st.active(study)
+
+
 def _stored(res, step: int) -> dict:
     s = slice(None, None, step)
     return {"t": res.t[s], "x": res.x[s], "fins": res.fins[s], "commands": res.commands[s],
@@ -136,7 +147,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
     runs = []  # (label, controller name, local designs)
     notes = {}
     sched_path = out_dir / contract.SCHEDULE.manifest
-    use_schedule = m["scheduled"] and sched_path.exists()
+    use_schedule = m["scheduled"] and sched_path.exists() and schedule_asked(study)
     for c in m["controllers"]:
         if not (out_dir / _DESIGNS[c].manifest).exists():
             raise ArtifactError(f"mission.controllers lists {c} but {out_dir / _DESIGNS[c].manifest} does not exist: "
@@ -154,7 +165,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
     if use_schedule:
         parents.append(sched_path)
     elif m["scheduled"]:
-        notes["scheduled"] = f"not flown: the run folder has no {contract.SCHEDULE.manifest}"
+        notes["scheduled"] = (f"not flown: the run folder has no {contract.SCHEDULE.manifest}" if not sched_path.exists()
+                              else "not flown: the spec has no schedule section (schedule.yaml is from another spec)")
     if compilation_pending(plant_sample):
         say(COMPILING_MESSAGE)
     summary = {"mission": _mission_record(mission, m), "feedforward": {"speeds_m_s": ff[0].tolist(),
