@@ -41,6 +41,10 @@ BASE["study"]["sweep"] = {"controllers": ["smc"], "parameters": [{"key": "design
 BASE["study"]["robustness"] = {"parameters": [{"name": "hull.Muw", "relative": 0.3}],
                                "nonlinear": {"scenarios": ["A"],
                                              "pass_criteria": {"steady_state_error_max": 0.05, "peak_error_max": 0.12}}}
+# the optional mission section (examples/10_gain_schedule's form), with a depth profile so that its keys are reached
+BASE["study"]["mission"] = {"duration": 60.0, "waypoints": [[100.0, 0.0]],
+                            "depth_profile": {"times": [0.0, 30.0], "values": [0.0, 5.0]},
+                            "speed": {"start": 1.5, "target": 3.0, "ramp_time": 20.0}}
 FILES = {"study": "study.yaml", "vehicle": "nps_auv2.yaml"}
 DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 

@@ -62,8 +62,8 @@ def runs(tmp_path_factory):
 def test_run_json_summary(runs):
     d, s = runs
     assert [x["stage"] for x in s["stages"]] == ["linearize", "design smc", "design mu", "design lqr", "analyze",
-                                                 "simulate", "compare", "robustness", "variants", "report"]
-    assert all(x["ran"] for x in s["stages"] if x["stage"] not in ("design lqr", "robustness", "variants"))
+                                                 "simulate", "mission", "compare", "robustness", "variants", "report"]
+    assert all(x["ran"] for x in s["stages"] if x["stage"] not in ("design lqr", "mission", "robustness", "variants"))
     mu = yaml.safe_load((d / "a" / "design_mu.yaml").read_text())["summary"]
     assert s["mu"]["mu_upper_bound_peak"] == mu["mu_true_plant"]["mu_upper_bound_peak"]
     assert s["mu"]["controller_order"] == mu["controller_order"]

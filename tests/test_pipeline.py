@@ -110,9 +110,10 @@ def test_design_mu_and_analyze_artifacts(spec_dir):
 def test_run_command_reports_why(spec_dir):
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
-    assert "[1/10] linearize: running (no artifact yet)" in res.output
-    assert "[8/10] robustness: not asked for (no robustness section in the spec), skipped" in res.output
-    assert "[9/10] variants: not asked for (no variants section in the spec), skipped" in res.output
+    assert "[1/11] linearize: running (no artifact yet)" in res.output
+    assert "[7/11] mission: not asked for (no mission section in the spec), skipped" in res.output
+    assert "[9/11] robustness: not asked for (no robustness section in the spec), skipped" in res.output
+    assert "[10/11] variants: not asked for (no variants section in the spec), skipped" in res.output
     res = CliRunner().invoke(main, ["run", str(spec_dir / "study.yaml"), "-o", str(spec_dir / "out2")])
     assert res.exit_code == 0, res.output
     assert res.output.count("up to date, skipped") == 8
