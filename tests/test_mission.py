@@ -262,6 +262,7 @@ def test_mission_chapter_renders_the_artifact(two_speeds):
     for label, m in art.summary["runs"].items():
         assert str(escape(run_label(label, m))) in html  # autoescaped
         assert format(float(m["cross_track_rms_m"]), ".3g") in html
+        assert format(float(m["path_deviation_rms_m"]), ".3g") in html
     assert html.count("<img") == 2  # plan view and profiles
     assert "scheduled (2 points, 2 .. 3 m/s)" in ctx["first_screen_lines"][0]["text"]
 

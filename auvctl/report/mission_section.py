@@ -45,6 +45,7 @@ def _row(label: str, m: dict, n_wp: int) -> dict:
     times = ["not reached" if v is None else _num(v, ".1f") for v in m["waypoint_times_s"]]
     return {"label": run_label(label, m), "status": m["status"],
             "xt_rms": _num(m["cross_track_rms_m"]), "xt_max": _num(m["cross_track_max_m"]),
+            "dev_rms": _num(m["path_deviation_rms_m"]),
             "xt_legs": _num(m["cross_track_max_on_legs_m"]), "dev_max": _num(m["path_deviation_max_m"]),
             "capture": _num(m["depth_capture_time_s"], ".1f"), "z_rms": _num(m["depth_error_rms_m"]),
             "z_max": _num(m["depth_error_max_m"]), "psi_rms": _num(m["heading_error_rms_rad"]),
@@ -85,16 +86,16 @@ def mission_context(run: RunData) -> dict:
 
 
 def _first_screen_text(s: dict) -> str:
-    """One sentence: each run's cross-track error RMS and time with a fin at its rate limit."""
+    """One sentence: each run's path deviation RMS, heading error RMS and time with a fin at its rate limit."""
     parts = []
     for k, m in s["runs"].items():
         status = "" if m["status"] == "completed" else f" ({m['status']})"
-        parts.append(f"{run_label(k, m)}: {_num(m['cross_track_rms_m'])} m{status}, "
-                     f"{_num(100 * fval(m['fins']['rate_limit_fraction']), '.2g')} %")
+        parts.append(f"{run_label(k, m)}: {_num(m['path_deviation_rms_m'])} m, {_num(m['heading_error_rms_rad'], '.2g')}"
+                     f" rad, {_num(100 * fval(m['fins']['rate_limit_fraction']), '.2g')} %{status}")
     if not parts:
         return "The mission was flown by no controller."
-    return ("Mission (speed change, dive, waypoints, current), cross-track error RMS and time with a fin at its "
-            "rate limit: " + "; ".join(parts) + ".")
+    return ("Mission (speed change, dive, waypoints, current): path deviation RMS, heading error RMS and time with a "
+            "fin at its rate limit: " + "; ".join(parts) + ".")
 
 
 SECTION = Section(key="mission", title=SECTION_TITLE, stage="mission", requires=(contract.MISSION.requires,),
