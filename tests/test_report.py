@@ -379,12 +379,13 @@ def test_figures_are_pure_svg():
 def test_registry_is_consistent():
     keys = [s.key for s in SECTIONS]
     assert len(keys) == len(set(keys)) and all(re.fullmatch(r"[a-z0-9-]+", k) for k in keys)
-    from auvctl.stages import analyze, campaign, compare, design_mu, robustness, simulate, sweep, variants
+    from auvctl.stages import analyze, campaign, compare, design_mu, mission, robustness, simulate, sweep, variants
     assert required_artifacts() == {linearize.MANIFEST: linearize.KIND, design_smc.MANIFEST: design_smc.KIND,
                                     design_mu.MANIFEST: design_mu.KIND, analyze.MANIFEST: analyze.KIND,
                                     simulate.MANIFEST: simulate.KIND, compare.MANIFEST: compare.KIND,
                                     variants.MANIFEST: variants.KIND, campaign.MANIFEST: campaign.KIND,
-                                    sweep.MANIFEST: sweep.KIND, robustness.MANIFEST: robustness.KIND}
+                                    sweep.MANIFEST: sweep.KIND, robustness.MANIFEST: robustness.KIND,
+                                    mission.MANIFEST: mission.KIND}
     assert all(s.stage in PIPELINE for s in SECTIONS)
 
 

@@ -185,10 +185,11 @@ def _label_context(node):
 def test_chapters_present_in_order(html, run_dir):
     # every registered section renders from a run folder of the whole pipeline (no campaign:
     # and sweep are separate commands; no robustness: an optional stage this spec does not ask for, its
-    # chapter is tested in test_robustness.py), in the pipeline's order: the comparison follows the
-    # chapters it draws on
+    # chapter is tested in test_robustness.py; no mission: likewise, tested in test_mission.py), in the
+    # pipeline's order: the comparison follows the chapters it draws on
     ids = re.findall(r'<section id="([a-z0-9-]+)" class="chapter', html)
-    assert ids == [s.key for s in SECTIONS if s.key not in ("campaign", "robustness", "sweep")] + ["provenance"]
+    assert ids == [s.key for s in SECTIONS if s.key not in ("campaign", "robustness", "sweep", "mission")] \
+        + ["provenance"]
     assert [i for i in ids if i in NEW] == list(NEW)
     assert ids.index("comparison") == ids.index("simulation") + 1
     doc = read_artifact(run_dir / report.MANIFEST)
