@@ -16,11 +16,12 @@ The rule (output blending of local loops that all see the applied input):
   gets L (u_sat - u_i) with u_sat the command the fins can follow and u_i its own output (the
   conditioning of :mod:`auvctl.design.anti_windup`). So every local estimator and anti-windup sees
   the true plant input: an inactive local loop does not drift away from the plant it would control,
-  and switching weight onto it produces no bump from a stale state. This is output blending in the
-  sense of Rugh & Shamma, "Research on gain scheduling", Automatica 36 (2000), sec. 4.2, with the
-  local loops' states kept consistent through the applied input (the observer form recommended
-  there for controllers with dynamics); for an SMC it keeps each design's own surface and gains
-  (nothing of the sliding surface is interpolated, which would not keep its reduced dynamics).
+  and switching weight onto it produces no bump from a stale state. Blending the outputs of local
+  controllers is one of the interpolation forms surveyed by Rugh & Shamma, "Research on gain
+  scheduling", Automatica 36 (2000); feeding every local controller the applied input is the
+  conditioning idea of anti-windup (Hanus, Kinnaert & Henrotte, Automatica 23, 1987) applied to the
+  blend. For an SMC it keeps each design's own surface and gains (nothing of the sliding surface is
+  interpolated, which would not keep its reduced dynamics).
 - At a design point (u equal to a design speed) the weights are exactly 1 and 0, so the scheduled
   controller issues exactly the commands of the local controller alone (tested against the compiled
   closed loop of :mod:`.closed_loop`, a second implementation of the same laws).
