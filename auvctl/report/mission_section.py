@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from .. import contract
 from ..artifacts import fval
 from .analysis_section import controller_label
