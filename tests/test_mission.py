@@ -264,6 +264,7 @@ def test_mission_chapter_renders_the_artifact(two_speeds):
         assert format(float(m["cross_track_rms_m"]), ".3g") in html
         assert format(float(m["path_deviation_rms_m"]), ".3g") in html
     assert html.count("<img") == 2  # plan view and profiles
+    assert "What the schedule changes" in html and len(ctx["effects"]) == 2
     assert "scheduled (2 points, 2 .. 3 m/s)" in ctx["first_screen_lines"][0]["text"]
 
 
@@ -281,3 +282,19 @@ def test_los_offset_in_a_cross_current_matches_the_closed_form(fixed_smc):
     last = res.t >= res.t[-1] - 10.0
     assert np.mean(res.cross_track[last]) == pytest.approx(expected, rel=0.1)
     assert np.ptp(res.cross_track[last]) < 0.05  # settled
+
+
+def test_schedule_effect_is_the_difference_of_the_runs(two_speeds):
+    # expected: the two runs' own metrics in mission.yaml, subtracted
+    from auvctl.artifacts import read_artifact
+    from auvctl.pipeline import run_stage
+    study, run, _ = two_speeds
+    if not (run / contract.MISSION.manifest).exists():
+        run_stage("mission", study, run)
+    s = read_artifact(run / contract.MISSION.manifest).summary
+    assert set(s["schedule_effect"]) == {"smc", "lqr"}
+    e = s["schedule_effect"]["smc"]
+    fixed, sched = s["runs"]["smc"], s["runs"]["smc_scheduled"]
+    assert e["heading_error_rms_rad"]["change"] == pytest.approx(sched["heading_error_rms_rad"]
+                                                                 - fixed["heading_error_rms_rad"], abs=1e-15)
+    assert e["rate_limit_fraction"]["scheduled"] == sched["fins"]["rate_limit_fraction"]

@@ -53,6 +53,30 @@ def _row(label: str, m: dict, n_wp: int) -> dict:
             "times": times + ["n/a"] * (n_wp - len(times)), "wall": _num(m.get("wall_time_s"), ".3g")}
 
 
+#: rows of the table "what the schedule changes": (key of schedule_effect, label, format, scale)
+EFFECT_ROWS = (("path_deviation_rms_m", "path deviation RMS [m]", ".3g", 1.0),
+               ("path_deviation_max_m", "path deviation max [m]", ".3g", 1.0),
+               ("depth_capture_time_s", "depth reached at [s]", ".3g", 1.0),
+               ("heading_error_rms_rad", "heading error RMS [rad]", ".3g", 1.0),
+               ("heading_error_max_rad", "heading error max [rad]", ".3g", 1.0),
+               ("pitch_error_max_rad", "pitch error max [rad]", ".3g", 1.0),
+               ("speed_error_rms_m_s", "speed error RMS [m/s]", ".3g", 1.0),
+               ("angle_limit_fraction", "a fin at its angle limit [% of time]", ".2g", 100.0),
+               ("rate_limit_fraction", "a fin at its rate limit [% of time]", ".2g", 100.0))
+
+
+def _effect(eff: dict) -> list[dict]:
+    """The rows of one controller's schedule effect (numbers from mission.yaml, scaled to the row's unit)."""
+    out = []
+    for key, label, spec, scale in EFFECT_ROWS:
+        e = eff[key]
+        ch = fval(e["change"])
+        out.append({"label": label, "fixed": _num(scale * fval(e["fixed"]), spec),
+                    "scheduled": _num(scale * fval(e["scheduled"]), spec),
+                    "change": "n/a" if not math.isfinite(ch) else format(scale * ch + 0.0, "+" + spec)})
+    return out
+
+
 def mission_context(run: RunData) -> dict:
     art = run[contract.MISSION.manifest]
     s, z = art.summary, art.arrays
@@ -76,7 +100,9 @@ def mission_context(run: RunData) -> dict:
     sp = ms["speed_m_s"]
     first_run = next(iter(s["runs"].values()), {})
     line = {"text": _first_screen_text(s), "href": "#mission", "chapter": SECTION_TITLE}
-    return {"rows": rows, "n_waypoints": n_wp, "mission": ms, "speed": sp, "notes": s.get("notes") or {},
+    effects = [{"controller": controller_label(c), "rows": _effect(e)}
+               for c, e in (s.get("schedule_effect") or {}).items()]
+    return {"rows": rows, "effects": effects, "n_waypoints": n_wp, "mission": ms, "speed": sp, "notes": s.get("notes") or {},
             "feedforward": s["feedforward"], "plan": svg_plan, "profiles": svg_profiles,
             "schedule": s.get("schedule"), "first_screen_lines": [line],
             "turn_window": first_run.get("turn_window_s"), "depth_band": first_run.get("depth_band_m"),

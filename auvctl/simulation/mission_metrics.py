@@ -29,7 +29,7 @@ import numpy as np
 
 from .metrics import fin_metrics
 
-__all__ = ["mission_metrics", "path_distance", "HEADLINE_KEYS"]
+__all__ = ["mission_metrics", "path_distance", "schedule_effect", "HEADLINE_KEYS", "EFFECT_KEYS"]
 
 #: the metrics of the report's table and of the mission chapter's headline, in order
 HEADLINE_KEYS = ("cross_track_rms_m", "cross_track_max_on_legs_m", "path_deviation_max_m", "depth_capture_time_s",
@@ -45,6 +45,25 @@ def _rms(a) -> float:
 def _max(a) -> float:
     a = np.asarray(a, float)
     return float(np.max(np.abs(a))) if a.size else math.nan
+
+
+#: the metrics :func:`schedule_effect` compares (scheduled minus fixed-point)
+EFFECT_KEYS = ("path_deviation_rms_m", "path_deviation_max_m", "depth_capture_time_s", "heading_error_rms_rad",
+               "heading_error_max_rad", "pitch_error_max_rad", "speed_error_rms_m_s")
+
+
+def schedule_effect(fixed: dict, scheduled: dict) -> dict:
+    """What the schedule changes: for each of :data:`EFFECT_KEYS` and the fin-limit occupancies
+    (``angle_limit_fraction``, ``rate_limit_fraction`` of the fins), ``{"fixed", "scheduled",
+    "change"}`` with change = scheduled - fixed (NaN when either is)."""
+    def pair(a, b):
+        a, b = float(a), float(b)
+        return {"fixed": a, "scheduled": b, "change": b - a if math.isfinite(a) and math.isfinite(b) else math.nan}
+    out = {k: pair(fixed[k], scheduled[k]) for k in EFFECT_KEYS}
+    for k in ("angle_limit_fraction", "rate_limit_fraction"):
+        out[k] = pair(fixed["fins"][k], scheduled["fins"][k])
+    out["status"] = {"fixed": fixed["status"], "scheduled": scheduled["status"]}
+    return out
 
 
 def path_distance(points, north, east) -> np.ndarray:

@@ -12,7 +12,8 @@ controller's scheduled run out, with the reason in ``mission.yaml``.
 
 Writes ``mission.yaml`` (per run label ``smc``, ``mu``, ``lqr``, ``smc_scheduled``, ...: the
 metrics of :func:`auvctl.simulation.mission_metrics.mission_metrics`, the wall time; the mission as
-flown, the surge-force feed-forward table, the schedule's points) and ``mission.npz`` (time series
+flown, the surge-force feed-forward table, the schedule's points; ``schedule_effect``: per
+controller, scheduled minus fixed-point, :func:`auvctl.simulation.mission_metrics.schedule_effect`) and ``mission.npz`` (time series
 ``<label>.<signal>``, every ``stored_every_samples``-th controller sample (at most
 :data:`MAX_STORED_SAMPLES` per run), plus ``waypoints`` and ``start``),
 with provenance parents: linearize, the designs, schedule.yaml and each point's linearize and
@@ -36,7 +37,7 @@ from ..errors import ArtifactError, SpecError
 from ..linearize import trim
 from ..records import read_record
 from ..simulation.mission import Mission, plant_sample, simulate_mission
-from ..simulation.mission_metrics import mission_metrics
+from ..simulation.mission_metrics import mission_metrics, schedule_effect
 from ..simulation.runner import COMPILING_MESSAGE, SimulationSettings
 from ..simulation.scheduling import LocalDesign, ScheduledController
 from ..spec import Study
@@ -197,6 +198,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
         step = max(1, -(-res.samples // MAX_STORED_SAMPLES))  # every step-th sample is stored
         met["stored_every_samples"] = step
         arrays.update({f"{label}.{k}": v for k, v in _stored(res, step).items()})
+    summary["schedule_effect"] = {c: schedule_effect(summary["runs"][c], summary["runs"][f"{c}_scheduled"])
+                                  for c in m["controllers"] if f"{c}_scheduled" in summary["runs"]}
     summary["stage_time_s"] = time.perf_counter() - t_stage
     prov = make_provenance(KIND, command, study, {"mission": m}, parents=parents)
     path = write_artifact(out_dir / MANIFEST, prov, summary, arrays)
