@@ -2,10 +2,12 @@
 # campaign and variants) with a `schedule` section: linearize and the three designs (SMC, mu,
 # LQI) run again at each listed speed in runs/<name>/schedule/<point>/, and the stage
 # `schedule` tests every design at every listed speed (schedule.yaml: the design-i / plant-j grid).
+# A `mission` section: SMC, mu and the LQI baseline fly it fixed-point (the study's 3 m/s designs)
+# and scheduled (the points' designs blended over the measured speed; docs/missions.md).
 kind: study
 schema_version: 1
 name: example_gain_schedule
-description: Gain schedule of the default study over speed (1.5 to 3 m/s), sliding mode vs mu synthesis vs LQI at each point.
+description: Gain schedule of the default study over speed (1.5 to 3 m/s), sliding mode vs mu synthesis vs LQI at each point, and a mission (speed change, dive, square of waypoints, current) flown fixed-point and scheduled.
 vehicle: nps_auv2           # the built-in NPS AUV II spec
 
 operating_point:
@@ -108,3 +110,32 @@ simulate:
 # (and the trim pitch attitude[1]) replaced, one run folder per point, schedule/<point>/ (u1p5, u2p0, ...).
 schedule:
   speeds: [1.5, 2.0, 2.5, 3.0]   # m/s, strictly increasing; 3.0 is the study's own point
+
+# A mission on the nonlinear vehicle (auvctl.simulation.mission; auvctl mission): accelerate from 1.5 to
+# 3 m/s (the first leg at 1.5 m/s, then a 60 s ramp), dive to 10 m, fly a square of four waypoints with
+# 100 m sides in a 0.2 m/s current.
+mission:
+  description: accelerate from 1.5 to 3 m/s, dive to 10 m, a 100 m square of waypoints, 0.2 m/s current from the west
+  controllers: [smc, mu, lqr]
+  scheduled: true              # also fly the scheduled controllers of schedule.yaml when the run folder has one
+  duration: 300                # s, at most: the run ends at the last waypoint
+  end: last_waypoint
+  start: {position: [0.0, 0.0, 0.0], heading: 0.0}   # m (north, east, down), rad
+  waypoints: [[100, 0], [100, 100], [0, 100], [0, 0]]  # m (north, east)
+  depth: 10.0                  # m, target depth from t = 0
+  speed: {start: 1.5, target: 3.0, ramp_start: 60.0, ramp_time: 60.0}   # m/s, s: the first leg and turn at 1.5 m/s
+  current: [0.0, 0.2, 0.0]     # m/s, earth frame (north, east, down): towards the east
+  guidance:                    # lookahead-based LOS (Fossen 2021, ch. 12)
+    lookahead: 20.0            # m
+    acceptance_radius: 30.0    # m, the turn radius: a 90 degree turn starts one radius before the corner
+    turn_radius: 30.0          # m: the heading reference turns at most at u / 30 m (0.05 rad/s at 1.5 m/s)
+  depth_autopilot:             # theta_d = sat(kp (z - z_d) + ki int, max_pitch) (auvctl assumption)
+    kp: 0.05                   # rad/m: 0.15 rad/s depth bandwidth at 3 m/s (z' = -u theta), below the pitch loop's
+    ki: 0.0                    # rad/(m s): none needed, the NPS AUV II trims at zero pitch at every speed
+    max_pitch: 0.3             # rad
+    max_pitch_rate: 0.1        # rad/s, as the study's ramps
+  speed_controller:            # X = X_trim(u_d) + kp e + ki int e (auvctl assumption)
+    kp: 2000.0                 # N s/m: with ki, closed-loop poles near -0.2 rad/s (surge mass 6023 kg)
+    ki: 240.0                  # N/m
+    max_force: 2000.0          # N (the study drives surge with tau; no propeller model)
+  metrics: {depth_band: 0.1, turn_window: 15.0}   # m, s
