@@ -52,12 +52,15 @@ SHORT_MISSION = {"duration": 20.0, "controllers": ["smc", "lqr"], "waypoints": [
 def two_speeds(tmp_path_factory):
     """A run folder of the default study at 3 m/s (linearize, design smc, design lqr) with a point folder
     at 2 m/s in schedule/u2p0 and a schedule.yaml listing both (the form of contract.SCHEDULE)."""
-    from auvctl.artifacts import make_provenance, write_artifact
-    from auvctl.pipeline import run_pipeline
+    from auvctl.artifacts import PIPELINE_RECORD, make_provenance, write_artifact
+    from auvctl.pipeline import inputs_record, run_pipeline, stage
     from auvctl.spec import load_study
     root = tmp_path_factory.mktemp("mission")
     doc = _study_doc(3.0)
     doc["mission"] = SHORT_MISSION
+    # the schedule section makes the mission stage read schedule.yaml (mission.schedule_asked); the
+    # schedule.yaml below stands in for the schedule stage's (which would also design mu at each point)
+    doc["schedule"] = {"speeds": [2.0, 3.0]}
     run = root / "run"
     study = load_study(_write_study(root, doc))
     stages = ["linearize", "design smc", "design lqr"]
@@ -65,10 +68,16 @@ def two_speeds(tmp_path_factory):
     point = run / "schedule" / "u2p0"
     run_pipeline(load_study(_write_study(point, _study_doc(2.0))), point, only=stages)
     parents = [f / m for f in (run, point) for m in ("linearize.yaml", "design_smc.yaml", "design_lqr.yaml")]
-    prov = make_provenance(contract.SCHEDULE.kind, "test", study, {"schedule": {"speeds": [2.0, 3.0]}}, parents)
-    write_artifact(run / contract.SCHEDULE.manifest, prov, {"points": [
-        {"name": "u2p0", "speed": 2.0, "pitch": 0.0, "folder": "schedule/u2p0"},
-        {"name": "u3p0", "speed": 3.0, "pitch": 0.0, "folder": "."}]})
+    # written with the inputs record the pipeline gives the schedule stage, so the mission stage accepts it as
+    # the schedule stage's own (auvctl.pipeline refuses a parent made outside the pipeline)
+    token = PIPELINE_RECORD.set(inputs_record(stage("schedule"), study, run))
+    try:
+        prov = make_provenance(contract.SCHEDULE.kind, "test", study, {"schedule": {"speeds": [2.0, 3.0]}}, parents)
+        write_artifact(run / contract.SCHEDULE.manifest, prov, {"points": [
+            {"name": "u2p0", "speed": 2.0, "pitch": 0.0, "folder": "schedule/u2p0"},
+            {"name": "u3p0", "speed": 3.0, "pitch": 0.0, "folder": "."}]})
+    finally:
+        PIPELINE_RECORD.reset(token)
     return study, run, point
 
 
