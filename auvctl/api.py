@@ -417,7 +417,7 @@ def _derived_study(study: Study, folder: Path, sha256: str) -> Study | None:
     if kind == contract.VARIANTS_FOLDER:
         found = study.variants.get(name)
     elif kind == contract.SCHEDULE_FOLDER and study.spec.get("schedule") is not None:
-        from .schedule import point_studies
+        from .spec import point_studies
         found = next((s for p, s in point_studies(study) if p.name == name), None)
     return found if found is not None and found.sha256 == sha256 else None
 

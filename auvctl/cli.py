@@ -295,7 +295,7 @@ def check(spec, strict):
     if study.variants:
         click.echo(f"variants (each valid with its overrides merged): {', '.join(study.variants)}")
     if study.spec.get("schedule") is not None:
-        from .schedule import point_studies
+        from .spec import point_studies
         click.echo("schedule points (each valid with its operating point): " + ", ".join(
             f"{p.name} ({p.speed:g} m/s, pitch {p.pitch:g} rad)" for p, _ in point_studies(study)))
     click.echo(f"{study.path}: valid study '{study.spec['name']}' "

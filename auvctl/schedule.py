@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from .errors import SpecError
 
-__all__ = ["SchedulePoint", "point_name", "schedule_points", "point_studies", "check_schedule", "own_designs",
+__all__ = ["SchedulePoint", "point_name", "schedule_points", "check_schedule", "own_designs",
            "MAX_POINTS", "MIN_POINTS", "NAME_DECIMALS"]
 
 #: most points of a schedule (each runs linearize and three designs; the grid grows as the square)
@@ -76,29 +76,6 @@ def schedule_points(spec: dict) -> list[SchedulePoint]:
     study_pitch = float(spec["operating_point"]["attitude"][1])
     pitch = sch.get("pitch") or [study_pitch] * len(sch["speeds"])
     return [SchedulePoint(point_name(v), float(v), float(p)) for v, p in zip(sch["speeds"], pitch)]
-
-
-def point_studies(study) -> list:
-    """Each point of the schedule of ``study`` (an :class:`auvctl.spec.Study`) with its study, as
-    ``[(SchedulePoint, Study)]``: the study with the operating point's speed and pitch replaced, validated
-    (:func:`auvctl.spec.point_study`).
-
-    Raises
-    ------
-    SpecError
-        A point's study is not valid; the error names the point's ``schedule.speeds[i]``.
-    """
-    from .overrides import operating_point_override
-    from .spec import point_study
-    out = []
-    for i, p in enumerate(schedule_points(study.spec)):
-        try:
-            pstudy = point_study(study, operating_point_override(study.spec["operating_point"], p.speed, p.pitch))
-        except SpecError as exc:
-            raise SpecError(study.path, f"schedule.speeds[{i}]", "an operating point whose study is valid",
-                            f"{p.speed:g} m/s", detail=f"point {p.name}: {exc}") from exc
-        out.append((p, pstudy))
-    return out
 
 
 def check_schedule(spec: dict, path, errors: list) -> None:

@@ -25,8 +25,9 @@ from .artifacts import canonical_hash
 from .errors import SpecError
 from .package_data import data_folder
 from .yaml_file import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, _read_bounded, read_yaml  # noqa: F401
-from .overrides import DERIVED_DROPPED, STUDY_ROW, VARIANT_SECTIONS, variant_document, variant_error
-from .schedule import MAX_POINTS as SCHEDULE_MAX_POINTS, check_schedule
+from .overrides import (DERIVED_DROPPED, STUDY_ROW, VARIANT_SECTIONS, operating_point_override, variant_document,
+                        variant_error)
+from .schedule import MAX_POINTS as SCHEDULE_MAX_POINTS, check_schedule, schedule_points
 from .vehicle.hydrodynamics import parse_term
 
 __all__ = [
@@ -56,6 +57,7 @@ __all__ = [
     "SLUG_RULE",
     "MAX_VARIANTS",
     "point_study",
+    "point_studies",
 ]
 
 DEFAULT_STUDY = "study"
@@ -1173,6 +1175,27 @@ def point_study(study: "Study", overrides: dict) -> "Study":
     digest = canonical_hash({"study": spec, "vehicle": study.vehicle})
     return Study(path=study.path, spec=spec, vehicle_path=study.vehicle_path, vehicle=study.vehicle, sha256=digest)
 
+
+
+def point_studies(study) -> list:
+    """Each point of the schedule of ``study`` (an :class:`auvctl.spec.Study`) with its study, as
+    ``[(SchedulePoint, Study)]``: the study with the operating point's speed and pitch replaced, validated
+    (:func:`point_study`).
+
+    Raises
+    ------
+    SpecError
+        A point's study is not valid; the error names the point's ``schedule.speeds[i]``.
+    """
+    out = []
+    for i, p in enumerate(schedule_points(study.spec)):
+        try:
+            pstudy = point_study(study, operating_point_override(study.spec["operating_point"], p.speed, p.pitch))
+        except SpecError as exc:
+            raise SpecError(study.path, f"schedule.speeds[{i}]", "an operating point whose study is valid",
+                            f"{p.speed:g} m/s", detail=f"point {p.name}: {exc}") from exc
+        out.append((p, pstudy))
+    return out
 
 def _inside(key, reported):
     """Whether ``key`` is, or lies inside, one of the ``reported`` key paths."""

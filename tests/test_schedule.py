@@ -26,7 +26,8 @@ from auvctl.pipeline import run_pipeline, stage, why_stale
 from auvctl.report import schedule_section
 from auvctl.report.render import environment, render_chapter
 from auvctl.report.section import RunData
-from auvctl.schedule import point_name, point_studies, schedule_points
+from auvctl.schedule import point_name, schedule_points
+from auvctl.spec import point_studies
 from auvctl.spec import builtin_spec_path, load_study
 from auvctl.stages import schedule as schedule_stage
 

@@ -40,8 +40,8 @@ from ..analysis.loop_robustness import loop_robustness
 from ..artifacts import fval, make_provenance, read_artifact, write_artifact
 from ..errors import SpecError
 from ..records import read_record
-from ..schedule import SchedulePoint, point_studies
-from ..spec import Study
+from ..schedule import SchedulePoint
+from ..spec import Study, point_studies
 from . import analyze as analyze_stage
 from . import design_mu as mu_stage
 from . import linearize as linearize_stage
