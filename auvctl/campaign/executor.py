@@ -50,7 +50,7 @@ from ..errors import AuvctlError, SimulationError
 from .worker import METRIC_NAMES, CampaignJob, run_chunk, worker_init
 
 __all__ = ["chunk_plan", "chunk_path", "run_chunks", "load_chunks", "read_chunk", "connect_scheduler",
-           "security_from", "is_loopback_address", "check_chunk_result"]
+           "security_from", "is_loopback_address", "check_chunk_result", "run_tasks"]
 
 
 def chunk_plan(samples: int, chunk_size: int):
@@ -270,6 +270,57 @@ def _warm_up(job: CampaignJob):
     run_chunk(job, [0])
 
 
+def run_tasks(fn, shared, items, *, workers=None, scheduler=None, before_pool=None):
+    """Yield ``(i, fn(shared, items[i]))`` for every item, in the order they finish.
+
+    The one executor of the campaign and the sweep: ``scheduler`` (a dask.distributed
+    Client, or an address for :func:`connect_scheduler`) runs the calls on a Dask cluster
+    (``shared`` scattered once to every worker); else ``workers`` local processes (default:
+    all cores; 1: in this process, in order). ``before_pool`` is called once before a
+    local pool is started (e.g. to compile in the parent). Results do not depend on where
+    a call ran: ``fn`` must compute from its arguments only. An exception raised by a call
+    (or in the consumer) cancels the calls not yet started and propagates.
+    """
+    items = list(items)
+    if not items:
+        return
+    if scheduler is not None:
+        try:
+            from dask.distributed import as_completed as dask_completed
+        except ImportError as exc:
+            raise AuvctlError("--scheduler needs dask.distributed: pip install 'auvctl[cluster]'") from exc
+        client = scheduler if not isinstance(scheduler, str) else connect_scheduler(scheduler)
+        futures = []
+        try:
+            shared_f = client.scatter(shared, broadcast=True, hash=False)
+            futures = [client.submit(fn, shared_f, item, pure=False) for item in items]
+            index = {f.key: i for i, f in enumerate(futures)}
+            for fut in dask_completed(futures):
+                yield index[fut.key], fut.result()
+        finally:
+            unfinished = [f for f in futures if not f.done()]
+            if unfinished:
+                client.cancel(unfinished)
+            if isinstance(scheduler, str):
+                client.close()
+        return
+    n = min(workers or os.cpu_count() or 1, len(items))
+    if n == 1:
+        for i, item in enumerate(items):
+            yield i, fn(shared, item)
+        return
+    if before_pool is not None:
+        before_pool()
+    with ProcessPoolExecutor(max_workers=n, initializer=worker_init, initargs=(os.getpid(),)) as pool:
+        futures = {pool.submit(fn, shared, item): i for i, item in enumerate(items)}
+        try:
+            for fut in as_completed(futures):
+                yield futures[fut], fut.result()
+        except BaseException:  # a call's error, or the consumer stopped: start no further call
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
 def run_chunks(job: CampaignJob, samples: int, chunk_size: int, folder: Path, *, workers=None,
                scheduler=None, progress=None) -> list[dict]:
     """Run every missing chunk; return all chunk results (done before + now)."""
@@ -281,41 +332,10 @@ def run_chunks(job: CampaignJob, samples: int, chunk_size: int, folder: Path, *,
     if done:
         say(f"campaign: resuming, {sum(len(d['indices']) for d in done)} samples already done")
     bar = _Progress(samples, sum(len(d["indices"]) for d in done), say)
-    if not pending:
-        return done
-    if scheduler is not None:
-        try:
-            from dask.distributed import as_completed as dask_completed
-        except ImportError as exc:
-            raise AuvctlError("--scheduler needs dask.distributed: pip install 'auvctl[cluster]'") from exc
-        client = scheduler if not isinstance(scheduler, str) else connect_scheduler(scheduler)
-        try:
-            job_f = client.scatter(job, broadcast=True, hash=False)
-            futures = {client.submit(run_chunk, job_f, idx, pure=False): idx for idx in pending}
-            for fut in dask_completed(list(futures)):
-                res = check_chunk_result(fut.result(), futures[fut], job)
-                _save(folder, res)
-                done.append(res)
-                bar.update(len(res["indices"]))
-        finally:
-            if isinstance(scheduler, str):
-                client.close()
-        return done
-    n = workers or os.cpu_count() or 1
-    if n == 1:
-        for idx in pending:
-            res = check_chunk_result(run_chunk(job, idx), idx, job)
-            _save(folder, res)
-            done.append(res)
-            bar.update(len(idx))
-        return done
-    _warm_up(job)
-    with ProcessPoolExecutor(max_workers=n, initializer=worker_init,
-                             initargs=(os.getpid(),)) as pool:
-        futures = {pool.submit(run_chunk, job, idx): idx for idx in pending}
-        for fut in as_completed(futures):
-            res = check_chunk_result(fut.result(), futures[fut], job)
-            _save(folder, res)
-            done.append(res)
-            bar.update(len(res["indices"]))
+    for i, res in run_tasks(run_chunk, job, pending, workers=workers, scheduler=scheduler,
+                            before_pool=lambda: _warm_up(job)):
+        res = check_chunk_result(res, pending[i], job)
+        _save(folder, res)
+        done.append(res)
+        bar.update(len(res["indices"]))
     return done
