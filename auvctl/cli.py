@@ -888,6 +888,37 @@ def report(spec, out_dir):
     click.echo(f"wrote {path.parent / s['html']}")
 
 
+def dask_options(f):
+    """The Dask cluster options of the campaign and the sweep (auvctl.campaign.executor.connect_scheduler)."""
+    for option in reversed((
+            click.option("--scheduler", default=None, metavar="ADDRESS",
+                         help="Run on an existing Dask distributed cluster, e.g. tls://host:8786 (tcp:// only on "
+                              "this machine, or with --insecure-scheduler)."),
+            click.option("--tls-ca-file", type=click.Path(exists=True, dir_okay=False), default=None,
+                         help="TLS: the CA certificate that signed the scheduler's certificate."),
+            click.option("--tls-cert", type=click.Path(exists=True, dir_okay=False), default=None,
+                         help="TLS: this client's certificate (the scheduler authenticates it)."),
+            click.option("--tls-key", type=click.Path(exists=True, dir_okay=False), default=None,
+                         help="TLS: this client's private key (if not inside --tls-cert)."),
+            click.option("--dask-config", type=click.Path(exists=True, dir_okay=False), default=None,
+                         help="A Dask configuration file (YAML) with distributed.comm.tls settings."),
+            click.option("--insecure-scheduler", is_flag=True,
+                         help="Accept an unencrypted, unauthenticated scheduler on another machine: only for a "
+                              "trusted cluster on a private network (the client unpickles what it returns)."))):
+        f = option(f)
+    return f
+
+
+def _dask_client(scheduler, tls, insecure_scheduler):
+    """A Client to ``scheduler`` (None without it); the TLS options only with a scheduler."""
+    if scheduler is None:
+        if any(tls) or insecure_scheduler:
+            raise click.UsageError("the TLS options and --insecure-scheduler apply to --scheduler only")
+        return None
+    from .campaign.executor import connect_scheduler, security_from
+    return connect_scheduler(scheduler, security_from(*tls), allow_insecure=insecure_scheduler)
+
+
 @main.command(context_settings=CONTEXT)
 @spec_argument
 @out_option
@@ -895,20 +926,7 @@ def report(spec, out_dir):
               help="Number of samples (default: campaign.samples of the spec).")
 @click.option("-j", "--workers", type=click.IntRange(min=1), default=None,
               help="Local worker processes (default: all cores).")
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on an existing Dask distributed cluster, e.g. tls://host:8786 (tcp:// only on "
-                   "this machine, or with --insecure-scheduler).")
-@click.option("--tls-ca-file", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="TLS: the CA certificate that signed the scheduler's certificate.")
-@click.option("--tls-cert", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="TLS: this client's certificate (the scheduler authenticates it).")
-@click.option("--tls-key", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="TLS: this client's private key (if not inside --tls-cert).")
-@click.option("--dask-config", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="A Dask configuration file (YAML) with distributed.comm.tls settings.")
-@click.option("--insecure-scheduler", is_flag=True,
-              help="Accept an unencrypted, unauthenticated scheduler on another machine: only for a trusted "
-                   "cluster on a private network (the client unpickles what it returns).")
+@dask_options
 @domain_errors
 def campaign(spec, out_dir, samples, workers, scheduler, tls_ca_file, tls_cert, tls_key, dask_config,
              insecure_scheduler):
@@ -928,10 +946,7 @@ def campaign(spec, out_dir, samples, workers, scheduler, tls_ca_file, tls_cert, 
     if scheduler is None and (any(tls) or insecure_scheduler):
         raise click.UsageError("the TLS options and --insecure-scheduler apply to --scheduler only")
     out = _out_dir(study, out_dir)
-    client = None
-    if scheduler is not None:
-        from .campaign.executor import connect_scheduler, security_from
-        client = connect_scheduler(scheduler, security_from(*tls), allow_insecure=insecure_scheduler)
+    client = _dask_client(scheduler, tls, insecure_scheduler)
     try:
         path = run_stage("campaign", study, out, _command_line(), _progress, workers=workers,
                          scheduler=client, samples=samples)
@@ -958,8 +973,9 @@ def campaign(spec, out_dir, samples, workers, scheduler, tls_ca_file, tls_cert, 
 @click.option("-j", "--workers", type=click.IntRange(min=1), default=None,
               help="Local worker processes, one design point each (default: all cores).")
 @click.option("--force", is_flag=True, help="Recompute every point (and the study's stages), even if up to date.")
+@dask_options
 @domain_errors
-def sweep(spec, out_dir, workers, force):
+def sweep(spec, out_dir, workers, force, scheduler, tls_ca_file, tls_cert, tls_key, dask_config, insecure_scheduler):
     """Design sweep over the spec's sweep section: every point run as a study variant, Pareto fronts.
 
     Runs the study's stages linearize .. compare first (skipped when up to date), then each
@@ -967,7 +983,13 @@ def sweep(spec, out_dir, workers, force):
     does not change; a point whose artifacts are up to date is skipped, so an interrupted
     sweep resumes), and writes sweep.yaml: each point's objectives and constraints, the
     Pareto front and the best point per controller, the sensitivities. `auvctl report`
-    then adds its chapter.
+    then adds its chapter. With sweep.search, a differential evolution per controller
+    follows; with sweep.conclusions_at_best (default), the study is run once more with each
+    controller's best design and its verdicts set beside the study's.
+
+    The points run on -j local processes or, with --scheduler, on a Dask cluster whose
+    workers see the run folder at the same path (this machine, or a shared file system);
+    the results do not depend on where they ran.
     """
     from .artifacts import read_artifact
     from .pipeline import FORCE, SWEEP, run_pipeline, run_stage, why_stale
@@ -976,6 +998,9 @@ def sweep(spec, out_dir, workers, force):
     if study.spec.get("sweep") is None:
         from .errors import SpecError
         raise SpecError(study.path, "sweep", "a sweep section (auvctl sweep runs it)", "nothing")
+    tls = (tls_ca_file, tls_cert, tls_key, dask_config)
+    if scheduler is None and (any(tls) or insecure_scheduler):
+        raise click.UsageError("the TLS options and --insecure-scheduler apply to --scheduler only")
     out = _out_dir(study, out_dir)
     run_pipeline(study, out, force=force, only=VARIANT_STAGES, command=_command_line(), log=_log, progress=_progress)
     from .stages.sweep import points_changed
@@ -988,10 +1013,13 @@ def sweep(spec, out_dir, workers, force):
     else:
         _log(f"sweep: running ({reason})")
         token = FORCE.set(bool(force))
+        client = _dask_client(scheduler, tls, insecure_scheduler)
         try:
-            path = run_stage("sweep", study, out, _command_line(), _progress, workers=workers)
+            path = run_stage("sweep", study, out, _command_line(), _progress, workers=workers, scheduler=client)
         finally:
             FORCE.reset(token)
+            if client is not None:
+                client.close()
     _print_sweep_summary(read_artifact(path).summary)
     click.echo(f"wrote {path}")
 
@@ -1008,6 +1036,22 @@ def _print_sweep_summary(s):
             vals = ", ".join(f"{k} = {_num(v, '.4g')}" for k, v in p["values"].items())
             objs = ", ".join(f"{n} = {_num(p['objectives'][n], '.4g')}" for n in names)
             click.echo(f"  {label}: {vals}; {objs}" + ("" if p["feasible"] else " (infeasible)"))
+        sr = (s.get("search") or {}).get(c)
+        if sr:
+            best = by_id.get(sr["best"]) if sr["best"] else None
+            found = (", ".join(f"{k} = {_num(v, '.4g')}" for k, v in best["values"].items()) + "; "
+                     + ", ".join(f"{n} = {_num(best['objectives'][n], '.4g')}" for n in names)) if best else \
+                "no feasible point"
+            click.echo(f"  search: {sr['distinct_evaluations']} points, {sr['feasible']} feasible, "
+                       f"{sr['generations']} generations; best {sr['best'] or '-'}: {found}")
+    t = s.get("conclusions_at_best") or {}
+    if t.get("status") == "ok":
+        changed = ", ".join(t["changed"]) or "none"
+        click.echo(f"conclusions at each method's best ({t['folder']}): verdicts changed: {changed}")
+        for v in t["verdicts"]:
+            click.echo(f"  ({v['key']}) hand-tuned: {v['hand_tuned']}; tuned: {v['tuned']}")
+    elif t:
+        click.echo(f"conclusions at each method's best: {t['status']} ({t.get('error') or t.get('reason')})")
 
 
 @main.command("spec-reference", context_settings=CONTEXT)

@@ -597,6 +597,21 @@ _SWEEP_CONSTRAINT = s.Record({
     "min": s.Optional(s.Number("as the metric", "smallest accepted value"), None),
 })
 
+#: sweep.search: differential evolution over each controller's parameters (auvctl.sweep.search)
+_SWEEP_SEARCH = s.Record({
+    "method": s.Choice(("differential_evolution",), doc="scipy.optimize.differential_evolution (seeded, "
+                                                        "deferred updating, no polish)"),
+    "maxiter": s.Optional(s.Integer(minimum=1, maximum=1000, doc="generations after the initial population"), 5),
+    "popsize": s.Optional(s.Integer(minimum=1, maximum=100, doc="population per parameter (at least 5 members "
+                                                                 "in all, scipy's rule)"), 5),
+    "seed": s.Optional(s.Integer(minimum=0, maximum=2**63 - 1, doc="seed of the search"), 0),
+    "tol": s.Optional(s.Number("-", "relative spread of the population's objective that stops the search",
+                               minimum=0.0, maximum=1.0), 0.01),
+    "controllers": s.Optional(s.ListOf(s.Choice(("smc", "mu", "lqr")), min_length=1, max_length=3, unique=True,
+                                       doc="the controllers searched (default: every one of sweep.controllers)"),
+                              None),
+})
+
 #: sweep: design points run as study variants in <run folder>/sweep/<id>/ (auvctl sweep)
 _SWEEP = s.Record({
     "method": s.Optional(s.Choice(("grid", "latin_hypercube"), doc="every combination of the values, or a "
@@ -614,6 +629,10 @@ _SWEEP = s.Record({
                               []),
     "range_search": s.Optional(s.Boolean(doc="run simulate.range_search at every point (costly; needed by the "
                                              "metric range)"), False),
+    "search": s.Optional(_SWEEP_SEARCH, None),
+    "conclusions_at_best": s.Optional(s.Boolean(doc="run the study once more with each controller's best design "
+                                                    "(sampled or searched) and its comparison verdicts beside the "
+                                                    "hand-tuned ones, in sweep/tuned-<id>/"), True),
 })
 
 STUDY_SCHEMA = s.Record({

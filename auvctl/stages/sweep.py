@@ -32,7 +32,6 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -43,8 +42,10 @@ from ..artifacts import canonical_hash, file_sha256, make_provenance, to_plain, 
 from ..atomic import atomic_write_bytes, run_folder_lock
 from ..errors import (AuvctlError, ArtifactError, OutputError, RunFolderBusyError, SpecError)
 from ..spec import Study, point_study, sweep_integer_keys
-from ..sweep.points import point_overrides, study_value, sweep_points
+from ..sweep.points import (Point, parameters, point_overrides, study_value, sweep_points, unit_point,
+                            value_overrides)
 from ..sweep.results import judge, judge_row
+from ..sweep.search import PENALTY, Evaluations, evaluation_bound, run_search, scalar_objective
 from .variant_numbers import folder_rows
 from .variants import VARIANT_STAGES, seed
 
@@ -67,8 +68,12 @@ def _error_text(exc: BaseException) -> str:
 
 
 def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "auvctl sweep",
-              force: bool = False) -> dict:
-    """Run one point in ``sweep/<pid>/``; a plain dict (picklable) with its status, rows and stages."""
+              force: bool = False, sources=()) -> dict:
+    """Run one point in ``sweep/<pid>/``; a plain dict (picklable) with its status, rows and stages.
+
+    The folder is seeded from the study's folder, then from each ``(Study, folder)`` of
+    ``sources`` (the tuned run takes the best points' designs from their folders).
+    """
     from ..pipeline import run_pipeline
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
@@ -92,6 +97,8 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
     try:
         with run_folder_lock(pdir):
             copied = [] if force else seed(study, out_dir, pstudy, pdir)
+            for src_study, src_dir in ([] if force else sources):
+                copied += seed(src_study, src_dir, pstudy, pdir)
             outcomes = run_pipeline(pstudy, pdir, force=force, only=VARIANT_STAGES, command=command)
             rows, used = folder_rows(pdir)
             fail_path.unlink(missing_ok=True)
@@ -134,14 +141,25 @@ def points_changed(out_dir) -> str | None:
             return f"point {p['id']}: {exc}"
         if file_sha256(path) != p["compare_sha256"]:
             return f"point {p['id']}: {path} changed since sweep.yaml was written"
+    tuned = read_artifact(out_dir / MANIFEST, kind=KIND).summary.get("conclusions_at_best") or {}
+    if tuned.get("status") == "ok":
+        path = out_dir / tuned["folder"] / "compare.yaml"
+        if not path.exists():
+            return f"the tuned designs' run: {path} is missing"
+        try:
+            read_artifact(path)
+        except ArtifactError as exc:
+            return f"the tuned designs' run: {exc}"
+        if file_sha256(path) != tuned["compare_sha256"]:
+            return f"the tuned designs' run: {path} changed since sweep.yaml was written"
     return None
 
 
 class _Progress:
     """``sweep: 5/12 points (42 %), 3 up to date, 0.21 points/s, ETA 33 s`` (the rate of the points computed)."""
 
-    def __init__(self, total, say):
-        self.total, self.say, self.done, self.computed, self.skipped = total, say, 0, 0, 0
+    def __init__(self, total, say, label="sweep"):
+        self.total, self.say, self.label, self.done, self.computed, self.skipped = total, say, label, 0, 0, 0
         self.t0 = time.perf_counter()
 
     def update(self, res):
@@ -154,36 +172,159 @@ class _Progress:
         eta = f"ETA {left / rate:.0f} s" if math.isfinite(rate) and rate > 0 else "ETA n/a"
         what = f"{res['id']} {res['status']}" + (f" ({res['error'][:120]})" if res["status"] != "ok" else "")
         speed = f"{rate:.2g} points/s" if math.isfinite(rate) else "none computed yet"
-        self.say(f"sweep: {self.done}/{self.total} points ({100 * self.done / self.total:.0f} %), "
+        self.say(f"{self.label}: {self.done}/{self.total} points ({100 * self.done / self.total:.0f} %), "
                  f"{self.skipped} up to date, {speed}, {eta}; {what}")
 
 
-def _run_all(study, out_dir, tasks, workers, command, force, say) -> dict:
-    bar = _Progress(len(tasks), say)
+def _point_task(shared, item) -> dict:
+    """One point on a worker (local process or Dask): ``shared`` = (study, run folder, command, force)."""
+    study, out_dir, command, force = shared
+    pid, overrides = item
+    return run_point(study, out_dir, pid, overrides, command, force)
+
+
+def _run_all(study, out_dir, tasks, workers, scheduler, command, force, bar) -> dict:
+    """Run the points ``tasks`` ([(id, overrides)]) through :func:`auvctl.campaign.executor.run_tasks`."""
+    from ..campaign.executor import run_tasks
     results = {}
-    n = min(workers or os.cpu_count() or 1, max(len(tasks), 1))
-    if n == 1:
-        for pid, ov in tasks:
-            res = run_point(study, out_dir, pid, ov, command, force)
-            results[pid] = res
-            bar.update(res)
-        return results
-    from ..campaign.worker import worker_init
-    with ProcessPoolExecutor(max_workers=n, initializer=worker_init, initargs=(os.getpid(),)) as pool:
-        futures = {pool.submit(run_point, study, out_dir, pid, ov, command, force): pid for pid, ov in tasks}
-        try:
-            for fut in as_completed(futures):
-                res = fut.result()
-                results[futures[fut]] = res
-                bar.update(res)
-        except BaseException:  # an error that is not a point's failure: start no further point
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
+    shared = (study, Path(out_dir).resolve(), command, force)
+    for i, res in run_tasks(_point_task, shared, tasks, workers=workers, scheduler=scheduler):
+        results[tasks[i][0]] = res
+        bar.update(res)
     return results
 
 
-def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=None, workers=None) -> Path:
-    """Run every point of ``study``'s sweep (``workers`` processes), judge them, write sweep.yaml; its path."""
+def _table_row(point: Point, res: dict, sweep: dict, origin: str) -> dict:
+    """A point's entry of sweep.yaml: its values, run status and the judged numbers (one rule)."""
+    row = next((r for r in res.get("rows") or [] if r["controller"] == point.controller), None)
+    error = res["error"] if res["status"] != "ok" else (None if row is not None else "no row for the controller")
+    judged = judge_row(row if res["status"] == "ok" else None, sweep, error)
+    return {"id": point.id, "controller": point.controller, "values": point.values, "origin": origin,
+            "status": res["status"], "failed_in": res["failed_in"], "error": res["error"], "folder": res["folder"],
+            **judged, "stages": res["stages"], "compare_sha256": res.get("compare_sha256"),
+            "seconds": res["seconds"], "ran": bool(res["ran"])}
+
+
+def _search(study, out_dir, sweep, known: dict, workers, scheduler, command, force, say) -> tuple[dict, list]:
+    """Differential evolution per controller (:mod:`auvctl.sweep.search`); (summary by controller, new rows).
+
+    ``known``: the rows already judged, by id (the sampled points): a searched point with the
+    same values is that point, not run again.
+    """
+    search = sweep["search"]
+    params = parameters(sweep, sweep_integer_keys(study.spec))
+    out, new_rows = {}, []
+    for c in search.get("controllers") or sweep["controllers"]:
+        mine = [p for p in params if p.controller == c]
+        if not mine:
+            continue
+        seen: dict = {}
+        generation = [0]
+
+        def key_of(u, mine=mine, c=c, seen=seen):
+            pt = unit_point(mine, c, u)
+            seen.setdefault(pt.id, pt)
+            return pt.id
+
+        def evaluate(items, seen=seen, c=c, generation=generation):
+            generation[0] += 1
+            todo = [(pid, point_overrides(study.spec, seen[pid], sweep["range_search"]))
+                    for pid, _ in items if pid not in known]
+            bar = _Progress(len(todo), say, f"search {c}, generation {generation[0] - 1}") if todo else None
+            results = _run_all(study, out_dir, todo, workers, scheduler, command, force, bar) if todo else {}
+            for pid, _ in items:
+                if pid not in known:
+                    known[pid] = _table_row(seen[pid], results[pid], sweep, "search")
+                    new_rows.append(known[pid])
+            return {pid: scalar_objective(known[pid], sweep, known[pid]["status"] != "ok") for pid, _ in items}
+
+        bound = evaluation_bound(search, len(mine))
+        say(f"search {c}: differential evolution over {len(mine)} parameters, at most {bound} evaluations "
+            f"(maxiter {search['maxiter']}, popsize {search['popsize']}, seed {search['seed']})")
+        res = run_search(Evaluations(key_of, evaluate), len(mine), search)
+        best = known[res.best]
+        out[c] = {"method": search["method"], "best": res.best if best["feasible"] else None,
+                  "best_scalar": res.fun, "best_found_at_evaluation": res.best_at, "generations": res.nit,
+                  "objective_calls": res.nfev, "evaluated": list(res.evaluated),
+                  "distinct_evaluations": len(res.evaluated), "message": res.message,
+                  "feasible": sum(bool(known[k]["feasible"]) for k in res.evaluated),
+                  "failed": sum(known[k]["status"] != "ok" for k in res.evaluated),
+                  "parameters": [p.key for p in mine]}
+        say(f"search {c}: {res.message.rstrip('.')}; {len(res.evaluated)} distinct points, best {res.best} "
+            f"(scalar {res.fun:.4g}" + ("" if best["feasible"] else ", infeasible") + ")")
+    return out, new_rows
+
+
+def _choose_tuned(table: list[dict], sweep: dict) -> dict:
+    """Per controller the feasible point (sampled or searched) with the smallest scalar objective, or None."""
+    chosen = {}
+    for c in sweep["controllers"]:
+        cands = [p for p in table if p["controller"] == c and p["feasible"]]
+        chosen[c] = min(cands, key=lambda p: scalar_objective(p, sweep, False)) if cands else None  # first of equals
+    return chosen
+
+
+def _row_numbers(row: dict | None) -> dict | None:
+    if row is None:
+        return None
+    return {"cases": row.get("cases") or {}, "range": row.get("range"), "mu_upper_bound": row.get("mu_upper_bound"),
+            "mu_lower_bound": row.get("mu_lower_bound"), "fin_bias": row.get("fin_bias")}
+
+
+def _conclusions(folder: Path) -> list[dict]:
+    from ..artifacts import read_artifact
+    art = read_artifact(Path(folder) / "compare.yaml")
+    return [{"key": c["key"], "claim": c["claim"], "verdict": c["verdict"], "headline": c["headline"]}
+            for c in art.summary["conclusions"]]
+
+
+def _tuned(study, out_dir, sweep, table, study_rows, command, force, say) -> dict:
+    """The study run again with each controller's best design, and its verdicts beside the study's."""
+    chosen = _choose_tuned(table, sweep)
+    designs = {c: ({"from": p["id"], "origin": p["origin"], "values": p["values"], "objectives": p["objectives"]}
+                   if p else {"from": None, "origin": "the study's design (no feasible point)"})
+               for c, p in chosen.items()}
+    if not any(chosen.values()):
+        return {"status": "not run", "reason": "no controller has a feasible point", "designs": designs}
+    values = {k: v for c in sweep["controllers"] if chosen[c] for k, v in chosen[c]["values"].items()}
+    tid = "tuned-" + canonical_hash({"values": values})[:10]
+    sources = []
+    for p in chosen.values():
+        if p is not None:
+            pt = Point(p["id"], p["controller"], p["values"])
+            try:
+                sources.append((point_study(study, point_overrides(study.spec, pt, sweep["range_search"])),
+                                point_folder(out_dir, p["id"])))
+            except SpecError:  # pragma: no cover - a feasible point's spec was accepted when it ran
+                pass
+    names = ", ".join(f"{c}: {p['id']}" for c, p in chosen.items() if p)
+    say(f"sweep: the study with the tuned designs ({names}) in {FOLDER}/{tid}/")
+    res = run_point(study, out_dir, tid, value_overrides(study.spec, values), command, force, sources=sources)
+    out = {"id": tid, "folder": res["folder"], "status": res["status"], "error": res["error"], "designs": designs,
+           "stages": res["stages"], "seconds": res["seconds"]}
+    if res["status"] != "ok":
+        return out
+    rows = {r["controller"]: r for r in res["rows"]}
+    hand = {r["controller"]: r for r in study_rows}
+    out["numbers"] = {c: {"hand_tuned": _row_numbers(to_plain(hand.get(c))), "tuned": _row_numbers(rows.get(c))}
+                      for c in sweep["controllers"]}
+    before = {c["key"]: c for c in _conclusions(out_dir)}
+    after = _conclusions(point_folder(out_dir, tid))
+    out["verdicts"] = [{"key": a["key"], "claim": a["claim"],
+                        "hand_tuned": before[a["key"]]["verdict"] if a["key"] in before else None,
+                        "tuned": a["verdict"],
+                        "changed": a["key"] in before and before[a["key"]]["verdict"] != a["verdict"],
+                        "headline_hand_tuned": before.get(a["key"], {}).get("headline"), "headline_tuned": a["headline"]}
+                       for a in after]
+    out["changed"] = [v["key"] for v in out["verdicts"] if v["changed"]]
+    out["compare_sha256"] = res["compare_sha256"]
+    return out
+
+
+def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=None, workers=None,
+        scheduler=None) -> Path:
+    """Run every point of ``study``'s sweep (``workers`` local processes, or the Dask cluster
+    ``scheduler``), the search, the tuned designs' run; judge them, write sweep.yaml; its path."""
     from ..pipeline import FORCE, stage
     say = progress or (lambda msg: None)
     out_dir = Path(out_dir)
@@ -195,32 +336,39 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
     study_rows, used = folder_rows(out_dir)
     tasks = [(p.id, point_overrides(study.spec, p, sweep["range_search"])) for p in points]
     counts = ", ".join(f"{c}: {sum(p.controller == c for p in points)}" for c in sweep["controllers"])
-    say(f"sweep: {len(points)} points ({counts})")
+    where = ("a Dask cluster" if scheduler is not None else
+             f"{min(workers or os.cpu_count() or 1, max(len(tasks), 1))} local worker(s)")
+    say(f"sweep: {len(points)} points ({counts}) on {where}")
     t0 = time.perf_counter()
-    results = _run_all(study, out_dir, tasks, workers, command, force, say)
+    results = _run_all(study, out_dir, tasks, workers, scheduler, command, force, _Progress(len(tasks), say))
+    table = [_table_row(p, results[p.id], sweep, "sample") for p in points]
+    controllers = judge(table, sweep)  # the sampled points only: the tuning effort is measured on the sample
+    search, searched = {}, []
+    if sweep.get("search"):
+        search, searched = _search(study, out_dir, sweep, {r["id"]: r for r in table}, workers, scheduler, command,
+                                   force, say)
+    table += searched
+    tuned = (_tuned(study, out_dir, sweep, table, study_rows, command, force, say) if sweep["conclusions_at_best"]
+             else {"status": "not run", "reason": "sweep.conclusions_at_best is false"})
     wall = time.perf_counter() - t0
-    table = []
-    for p in points:
-        res = results[p.id]
-        row = next((r for r in res.get("rows") or [] if r["controller"] == p.controller), None)
-        error = res["error"] if res["status"] != "ok" else (None if row is not None else "no row for the controller")
-        judged = judge_row(row if res["status"] == "ok" else None, sweep, error)
-        table.append({"id": p.id, "controller": p.controller, "values": p.values, "status": res["status"],
-                      "failed_in": res["failed_in"], "error": res["error"], "folder": res["folder"], **judged,
-                      "stages": res["stages"], "compare_sha256": res.get("compare_sha256"),
-                      "seconds": res["seconds"]})
-    controllers = judge(table, sweep)
     study_points = {}
     for c in sweep["controllers"]:
         row = next((r for r in study_rows if r["controller"] == c), None)
         study_points[c] = {"values": {k: study_value(study.spec, k) for k in controllers[c]["parameters"]},
                            **judge_row(row, sweep, None if row else f"no {c} row in the study's folder")}
+    effort = {c: {"sampled": r["points"], "feasible": r["feasible"], "feasible_fraction": r["feasible_fraction"],
+                  "constraint_met_fraction": r["constraint_met_fraction"],
+                  **({"search_evaluations": search[c]["distinct_evaluations"],
+                      "search_feasible": search[c]["feasible"],
+                      "search_best_found_at_evaluation": search[c]["best_found_at_evaluation"]} if c in search else {})}
+              for c, r in controllers.items()}
     summary = {"study": {"name": study.spec["name"], "folder": ".", "designs": study_points},
                "method": sweep["method"], "seed": sweep["seed"] if sweep["method"] == "latin_hypercube" else None,
                "objectives": sweep["objectives"], "constraints": sweep["constraints"],
-               "controllers": controllers, "points": table,
-               "wall_time_s": wall, "points_computed": sum(bool(r["ran"]) for r in results.values()),
-               "workers": workers, "definitions": _DEFINITIONS}
+               "controllers": controllers, "search": search, "tuning_effort": effort,
+               "conclusions_at_best": tuned, "points": table,
+               "wall_time_s": wall, "points_computed": sum(r["ran"] for r in table),
+               "workers": workers, "executed_on": where, "definitions": _DEFINITIONS}
     names = [o["metric"] for o in sweep["objectives"]]
     keys = [p["key"] for p in sweep["parameters"]]
     arrays = {"parameter_values": np.array([[pt["values"].get(k, math.nan) for k in keys] for pt in table], float),
@@ -228,6 +376,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
               "feasible": np.array([pt["feasible"] for pt in table], bool),
               "failed": np.array([pt["status"] != "ok" for pt in table], bool),
               "on_pareto_front": np.array([pt["id"] in controllers[pt["controller"]]["pareto"] for pt in table], bool),
+              "from_search": np.array([pt["origin"] == "search" for pt in table], bool),
               "controller_index": np.array([sweep["controllers"].index(pt["controller"]) for pt in table], int)}
     # parents: the study's artifacts the points seed from and its numbers are read from (linearize .. compare)
     parents = {a.path.resolve(): None for a in used.values()}
@@ -245,12 +394,23 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
 _DEFINITIONS = {
     "feasible": "the point's design and runs succeeded, every case its metrics read completed, every objective is "
                 "finite and every constraint holds (auvctl.sweep.results)",
-    "pareto": "the feasible points of the controller that no other feasible point dominates (every objective at "
-              "least as good, one better), ordered by the objectives",
-    "best": "the feasible point with the best first objective",
+    "pareto": "the feasible sampled points of the controller that no other feasible sampled point dominates (every "
+              "objective at least as good, one better), ordered by the objectives",
+    "best": "the feasible sampled point with the best first objective",
     "sensitivity_spearman": "Spearman rank correlation of each objective with each parameter over the controller's "
-                            "points that did not fail (NaN: fewer than 3 or a constant column)",
+                            "sampled points that did not fail (NaN: fewer than 3 or a constant column)",
     "study": "the study's own design (its run folder), judged by the same rule",
     "metrics": "as the chapter 'Variants beside the study' (auvctl.stages.variant_numbers): case_<role>.iae_sum "
                "[rad s], overshoot_max_pct [%], angle/rate_limit_fraction [-]; mu bounds of the analysis",
+    "search": "scipy.optimize.differential_evolution over the unit cube of the controller's parameters (mapped as "
+              "the Latin hypercube maps), seeded, deferred updating, no polish; it minimises the scalar objective: "
+              f"a feasible point's first objective (negated for goal max), an infeasible one {PENALTY:g} + the "
+              "capped relative excess of each violated constraint + 1 per other reason, a failed design "
+              f"{2 * PENALTY:g} (auvctl.sweep.search)",
+    "tuned": "per controller the feasible point, sampled or searched, with the smallest scalar objective (the best "
+             "rule with the searched points included); the study is run again with every controller's tuned design "
+             "(its own simulate section, range search included) and its comparison (auvctl.comparison: the same "
+             "rule for every row) is set beside the study's",
+    "tuning_effort": "the fraction of a controller's sampled points that are feasible, and per constraint the "
+                     "fraction meeting it: how much of the sampled design space meets the requirements",
 }

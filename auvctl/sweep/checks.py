@@ -140,7 +140,21 @@ def check_sweep(spec: dict, section_nodes: dict, path, errors: list) -> None:
             if c not in sim["controllers"]:
                 E(f"sweep.controllers[{k}]", "a controller of simulate.controllers (its points are simulated "
                                              "as the study's)", s._show(c))
+    search = sw.get("search")
+    if search is not None and search.get("controllers") is not None:
+        for k, c in enumerate(search["controllers"]):
+            if c not in sw["controllers"]:
+                E(f"sweep.search.controllers[{k}]", f"a controller of sweep.controllers ({', '.join(sw['controllers'])})",
+                  s._show(c))
     if len(errors) == n0:
         n = len(sweep_points(sw, integer_keys(sw, section_nodes)))
-        if n > MAX_SWEEP_POINTS:
-            E("sweep", f"at most {MAX_SWEEP_POINTS} design points", f"{n} points")
+        m = 0
+        if search is not None:
+            from .search import evaluation_bound
+            for c in search.get("controllers") or sw["controllers"]:
+                dim = sum(SECTION_CONTROLLER[parse_key(p["key"])[0][0]] == c for p in sw["parameters"])
+                m += evaluation_bound(search, dim) if dim else 0
+        if n + m > MAX_SWEEP_POINTS:
+            E("sweep", f"at most {MAX_SWEEP_POINTS} design points (sampled, and at most (search.maxiter + 1) x "
+                       f"max(5, search.popsize x parameters) searched per controller)",
+              f"{n} sampled + up to {m} searched")

@@ -33,8 +33,8 @@ import numpy as np
 
 from ..artifacts import canonical_hash
 
-__all__ = ["SECTION_CONTROLLER", "Parameter", "Point", "parse_key", "parameters", "sweep_points",
-           "point_overrides", "study_value"]
+__all__ = ["SECTION_CONTROLLER", "Parameter", "Point", "parse_key", "parameters", "sweep_points", "point_id",
+           "point_overrides", "value_overrides", "unit_point", "study_value"]
 
 #: the design sections a sweep parameter may belong to, and the controller each tunes
 SECTION_CONTROLLER = {"design_smc": "smc", "design_mu": "mu", "design_lqr": "lqr"}
@@ -161,8 +161,18 @@ def point_overrides(spec: dict, point: Point, range_search: bool) -> dict:
     A study whose design_mu reads ``simulate`` (``weights: actuator_aware``) therefore designs mu
     again at every point (its inputs differ from the study's), also at the SMC points.
     """
+    out = value_overrides(spec, point.values)
+    if spec.get("simulate") is not None:
+        out["simulate"] = {"controllers": [point.controller]}
+        if not range_search and spec["simulate"].get("range_search") is not None:
+            out["simulate"]["range_search"] = None
+    return out
+
+
+def value_overrides(spec: dict, values: dict) -> dict:
+    """``values`` (by key path) as overrides {section: nested mapping}; a list item replaces that item only."""
     out: dict = {}
-    for key, value in point.values.items():
+    for key, value in values.items():
         parts, index = parse_key(key)
         node = out
         for part in parts[:-1]:
@@ -173,8 +183,11 @@ def point_overrides(spec: dict, point: Point, range_search: bool) -> dict:
             if parts[-1] not in node:
                 node[parts[-1]] = copy.deepcopy(study_value(spec, ".".join(parts)))
             node[parts[-1]][index] = value
-    if spec.get("simulate") is not None:
-        out["simulate"] = {"controllers": [point.controller]}
-        if not range_search and spec["simulate"].get("range_search") is not None:
-            out["simulate"]["range_search"] = None
     return out
+
+
+def unit_point(params: list[Parameter], controller: str, u) -> Point:
+    """The point of ``controller`` at unit coordinates ``u`` (one per parameter of ``params``, the
+    controller's own, in spec order), mapped as a Latin hypercube coordinate is."""
+    values = {p.key: p.sample([float(x)])[0] for p, x in zip(params, u)}
+    return Point(point_id(controller, values), controller, values)

@@ -9,7 +9,10 @@ finite number and every constraint holds (``min <= value <= max``). Per controll
 point is the feasible point with the best first objective (ties: the earlier point);
 the **sensitivity** of an objective to a parameter is Spearman's rank correlation over
 the controller's points whose design succeeded and whose objective is finite (NaN: too
-few points or a constant column).
+few points or a constant column). The **tuning effort** of a controller is the fraction of
+its sampled points that are feasible (``feasible_fraction``; a failed design counts as not
+feasible), and per constraint the fraction of its points meeting it
+(``constraint_met_fraction``): how much of the sampled design space meets the requirements.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 from .metrics import metric_case, metric_value
 from .pareto import as_minimised, pareto_mask, spearman
 
-__all__ = ["judge_row", "judge"]
+__all__ = ["judge_row", "judge", "RUN_FIELDS", "run_independent"]
 
 
 def judge_row(row: dict | None, sweep: dict, error: str | None = None) -> dict:
@@ -80,8 +83,25 @@ def judge(points: list[dict], sweep: dict) -> dict:
         ok = [p for p in mine if p["status"] == "ok"]
         sens = {n: {k: spearman([p["values"].get(k, math.nan) for p in ok], [p["objectives"][n] for p in ok])
                     for k in keys} for n in names}
+        met = {m["metric"]: (sum(any(x["metric"] == m["metric"] and x["met"] for x in p["constraints"]) for p in mine)
+                             / len(mine) if mine else math.nan) for m in sweep["constraints"]}
         out[c] = {"points": len(mine), "failed": sum(p["status"] != "ok" for p in mine),
                   "feasible": int(feasible.sum()),
                   "feasible_fraction": float(feasible.mean()) if mine else math.nan,
+                  "constraint_met_fraction": met,
                   "pareto": front_ids, "best": best, "parameters": keys, "sensitivity_spearman": sens}
     return out
+
+
+#: fields of sweep.yaml that say how and when it ran, not what it found
+RUN_FIELDS = ("seconds", "stages", "ran", "wall_time_s", "points_computed", "workers", "executed_on")
+
+
+def run_independent(summary):
+    """``summary`` (sweep.yaml) without :data:`RUN_FIELDS` at any depth: what must not depend on the
+    number of workers, the executor or an interruption (compare two runs with ``==``)."""
+    if isinstance(summary, dict):
+        return {k: run_independent(v) for k, v in summary.items() if k not in RUN_FIELDS}
+    if isinstance(summary, list):
+        return [run_independent(v) for v in summary]
+    return summary
