@@ -1042,7 +1042,7 @@ def _print_sweep_summary(s):
             found = (", ".join(f"{k} = {_num(v, '.4g')}" for k, v in best["values"].items()) + "; "
                      + ", ".join(f"{n} = {_num(best['objectives'][n], '.4g')}" for n in names)) if best else \
                 "no feasible point"
-            click.echo(f"  search: {sr['distinct_evaluations']} points, {sr['feasible']} feasible, "
+            click.echo(f"  search: {sr['distinct_points']} points ({sr['new_points']} not sampled), {sr['feasible']} feasible, "
                        f"{sr['generations']} generations; best {sr['best'] or '-'}: {found}")
     t = s.get("conclusions_at_best") or {}
     if t.get("status") == "ok":

@@ -213,6 +213,7 @@ def _search(study, out_dir, sweep, known: dict, workers, scheduler, command, for
     """
     search = sweep["search"]
     params = parameters(sweep, sweep_integer_keys(study.spec))
+    sampled = set(known)
     out, new_rows = {}, []
     for c in search.get("controllers") or sweep["controllers"]:
         mine = [p for p in params if p.controller == c]
@@ -246,7 +247,8 @@ def _search(study, out_dir, sweep, known: dict, workers, scheduler, command, for
         out[c] = {"method": search["method"], "best": res.best if best["feasible"] else None,
                   "best_scalar": res.fun, "best_found_at_evaluation": res.best_at, "generations": res.nit,
                   "objective_calls": res.nfev, "evaluated": list(res.evaluated),
-                  "distinct_evaluations": len(res.evaluated), "message": res.message,
+                  "distinct_points": len(res.evaluated), "new_points": sum(k not in sampled for k in res.evaluated),
+                  "message": res.message,
                   "feasible": sum(bool(known[k]["feasible"]) for k in res.evaluated),
                   "failed": sum(known[k]["status"] != "ok" for k in res.evaluated),
                   "parameters": [p.key for p in mine]}
@@ -358,7 +360,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
                            **judge_row(row, sweep, None if row else f"no {c} row in the study's folder")}
     effort = {c: {"sampled": r["points"], "feasible": r["feasible"], "feasible_fraction": r["feasible_fraction"],
                   "constraint_met_fraction": r["constraint_met_fraction"],
-                  **({"search_evaluations": search[c]["distinct_evaluations"],
+                  **({"search_points": search[c]["distinct_points"], "search_new_points": search[c]["new_points"],
                       "search_feasible": search[c]["feasible"],
                       "search_best_found_at_evaluation": search[c]["best_found_at_evaluation"]} if c in search else {})}
               for c, r in controllers.items()}

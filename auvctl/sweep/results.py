@@ -93,8 +93,9 @@ def judge(points: list[dict], sweep: dict) -> dict:
     return out
 
 
-#: fields of sweep.yaml that say how and when it ran, not what it found
-RUN_FIELDS = ("seconds", "stages", "ran", "wall_time_s", "points_computed", "workers", "executed_on")
+#: fields of sweep.yaml that say how and when it ran, not what it found (a compare.yaml sha256 covers its
+#: provenance: command line, time)
+RUN_FIELDS = ("seconds", "stages", "ran", "wall_time_s", "points_computed", "workers", "executed_on", "compare_sha256")
 
 
 def run_independent(summary):

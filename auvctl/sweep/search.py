@@ -91,7 +91,7 @@ def evaluation_bound(search: dict, dim: int) -> int:
 @dataclass(frozen=True)
 class SearchResult:
     """What a search found: the best key and scalar, scipy's iterations, calls (nfev, repeats included) and
-    message, every distinct key evaluated in first-seen order."""
+    message, every distinct key it asked for in first-asked order (found in the cache or evaluated)."""
 
     best: object
     fun: float
@@ -99,7 +99,7 @@ class SearchResult:
     nfev: int
     message: str
     evaluated: tuple
-    #: the number of distinct evaluations made when the best was first seen (1-based)
+    #: the position of the best in ``evaluated`` (1-based): the distinct points asked for until it was found
     best_at: int
 
 
@@ -112,18 +112,24 @@ class Evaluations:
 
     def __init__(self, key_of, evaluate_keys):
         self.key_of, self.evaluate_keys = key_of, evaluate_keys
+        #: scalar by key (may be filled beforehand: those keys are not evaluated again)
         self.values: dict = {}
+        #: every key the search asked for, in first-asked order
         self.order: list = []
+        #: how many keys were evaluated (not found in ``values``)
+        self.computed = 0
 
     def batch(self, xs) -> list[float]:
         keys = [self.key_of(np.asarray(x, float)) for x in xs]
+        asked = set(self.order)
+        self.order += [k for k in dict.fromkeys(keys) if k not in asked]
         new = list(dict.fromkeys(k for k in keys if k not in self.values))
         if new:
             first = {k: x for k, x in zip(keys, xs) if k in new}
             got = self.evaluate_keys([(k, first[k]) for k in new])
             for k in new:
                 self.values[k] = float(got[k])
-                self.order.append(k)
+            self.computed += len(new)
         return [self.values[k] for k in keys]
 
     def __call__(self, x) -> float:
@@ -141,10 +147,9 @@ def run_search(evaluations: Evaluations, dim: int, search: dict) -> SearchResult
         popsize=int(search["popsize"]), tol=float(search["tol"]), rng=np.random.default_rng(int(search["seed"])),
         init="latinhypercube", updating="deferred", polish=False, strategy="best1bin",
         workers=lambda func, xs: evaluations.batch(list(xs)))
-    best = evaluations.key_of(np.asarray(res.x, float))
-    fun = evaluations.values[best] if best in evaluations.values else float(res.fun)
-    # the best as the first-seen minimum (ties: the earlier evaluation), so the result names one point
-    best_at = 1 + min(i for i, k in enumerate(evaluations.order) if evaluations.values[k] == fun)
+    # the best: the smallest scalar the search asked for (ties: the earlier), so the result names one point
+    fun = min(evaluations.values[k] for k in evaluations.order)
+    best_at = 1 + next(i for i, k in enumerate(evaluations.order) if evaluations.values[k] == fun)
     best = evaluations.order[best_at - 1]
     return SearchResult(best=best, fun=fun, nit=int(res.nit), nfev=int(res.nfev), message=str(res.message),
                         evaluated=tuple(evaluations.order), best_at=best_at)
