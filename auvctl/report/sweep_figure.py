@@ -1,9 +1,12 @@
 """The figure of the chapter "Design sweep": numbers in, SVG text out.
 
-One panel per controller: the first two objectives of every point of the sweep
-(feasible points as open circles, infeasible ones as crosses; failed designs have no
-numbers and are not drawn), the Pareto front joined in objective order, the best point
-and the study's own design marked. Drawn like :mod:`auvctl.report.figures` (Agg canvas,
+One column per controller (SMC and mu side by side), one row per objective pair: the
+second objective against the first (tracking vs fin usage in the shipped specs) and, with
+three objectives, the third against the first (tracking vs robustness). Every point of
+the sweep (feasible points as open circles, infeasible ones as crosses; failed designs
+have no numbers and are not drawn), the search's points, the Pareto front (non-dominated
+over all objectives, so not a line in a plane of two), the best sampled point, the tuned
+design and the study's own design marked. Drawn like :mod:`auvctl.report.figures` (Agg canvas,
 no pyplot; Okabe & Ito colours, markers that read in grey print; text as paths;
 deterministic SVG).
 """
@@ -35,44 +38,58 @@ def _xy(points, names):
 
 
 def pareto_scatter(panels: Sequence[dict], names: Sequence[str], labels: Sequence[str]) -> str:
-    """Scatter of objective ``names[1]`` against ``names[0]``, one panel per controller.
+    """Scatter of the objectives ``names[1:]`` against ``names[0]``, one column per controller.
 
     Parameters
     ----------
     panels : per controller ``{"title", "feasible": [point], "infeasible": [point], "front": [point]
-        (in objective order), "best": point or None, "study": point or None}``; a point is
-        a dict with ``objectives`` {name: value}
-    names : the two objectives drawn (x, y)
+        (in objective order), "best": point or None, "study": point or None, and optionally
+        "search": [point] (the search's points that were not sampled) and "tuned": point or None}``;
+        a point is a dict with ``objectives`` {name: value}
+    names : the objectives drawn: 2 (one row: names[1] against names[0]) or 3 (a second row:
+        names[2] against names[0])
     labels : their axis labels
     """
-    if not panels or len(names) != 2:
-        raise ValueError("pareto_scatter needs at least one panel and two objectives")
+    if not panels or len(names) not in (2, 3) or len(labels) != len(names):
+        raise ValueError("pareto_scatter needs at least one panel and two or three objectives with their labels")
+    pairs = [(0, k) for k in range(1, len(names))]
     with rc_context(_STYLE):
-        fig = Figure(figsize=(3.6 * len(panels) + 0.6, 3.4), layout="constrained")
+        fig = Figure(figsize=(3.6 * len(panels) + 0.6, 3.2 * len(pairs) + 0.2), layout="constrained")
         FigureCanvasAgg(fig)
-        axes = fig.subplots(1, len(panels), squeeze=False)[0]
-        for ax, panel in zip(axes, panels):
-            x, y = _xy(panel["feasible"], names)
-            ax.plot(x, y, "o", mfc="none", mec="#777777", ms=4, label="feasible")
-            x, y = _xy(panel["infeasible"], names)
-            if x:
-                ax.plot(x, y, "x", color="#aaaaaa", ms=4, label="infeasible")
-            x, y = _xy(panel["front"], names)
-            if x:
-                ax.plot(x, y, "-o", color=PALETTE[2], ms=4.5, lw=1.0, label="Pareto front")
-            if panel.get("best"):
-                x, y = _xy([panel["best"]], names)
+        grid = fig.subplots(len(pairs), len(panels), squeeze=False)
+        for row, (i, j) in enumerate(pairs):
+            pair = (names[i], names[j])
+            for ax, panel in zip(grid[row], panels):
+                x, y = _xy(panel["feasible"], pair)
+                ax.plot(x, y, "o", mfc="none", mec="#777777", ms=4, label="feasible")
+                x, y = _xy(panel["infeasible"], pair)
                 if x:
-                    ax.plot(x, y, "s", mfc="none", mec=PALETTE[1], ms=9, mew=1.3, label="best (first objective)")
-            if panel.get("study"):
-                x, y = _xy([panel["study"]], names)
+                    ax.plot(x, y, "x", color="#aaaaaa", ms=4, label="infeasible")
+                x, y = _xy(panel.get("search") or [], pair)
                 if x:
-                    what = "" if panel["study"].get("feasible") else " (infeasible)"
-                    ax.plot(x, y, "*", color=PALETTE[0], ms=10, label=f"the study's design{what}")
-            ax.set_title(panel["title"])
-            ax.set_xlabel(labels[0])
-            ax.set_ylabel(labels[1])
-            ax.legend(loc="best")
+                    ax.plot(x, y, "+", color=PALETTE[4 % len(PALETTE)], ms=5, label="searched (not sampled)")
+                x, y = _xy(panel["front"], pair)
+                if x:
+                    ax.plot(x, y, "o", color=PALETTE[2], ms=4.5, label="Pareto front (all objectives)")
+                if panel.get("best"):
+                    x, y = _xy([panel["best"]], pair)
+                    if x:
+                        ax.plot(x, y, "s", mfc="none", mec=PALETTE[1], ms=9, mew=1.3, label="best sampled")
+                if panel.get("tuned"):
+                    x, y = _xy([panel["tuned"]], pair)
+                    if x:
+                        ax.plot(x, y, "D", mfc="none", mec=PALETTE[3 % len(PALETTE)], ms=8, mew=1.3,
+                                label="tuned (sampled or searched)")
+                if panel.get("study"):
+                    x, y = _xy([panel["study"]], pair)
+                    if x:
+                        what = "" if panel["study"].get("feasible") else " (infeasible)"
+                        ax.plot(x, y, "*", color=PALETTE[0], ms=10, label=f"the study's design{what}")
+                ax.set_title(panel["title"])
+                ax.set_xlabel(labels[i])
+                ax.set_ylabel(labels[j])
+                if row == 0:
+                    ax.legend(loc="best")
         buf = io.StringIO()
         fig.savefig(buf, format="svg", metadata={"Date": None})
     return buf.getvalue()
