@@ -230,3 +230,23 @@ def test_resume_from_a_partial_folder(runs):
     assert next(p for p in s["points"] if p["id"] == pid)["stages"]["design smc"] in ("up to date",
                                                                                      "copied from the study")
     assert {f: f.stat().st_mtime_ns for f in (part / "sweep").rglob("design_smc.yaml")} == stamps
+
+
+def test_chapter_shows_the_tuned_designs_and_the_effort(runs):
+    # the chapter formats sweep.yaml (read here too): the tuned rho beside the study's, each verdict pair, the effort
+    from auvctl.report import sweep_section
+    from auvctl.report.render import environment, render_chapter
+    from auvctl.report.section import RunData
+    art = read_artifact(runs["j1"] / "sweep.yaml")
+    html, ctx = render_chapter(environment(), sweep_section.SECTION,
+                               RunData(load_study(runs["spec"]), runs["j1"], {"sweep.yaml": art}))
+    s = art.summary
+    t = s["conclusions_at_best"]
+    rho = t["designs"]["smc"]["values"]["design_smc.rho"]
+    assert (f'<td><code>design_smc.rho</code></td><td class="n">0.3</td><td class="n">{rho:.4g}</td>' in html)
+    for v in t["verdicts"]:
+        assert f"<td>({v['key']}) {v['claim']}</td><td>{v['hand_tuned']}</td><td>{v['tuned']}<br>" in html
+    e = s["tuning_effort"]["smc"]
+    assert f'<td>SMC</td><td class="n">2</td><td class="n">{e["feasible"]}</td>' in html
+    assert html.count('<img src="data:image/svg+xml;base64,') == 1
+    assert "verdicts" in ctx["first_screen_lines"][0]["text"]
