@@ -180,6 +180,10 @@ def test_search_and_tuned_run(runs):
     design = read_artifact(folder / "design_smc.yaml").provenance["parameters"]["design_smc"]
     assert design["rho"] == best["values"]["design_smc.rho"]
     assert t["stages"]["design mu"] == "copied from the study"
+    # the best point's SMC design is taken from its folder (or the study's, when it has the study's rho)
+    study_rho = load_study(runs["spec"]).spec["design_smc"]["rho"]
+    assert t["stages"]["design smc"] == ("copied from the study" if design["rho"] == study_rho
+                                         else f"copied from sweep/{best['id']}")
     tuned = read_artifact(folder / "compare.yaml").summary["conclusions"]
     hand = read_artifact(runs["j1"] / "compare.yaml").summary["conclusions"]
     assert [(v["key"], v["hand_tuned"], v["tuned"], v["changed"]) for v in t["verdicts"]] == [

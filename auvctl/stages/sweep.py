@@ -96,9 +96,10 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
                     "ran": False, "seconds": time.perf_counter() - t0}
     try:
         with run_folder_lock(pdir):
-            copied = [] if force else seed(study, out_dir, pstudy, pdir)
+            copied = {} if force else dict.fromkeys(seed(study, out_dir, pstudy, pdir), "the study")
             for src_study, src_dir in ([] if force else sources):
-                copied += seed(src_study, src_dir, pstudy, pdir)
+                where = Path(src_dir).relative_to(out_dir) if Path(src_dir).is_relative_to(out_dir) else src_dir
+                copied.update(dict.fromkeys(seed(src_study, src_dir, pstudy, pdir), str(where)))
             outcomes = run_pipeline(pstudy, pdir, force=force, only=VARIANT_STAGES, command=command)
             rows, used = folder_rows(pdir)
             fail_path.unlink(missing_ok=True)
@@ -110,7 +111,7 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
             atomic_write_bytes(fail_path, yaml.safe_dump({"inputs": key, "error": text}, sort_keys=True).encode())
         return {**base, "status": "failed", "failed_in": "pipeline", "error": text, "stages": {}, "ran": True,
                 "seconds": time.perf_counter() - t0}
-    stages = {o.name: ("copied from the study" if o.name in copied else "ran" if o.ran else o.reason)
+    stages = {o.name: (f"copied from {copied[o.name]}" if o.name in copied else "ran" if o.ran else o.reason)
               for o in outcomes}
     return {**base, "status": "ok", "failed_in": None, "error": None, "rows": to_plain(rows), "stages": stages,
             "ran": any(o.ran for o in outcomes), "seconds": time.perf_counter() - t0,
