@@ -36,7 +36,8 @@ BASE = {"study": yaml.safe_load(builtin_spec_path("study").read_text()),
 # the default study has no sweep section: a valid one (auvctl sweep's), so that the corpus reaches its keys
 BASE["study"]["sweep"] = {"controllers": ["smc"], "parameters": [{"key": "design_smc.rho", "values": [0.1, 0.3]}],
                           "objectives": [{"metric": "case_A.iae_sum", "goal": "min"}],
-                          "constraints": [{"metric": "case_A.angle_limit_fraction", "max": 0.0}]}
+                          "constraints": [{"metric": "case_A.angle_limit_fraction", "max": 0.0}],
+                          "search": {"method": "differential_evolution"}}  # its optional search, for its keys
 # the optional robustness section, absent from the built-in study, so that its keys are broken from a valid base
 BASE["study"]["robustness"] = {"parameters": [{"name": "hull.Muw", "relative": 0.3}],
                                "nonlinear": {"scenarios": ["A"],
