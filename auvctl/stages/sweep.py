@@ -17,14 +17,25 @@ DesignError, SimulationError, TrimError, a LinAlgError), is recorded as failed w
 error (in sweep.yaml and in ``sweep/<id>/failed.yaml``, which a rerun with the same point
 spec reuses instead of computing the failure again).
 
-Points run in worker processes (``-j N``; a :class:`concurrent.futures.ProcessPoolExecutor`
-whose workers exit when this process dies, :func:`auvctl.campaign.worker.worker_init`);
-results do not depend on N (each point is computed alone, from its spec). The points
-are judged (:func:`auvctl.sweep.results.judge`) and ``sweep.yaml`` + ``sweep.npz`` written:
-every point's values, objectives, constraint status and stages, per controller the
-Pareto front, the best point and the Spearman sensitivity, the study's own design judged
-by the same rule; provenance parents are the study's artifacts the points seed from
-(each point's compare.yaml sha256 is listed with the point).
+Points run through the campaign's executor (:func:`auvctl.campaign.executor.run_tasks`):
+``-j N`` local worker processes (a :class:`concurrent.futures.ProcessPoolExecutor` whose
+workers exit when this process dies, :func:`auvctl.campaign.worker.worker_init`), or a
+Dask cluster (``scheduler``: a ``distributed.Client``; its workers must see the run folder
+at the same absolute path: this machine, or a shared file system). Results do not depend
+on where or in which order the points ran (each point is computed alone, from its spec;
+:func:`auvctl.sweep.results.run_independent` names the fields that record how it ran).
+The sampled points are judged (:func:`auvctl.sweep.results.judge`: the Pareto front, the
+best point, the Spearman sensitivity and the tuning effort per controller, the study's own
+design judged by the same rule). With ``sweep.search``, a seeded differential evolution
+per controller follows (:mod:`auvctl.sweep.search`); its points are ordinary points
+(``origin: search``; a point the sample already has is not run again). With
+``sweep.conclusions_at_best`` (default), the study is run once more in
+``sweep/tuned-<id>/`` with each controller's tuned design (the feasible point, sampled or
+searched, with the smallest scalar objective), seeded from the study and the tuned points'
+folders, with the study's own simulate section, and its comparison verdicts are set beside
+the study's (``conclusions_at_best``). ``sweep.yaml`` + ``sweep.npz`` hold all of it;
+provenance parents are the study's artifacts the points seed from (each point's and the
+tuned run's compare.yaml sha256 is listed, and checked by :func:`points_changed`).
 """
 
 from __future__ import annotations
