@@ -271,10 +271,12 @@ def _search(study, out_dir, sweep, known: dict, workers, scheduler, command, for
 
 def _choose_tuned(table: list[dict], sweep: dict) -> dict:
     """Per controller the feasible point (sampled or searched) with the smallest scalar objective, or None."""
+    first = sweep["objectives"][0]
+    sign = -1.0 if first["goal"] == "max" else 1.0  # the search's scalar of a feasible point
     chosen = {}
     for c in sweep["controllers"]:
         cands = [p for p in table if p["controller"] == c and p["feasible"]]
-        chosen[c] = min(cands, key=lambda p: scalar_objective(p, sweep, False)) if cands else None  # first of equals
+        chosen[c] = min(cands, key=lambda p: sign * p["objectives"][first["metric"]]) if cands else None  # first of equals
     return chosen
 
 

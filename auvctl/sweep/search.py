@@ -45,6 +45,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import AuvctlError
+
 __all__ = ["PENALTY", "SearchResult", "Evaluations", "scalar_objective", "evaluation_bound", "run_search"]
 
 #: offset of an infeasible point's scalar objective (a failed design: twice this)
@@ -65,8 +67,9 @@ def scalar_objective(judged: dict, sweep: dict, failed: bool) -> float:
         v = float(judged["objectives"][first["metric"]])
         v = -v if first["goal"] == "max" else v
         if not abs(v) < PENALTY:
-            raise ValueError(f"the first objective {first['metric']} = {v:g} of a feasible point is not below the "
-                             f"search's penalty {PENALTY:g} in magnitude")
+            raise AuvctlError(f"sweep.search: the first objective {first['metric']} = {v:g} of a feasible point is "
+                              f"not below the search's penalty {PENALTY:g} in magnitude; the search cannot rank it "
+                              f"(use another first objective)")
         return v
     excess, counted = 0.0, 0
     for c in judged["constraints"]:
