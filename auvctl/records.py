@@ -1,10 +1,11 @@
-"""Typed records of the artifacts' NPZ data (linearize, design smc, design mu, design lqr).
+"""Typed records of the artifacts' NPZ data (linearize, design smc, design mu, design lqr; the
+result artifacts analyze, simulate and campaign in :mod:`auvctl.result_records`, registered here).
 
-Each record is a frozen dataclass, one field per NPZ array, with its unit and meaning in the
-field's metadata; ``to_npz()`` gives the arrays a stage passes to
+Each record is a frozen dataclass (base :class:`auvctl.record_base.NpzRecord`), one field per NPZ
+array, with its unit and meaning in the field's metadata; ``to_npz()`` gives the arrays a stage passes to
 :func:`auvctl.artifacts.write_artifact` and ``from_npz(arrays)`` reads them back (from
 :attr:`auvctl.artifacts.Artifact.arrays`), naming the file and the key of a missing array.
-The NPZ key of a field is its name; the key strings are written here and nowhere else, so
+The NPZ key of a field is its name (or its ``key=``); the key strings are written here and nowhere else, so
 the writers (the linearize and design stages) and the readers (simulation, analyze, the API, export, the
 report) agree by construction. Artifact file names and kinds: :mod:`auvctl.contract`.
 
@@ -14,107 +15,18 @@ campaign import it without python-control).
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
 from . import contract
 from .errors import ArtifactError
+from .record_base import _FLOAT, _INT, _NAMES, _TEXT, NpzRecord, _f
+from .result_records import AnalyzeRecord, CampaignRecord, SimulateRecord
 
-__all__ = ["NpzRecord", "LinearizeRecord", "SmcLawRecord", "SmcLinearRecord", "SmcDesignRecord", "MuControllerRecord", "MuDesignRecord", "DFitRecord", "LqrDesignRecord", "read_record"]
-
-_ARRAY, _FLOAT, _INT, _TEXT, _NAMES = "array", "float", "int", "text", "names"
-
-
-def _f(unit: str, doc: str, kind: str = _ARRAY, optional: bool = False):
-    """A record field: its unit, meaning, how it is stored (array, float, int, text, names), optional or not."""
-    meta = {"unit": unit, "doc": doc, "kind": kind, "optional": optional}
-    return field(default=None, metadata=meta) if optional else field(metadata=meta)
-
-
-def _encode(value, kind):
-    if kind == _NAMES:
-        return np.array([str(v) for v in value])
-    return np.asarray(value)
-
-
-def _decode(value, kind):
-    if kind == _FLOAT:
-        return float(value)
-    if kind == _INT:
-        return int(value)
-    if kind == _TEXT:
-        return str(value)
-    if kind == _NAMES:
-        return tuple(str(v) for v in np.asarray(value).ravel())
-    return np.asarray(value)
-
-
-def _equal(a, b) -> bool:
-    if a is None or b is None:
-        return a is None and b is None
-    if isinstance(a, (tuple, list)) and a and isinstance(a[0], NpzRecord):
-        return len(a) == len(b) and all(x == y for x, y in zip(a, b))
-    a, b = np.asarray(a), np.asarray(b)
-    return a.shape == b.shape and a.dtype.kind == b.dtype.kind and bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"))
-
-
-@dataclass(frozen=True, eq=False, kw_only=True)
-class NpzRecord:
-    """Base of the records: fields <-> NPZ arrays (see the module docstring)."""
-
-    #: the artifact the record is the data of (None: a part of another record)
-    ARTIFACT: ClassVar[contract.ArtifactName | None] = None
-
-    @classmethod
-    def _npz_fields(cls):
-        return [f for f in dataclasses.fields(cls) if "kind" in f.metadata]
-
-    def to_npz(self) -> dict:
-        """{NPZ key: numpy array}; optional fields that are None are left out."""
-        out = {}
-        for f in self._npz_fields():
-            value = getattr(self, f.name)
-            if value is not None:
-                out[f.name] = _encode(value, f.metadata["kind"])
-        return out
-
-    @classmethod
-    def from_npz(cls, arrays, path=None):
-        """The record of an artifact's arrays (a dict or an ``NpzFile``).
-
-        Raises
-        ------
-        ArtifactError
-            A required array is missing (the message names ``path`` and the key).
-        """
-        keys = set(getattr(arrays, "files", None) or arrays.keys())
-        missing = [f.name for f in cls._npz_fields() if not f.metadata["optional"] and f.name not in keys]
-        if missing:
-            where = path if path is not None else (cls.ARTIFACT.npz if cls.ARTIFACT else cls.__name__)
-            raise ArtifactError(f"{where}: expected the arrays {', '.join(missing)} of a {cls.__name__} "
-                                f"(written by another auvctl version?); rerun the stage")
-        return cls(**{f.name: (_decode(arrays[f.name], f.metadata["kind"]) if f.name in keys else None)
-                      for f in cls._npz_fields()}, **cls._extra_from_npz(arrays, keys))
-
-    @classmethod
-    def _extra_from_npz(cls, arrays, keys) -> dict:
-        return {}
-
-    @classmethod
-    def units(cls) -> dict:
-        """{field: (unit, meaning)} of every NPZ field (for documentation and ``auvctl show``)."""
-        return {f.name: (f.metadata["unit"], f.metadata["doc"]) for f in cls._npz_fields()}
-
-    def __eq__(self, other):
-        if type(other) is not type(self):
-            return NotImplemented
-        return all(_equal(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
-
-    __hash__ = None
-
+__all__ = ["NpzRecord", "LinearizeRecord", "SmcLawRecord", "SmcLinearRecord", "SmcDesignRecord", "MuControllerRecord", "MuDesignRecord", "DFitRecord", "LqrDesignRecord", "AnalyzeRecord",
+           "SimulateRecord", "CampaignRecord", "RECORDS", "read_record"]
 
 # --- linearize ------------------------------------------------------------------------------------------
 
@@ -309,7 +221,7 @@ class MuDesignRecord(MuControllerRecord):
         return out
 
     @classmethod
-    def _extra_from_npz(cls, arrays, keys) -> dict:
+    def _extra_from_npz(cls, arrays, keys, path=None) -> dict:
         fits, k = [], 0
         while f"dfit{k}_omega" in keys:
             fits.append(DFitRecord.from_npz({f.name: arrays[f"dfit{k}_{f.name}"] for f in DFitRecord._npz_fields()}))
@@ -359,7 +271,9 @@ class LqrDesignRecord(NpzRecord):
 
 
 #: the record of each artifact with a typed record, by contract name
-RECORDS = {contract.LINEARIZE: LinearizeRecord, contract.DESIGN_SMC: SmcDesignRecord, contract.DESIGN_MU: MuDesignRecord, contract.DESIGN_LQR: LqrDesignRecord}
+RECORDS = {contract.LINEARIZE: LinearizeRecord, contract.DESIGN_SMC: SmcDesignRecord, contract.DESIGN_MU: MuDesignRecord,
+           contract.DESIGN_LQR: LqrDesignRecord, contract.ANALYZE: AnalyzeRecord, contract.SIMULATE: SimulateRecord,
+           contract.CAMPAIGN: CampaignRecord}
 
 
 def read_record(artifact):

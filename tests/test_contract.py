@@ -41,13 +41,54 @@ def test_report_sections_require_contract_artifacts():
 # from it and written back must give the same keys and bit-identical arrays, and reading that again the
 # same record.
 
-@pytest.mark.parametrize("name", ["LINEARIZE", "DESIGN_SMC", "DESIGN_MU", "DESIGN_LQR"])
-def test_record_round_trip_through_the_artifact(small_run, tmp_path, name):
+@pytest.fixture(scope="module")
+def result_run(small_run, tmp_path_factory):
+    """small_run's folder (copied) with the result stages run on it: analyze, simulate and a 2-sample campaign,
+    all three controllers, and a case whose name has a dot (the key prefix splits at the controller's dot)."""
+    import shutil
+
+    import yaml
+
+    from auvctl.spec import load_study
+    from auvctl.stages import analyze, campaign, simulate
+    src, study_path = small_run
+    d = tmp_path_factory.mktemp("result_run")
+    shutil.copy(study_path.parent / "nps_auv2.yaml", d / "nps_auv2.yaml")
+    data = yaml.safe_load(study_path.read_text())
+    data["simulate"] = {"controllers": ["smc", "mu", "lqr"], "scenarios": [{
+        "name": "ramp.short", "duration": 2.0, "references": {"psi": {"kind": "ramp", "start": 0.5, "rate": 0.1,
+                                                                      "amplitude": 0.05}}}]}
+    data["campaign"] = {"samples": 2, "chunk_size": 2, "scenarios": ["ramp.short"], "controllers": ["smc", "mu"],
+                        "pass_criteria": {"steady_state_error_max": 0.05, "peak_error_max": 0.12},
+                        "parameters": [{"name": "hull.Nv", "distribution": "uniform", "low": 0.9, "high": 1.1}]}
+    (d / "study.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    study = load_study(d / "study.yaml")
+    out = d / "out"
+    shutil.copytree(src, out)
+    analyze.run(study, out)
+    simulate.run(study, out)
+    campaign.run(study, out, workers=1)
+    return out
+
+
+_DESIGN = ["LINEARIZE", "DESIGN_SMC", "DESIGN_MU", "DESIGN_LQR"]
+_RESULTS = ["ANALYZE", "SIMULATE", "CAMPAIGN"]
+
+
+def test_every_npz_artifact_has_a_record():
+    # Expected: every stage that passes arrays to write_artifact (grep 'write_artifact(' in auvctl/stages) except
+    # robustness and sweep, whose arrays are not yet typed (listed here so that adding a record updates this test)
+    from auvctl.records import RECORDS
+    assert {a.stage for a in RECORDS} == {getattr(contract, n).stage for n in _DESIGN + _RESULTS}
+
+
+@pytest.mark.parametrize("name", _DESIGN + _RESULTS)
+def test_record_round_trip_through_the_artifact(request, tmp_path, name):
     import numpy as np
 
     from auvctl.artifacts import read_artifact, write_artifact
     from auvctl.records import RECORDS, read_record
-    out, _ = small_run
+    out = request.getfixturevalue("result_run") if name in _RESULTS else request.getfixturevalue("small_run")[0]
     art_name = getattr(contract, name)
     art = read_artifact(out / art_name.manifest, kind=art_name.kind)
     rec = read_record(art)
@@ -89,3 +130,35 @@ def test_linearize_record_names_a_missing_array_and_documents_units():
     assert all(unit and doc for unit, doc in LinearizeRecord.units().values())
     with pytest.raises(ArtifactError, match="lin.npz: expected the arrays .*x_trim.* of a LinearizeRecord"):
         LinearizeRecord.from_npz({"A": np.zeros((1, 1))}, "lin.npz")
+
+
+def test_result_records_group_by_controller_and_case(result_run):
+    # Expected: the controllers and cases the stages were asked for (the result_run fixture's spec); the case
+    # name "ramp.short" contains a dot, the controller names do not
+    from auvctl.artifacts import read_artifact
+    from auvctl.records import read_record
+    ana = read_record(read_artifact(result_run / contract.ANALYZE.manifest))
+    assert list(ana.controllers) == list(read_artifact(result_run / contract.ANALYZE.manifest).summary["controllers"])
+    assert set(ana.controllers) == {"smc", "mu", "lqr"}
+    for c in ana.controllers.values():
+        assert c.sigma_S.shape == (ana.omega.size, 2)
+    sim = read_record(read_artifact(result_run / contract.SIMULATE.manifest))
+    assert list(sim.cases) == ["ramp.short"] and set(sim.cases["ramp.short"]) == {"smc", "mu", "lqr"}
+    run = sim.run("ramp.short", "mu")
+    assert run.x.shape == (run.t.size, 12) and run.linear_x is not None and run.attitude.shape == (run.t.size, 3)
+    camp = read_record(read_artifact(result_run / contract.CAMPAIGN.manifest))
+    assert camp.scenarios == ("ramp.short",) and camp.controllers == ("smc", "mu")
+    assert set(camp.worst["ramp.short"]) == {"smc", "mu"} and camp.column("ramp.short", "mu", "passed").shape == (2,)
+
+
+def test_result_record_names_a_missing_array_and_its_group():
+    # Expected: the message pattern of NpzRecord.from_npz (the file, the key) plus the group's key prefix
+    import numpy as np
+
+    from auvctl.errors import ArtifactError
+    from auvctl.result_records import AnalyzeRecord, SimulateRecord
+    z = {"omega": np.ones(3), "bound_S": np.ones(3), "bound_KS": np.ones(3), "mu.poles": np.zeros(2)}
+    with pytest.raises(ArtifactError, match=r"analyze.npz: expected the arrays sigma_S.* \(key prefix 'mu.'\)"):
+        AnalyzeRecord.from_npz(z, "analyze.npz")
+    with pytest.raises(ArtifactError, match=r"no time series of case 'A', controller 'smc'"):
+        SimulateRecord().run("A", "smc")

@@ -22,7 +22,8 @@ import numpy as np
 
 from .. import contract
 from ..artifacts import fval
-from ..records import LinearizeRecord
+from ..records import LinearizeRecord, read_record
+from ..result_records import AnalyzeRecord
 from markupsafe import Markup
 
 from . import figures
@@ -95,9 +96,10 @@ def _db(x):
     return 20.0 * math.log10(x) if x > 0 and math.isfinite(x) else math.nan
 
 
-def _controller(name: str, c: dict, z, omega, bS, bKS) -> dict:
-    poles = sorted_poles(z[f"{name}.poles"])
-    S, KS = np.asarray(z[f"{name}.sigma_S"]), np.asarray(z[f"{name}.sigma_KS"])
+def _controller(name: str, c: dict, z: AnalyzeRecord, omega, bS, bKS) -> dict:
+    r = z.controllers[name]
+    poles = sorted_poles(r.poles)
+    S, KS = np.asarray(r.sigma_S), np.asarray(r.sigma_KS)
     np_value, np_w = _peak(omega, S[:, 0], 1.0 / bS)
     rs_value, rs_w = _peak(omega, KS[:, 0], 1.0 / bKS)
     rp = c.get("robust_performance")
@@ -219,7 +221,7 @@ def _input_side_findings(label: str, side: dict, settings: dict, outputs, horizo
     return out
 
 
-def input_side_context(s: dict, z) -> dict | None:
+def input_side_context(s: dict, z: AnalyzeRecord) -> dict | None:
     """The input-side part of the chapter (None for an artifact written before it existed)."""
     settings = s.get("input_side_settings")
     ctrls = [(name, c) for name, c in s["controllers"].items() if "input_side" in c]
@@ -227,7 +229,7 @@ def input_side_context(s: dict, z) -> dict | None:
         return None
     horizons = [float(h) for h in settings["horizons_s"]]
     outputs = list(settings["outputs"])
-    omega = np.asarray(z["omega"], float)
+    omega = np.asarray(z.omega, float)
     rows, responses, flags, findings = [], [], [], []
     for name, c in ctrls:
         side, label = c["input_side"], controller_label(name, analysis=True)
@@ -247,14 +249,14 @@ def input_side_context(s: dict, z) -> dict | None:
         flags += [dict(_flag_row(f), label=label) for f in side["cancellation_candidates"]]
         findings.append({"label": label, "text": _input_side_findings(label, side, settings, outputs, horizons)})
     si_svg = figures.input_sensitivities(omega, [(controller_label(n, analysis=True),
-                                                  {"Si": z[f"{n}.sigma_Si"], "SoG": z[f"{n}.sigma_SoG"]})
+                                                  {"Si": z.controllers[n].sigma_Si, "SoG": z.controllers[n].sigma_SoG})
                                                  for n, _ in ctrls])
     band = fval(settings["thresholds"]["settle_band_rad"])
     fb = settings["fin_bias"]
-    bias_series = [(controller_label(n, analysis=True), z[f"{n}.bias_t"], z[f"{n}.bias_y"])
-                   for n, _ in ctrls if f"{n}.bias_t" in z]
-    cur_series = [(controller_label(n, analysis=True), z[f"{n}.current_t"], z[f"{n}.current_y"])
-                  for n, _ in ctrls if f"{n}.current_t" in z]
+    bias_series = [(controller_label(n, analysis=True), z.controllers[n].bias_t, z.controllers[n].bias_y)
+                   for n, _ in ctrls if z.controllers[n].bias_t is not None]
+    cur_series = [(controller_label(n, analysis=True), z.controllers[n].current_t, z.controllers[n].current_y)
+                  for n, _ in ctrls if z.controllers[n].current_t is not None]
     cur = settings["current"]
     cur_text = ", ".join(f"{k} = {fval(v):g}" for k, v in zip(cur["components"], cur["value_m_s"]))
     bias_svg = figures.disturbance_responses(
@@ -311,20 +313,21 @@ def smc_equivalent_text(run: RunData) -> list[str]:
 
 def analysis_context(run: RunData) -> dict:
     art = run[contract.ANALYZE.manifest]
-    s, z = art.summary, art.arrays
-    omega = np.asarray(z["omega"], float)
-    bS, bKS = np.asarray(z["bound_S"], float), np.asarray(z["bound_KS"], float)
+    s, z = art.summary, read_record(art)
+    omega = np.asarray(z.omega, float)
+    bS, bKS = np.asarray(z.bound_S, float), np.asarray(z.bound_KS, float)
     ctrls = [_controller(name, c, z, omega, bS, bKS) for name, c in s["controllers"].items()]
     open_loop = [complex(p["re"], p["im"]) for p in s["open_loop"]["poles"]]
     if contract.LINEARIZE.manifest in run.artifacts:
         open_loop = list(np.asarray(_linearize_record(run).poles, complex))
     pole_svg = figures.pole_map([("open loop", open_loop)]
-                                + [(f"closed loop, {c['label']}", z[f"{c['name']}.poles"]) for c in ctrls],
+                                + [(f"closed loop, {c['label']}", z.controllers[c["name"]].poles) for c in ctrls],
                                 title="Closed-loop poles of the linear attitude model", symlog=True)
-    sv_svg = figures.loop_gains(omega, [(c["label"], {"S": z[f"{c['name']}.sigma_S"], "T": z[f"{c['name']}.sigma_T"],
-                                                      "KS": z[f"{c['name']}.sigma_KS"]}) for c in ctrls], bS, bKS)
-    rp_curves = [{"label": c["label"], "omega": z[f"{c['name']}.rp_omega"], "upper": z[f"{c['name']}.rp_upper"],
-                  "lower": z[f"{c['name']}.rp_lower"]} for c in ctrls if f"{c['name']}.rp_omega" in z]
+    sv_svg = figures.loop_gains(omega, [(c["label"], {"S": z.controllers[c["name"]].sigma_S,
+                                                      "T": z.controllers[c["name"]].sigma_T,
+                                                      "KS": z.controllers[c["name"]].sigma_KS}) for c in ctrls], bS, bKS)
+    rp_curves = [{"label": c["label"], "omega": r.rp_omega, "upper": r.rp_upper, "lower": r.rp_lower}
+                 for c in ctrls if (r := z.controllers[c["name"]]).rp_omega is not None]
     rp_svg = figures.mu_bounds(rp_curves, title="Robust performance mu (study's bounds) per controller") \
         if rp_curves else None
     grid = s["frequency_grid_rad_s"]

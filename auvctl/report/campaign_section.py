@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from .. import contract
+from ..records import read_record
 from ..simulation.scenario import CHANNELS
 from . import figures
 from .analysis_section import controller_label, fval
@@ -236,13 +237,9 @@ def _scenario(name: str, spec: dict) -> dict:
             "floor_max": None if floor is None else float(np.max(floor))}
 
 
-def _metric_column(z, name: str) -> int:
-    return [str(v) for v in z["metric_names"]].index(name)
-
-
 def campaign_context(run: RunData) -> dict:
     art = run[contract.CAMPAIGN.manifest]
-    s, z = art.summary, art.arrays
+    s, z = art.summary, read_record(art)
     sim = run.study.spec.get("simulate") or {}
     params = list(s["parameters"])
     names = [p["name"] for p in params]
@@ -252,14 +249,8 @@ def campaign_context(run: RunData) -> dict:
     spec_scen = {sc["name"]: sc for sc in sim.get("scenarios") or []}
     noisy = [sc["name"] for sc in sim.get("scenarios") or [] if sc["name"] in scen and fval(sc.get("noise_power", 0)) > 0]
 
-    metrics = np.asarray(z["metrics"], float)
-    values = np.asarray(z["values"], float)
-    k_iae, k_pass = _metric_column(z, "iae_sum"), _metric_column(z, "passed")
-    z_scen, z_ctrl = [str(v) for v in z["scenarios"]], [str(v) for v in z["controllers"]]
-    z_names = [str(v) for v in z["parameter_names"]]
-
     hist = figures.sample_histograms(
-        [(f"Scenario {sc}", [(controller_label(c), metrics[:, z_scen.index(sc), z_ctrl.index(c), k_iae])
+        [(f"Scenario {sc}", [(controller_label(c), z.column(sc, c, "iae_sum"))
                              for c in ctrls]) for sc in scen],
         xlabel="IAE summed over phi, theta, psi [rad s]", title=f"Distribution of the IAE over {n} samples")
 
@@ -270,7 +261,6 @@ def campaign_context(run: RunData) -> dict:
             continue
         p, rho, c_best = best
         par = params[names.index(p)]
-        q = z_names.index(p)
         influence.append({"scenario": sc, "parameter": p, "meaning": parameter_meaning(p), "rho": f"{rho:+.2f}",
                           "controller": controller_label(c_best)})
         panels.append({"title": f"Scenario {sc}: IAE against {p} (largest |rho| = {abs(rho):.2f}, {controller_label(c_best)})",
@@ -278,8 +268,8 @@ def campaign_context(run: RunData) -> dict:
                                  + (", factor on the nominal [-]" if parameter_unit(par).startswith("-")
                                     else f" [{parameter_unit(par)}]"),
                        "series": [{"label": controller_label(c),
-                                   "x": values[:, q], "y": metrics[:, z_scen.index(sc), z_ctrl.index(c), k_iae],
-                                   "passed": metrics[:, z_scen.index(sc), z_ctrl.index(c), k_pass] > 0.5}
+                                   "x": z.parameter(p), "y": z.column(sc, c, "iae_sum"),
+                                   "passed": z.column(sc, c, "passed") > 0.5}
                                   for c in ctrls]})
     scatter = figures.parameter_scatter(panels, ylabel="IAE sum [rad s]",
                                         title="IAE against the most influential parameter") if panels else None
@@ -288,15 +278,14 @@ def campaign_context(run: RunData) -> dict:
     for sc in scen:
         cols, text = [], []
         for c in ctrls:
-            key = f"worst.{sc}.{c}."
-            if key + "t" not in z:
+            ws = z.worst.get(sc, {}).get(c)
+            if ws is None:
                 continue
             w = s["results"][sc][c]["worst"][0]
             verdict = "diverged" if w["diverged"] else "passed" if w["passed"] else "failed"
-            x = np.asarray(z[key + "x"], float)
-            cols.append({"title": f"{controller_label(c)}: sample {int(z[key + 'sample'])} ({verdict})",
-                         "t": z[key + "t"], "attitude": x[:, 3:6], "reference": z[key + "references"]})
-            text.append(f"{controller_label(c)} sample {int(z[key + 'sample'])} ({verdict}, IAE "
+            cols.append({"title": f"{controller_label(c)}: sample {ws.sample} ({verdict})",
+                         "t": ws.t, "attitude": np.asarray(ws.attitude, float), "reference": ws.references})
+            text.append(f"{controller_label(c)} sample {ws.sample} ({verdict}, IAE "
                         f"{fval(w['iae_sum']):.4g} rad s)")
         if cols:
             worst_figs.append({"scenario": sc, "runs": "; ".join(text), "svg": figures.worst_case_responses(

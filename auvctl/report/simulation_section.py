@@ -23,6 +23,8 @@ import math
 import numpy as np
 
 from .. import contract
+from ..records import read_record
+from ..result_records import SimulateRecord
 from ..simulation.metrics import fin_rates
 from ..simulation.scenario import CHANNELS, final_reference, measurement_floor
 from . import figures
@@ -105,32 +107,32 @@ def _linear_rows(ctrls, results) -> list[dict]:
     return rows
 
 
-def _case(name: str, results: dict, params: dict, z, fins: list, dt: float | None) -> dict:
+def _case(name: str, results: dict, params: dict, z: SimulateRecord, fins: list, dt: float | None) -> dict:
     ctrls = list(results)
+    runs = {c: z.run(name, c) for c in ctrls}
     fin_names = [f["name"] for f in fins]
     angle_limit = max(fval(f["max_angle_deg"]) for f in fins)
-    first = f"{name}.{ctrls[0]}."
-    t_ref, ref = z[first + "t"], z[first + "references"]
+    first = runs[ctrls[0]]
+    t_ref, ref = first.t, first.references
     resp = figures.attitude_responses(CHANNELS, t_ref, ref,
-                                      [(controller_label(c), z[f"{name}.{c}.t"], np.asarray(z[f"{name}.{c}.x"])[:, 3:6])
-                                       for c in ctrls],
+                                      [(controller_label(c), r.t, r.attitude) for c, r in runs.items()],
                                       title=f"Case {name}: attitude against the reference")
-    lin = [c for c in ctrls if f"{name}.{c}.linear.x" in z]
+    lin = [c for c in ctrls if runs[c].linear_x is not None]
     lin_svg = None
     if lin:
         lin_svg = figures.linear_predictions(
             CHANNELS, t_ref, ref,
-            [{"label": controller_label(c), "t": z[f"{name}.{c}.t"], "attitude": np.asarray(z[f"{name}.{c}.x"])[:, 3:6],
-              "t_linear": z[f"{name}.{c}.linear.t"], "attitude_linear": np.asarray(z[f"{name}.{c}.linear.x"])[:, 3:6]}
+            [{"label": controller_label(c), "t": runs[c].t, "attitude": runs[c].attitude,
+              "t_linear": runs[c].linear_t, "attitude_linear": runs[c].linear_attitude}
              for c in lin], title=f"Case {name}: nonlinear runs and linear predictions")
-    fins_svg = figures.fin_angles([(controller_label(c), z[f"{name}.{c}.t"], np.degrees(z[f"{name}.{c}.fins"]))
-                                   for c in ctrls], fin_names, angle_limit, title=f"Case {name}: fin angles")
+    fins_svg = figures.fin_angles([(controller_label(c), r.t, np.degrees(r.fins)) for c, r in runs.items()],
+                                  fin_names, angle_limit, title=f"Case {name}: fin angles")
     rate_series = []
-    for c in ctrls:
-        t = np.asarray(z[f"{name}.{c}.t"], float)
+    for c, r in runs.items():
+        t = np.asarray(r.t, float)
         if t.size > 1:
             h = t[1] - t[0]
-            rate_series.append((controller_label(c), t[:-1] + 0.5 * h, np.degrees(fin_rates(z[f"{name}.{c}.fins"], h))))
+            rate_series.append((controller_label(c), t[:-1] + 0.5 * h, np.degrees(fin_rates(r.fins, h))))
     rates_svg = (figures.fin_rates(rate_series, fin_names, [fval(f["max_rate_deg_s"]) for f in fins],
                                    title=f"Case {name}: fin rates") if rate_series else None)
     rows = []
@@ -207,7 +209,7 @@ def _range(rs: dict) -> dict:
 
 def simulation_context(run: RunData) -> dict:
     art = run[contract.SIMULATE.manifest]
-    s, z = art.summary, art.arrays
+    s, z = art.summary, read_record(art)
     params = scenario_params(art)
     fins = s["settings"]["fins"]
     dts = [fval(v) for v in (s["settings"].get("sample_times_s") or {}).values()]

@@ -37,6 +37,7 @@ import numpy as np
 
 from .. import contract
 from ..records import LinearizeRecord, SmcLinearRecord, read_record
+from ..result_records import AnalyzeRecord, AnalyzedControllerRecord
 from ..analysis import input_side as inside
 from ..analysis.loops import closed_loop_poles, loop_margins, loop_responses, multivariable_disk_margin
 from ..analysis.mu import mu_frequency_response
@@ -199,7 +200,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                "weights": {"option": dw.option, "source": mu_path.name if mu_art is not None else "spec",
                            "disturbance_weight": dw.dist_level},
                "controllers": {}}
-    arrays = {"omega": omega, "bound_S": bS, "bound_KS": bM}
+    records = {}
     outputs = list(lr.outputs)
     ny, nu = G.noutputs, G.ninputs
     try:
@@ -269,15 +270,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
         }
         ins = inside.input_side(G, K, omega, bias, B_current, np.asarray(CURRENT_M_S, float))
         summary["controllers"][name]["input_side"] = _input_side_summary(ins, group)
-        arrays.update({f"{name}.sigma_Si": ins.sensitivity.sigma_Si, f"{name}.sigma_SoG": ins.sensitivity.sigma_SoG})
-        if ins.fin_bias is not None:
-            arrays.update({f"{name}.bias_t": ins.fin_bias.t, f"{name}.bias_y": ins.fin_bias.y,
-                           f"{name}.current_t": ins.current.t, f"{name}.current_y": ins.current.y})
-        arrays.update({f"{name}.sigma_S": np.column_stack(sS), f"{name}.sigma_T": np.column_stack(sT),
-                       f"{name}.sigma_KS": np.column_stack(sKS), f"{name}.poles": poles})
-        if rp is not None:
-            arrays.update({f"{name}.rp_omega": rp.omega, f"{name}.rp_upper": rp.upper,
-                           f"{name}.rp_lower": rp.lower})
+        fb, cur = ins.fin_bias, ins.current
+        records[name] = AnalyzedControllerRecord(
+            poles=poles, sigma_S=np.column_stack(sS), sigma_T=np.column_stack(sT), sigma_KS=np.column_stack(sKS),
+            sigma_Si=ins.sensitivity.sigma_Si, sigma_SoG=ins.sensitivity.sigma_SoG,
+            bias_t=None if fb is None else fb.t, bias_y=None if fb is None else fb.y,
+            current_t=None if fb is None else cur.t, current_y=None if fb is None else cur.y,
+            rp_omega=None if rp is None else rp.omega, rp_upper=None if rp is None else rp.upper,
+            rp_lower=None if rp is None else rp.lower)
+    arrays = AnalyzeRecord(omega=omega, bound_S=bS, bound_KS=bM, controllers=records).to_npz()
     prov = make_provenance(KIND, command, study, {"design_mu_bounds": {
         "performance_bound": study.spec["design_mu"]["performance_bound"],
         "control_bound": study.spec["design_mu"]["control_bound"],

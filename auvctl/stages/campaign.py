@@ -23,6 +23,7 @@ import numpy as np
 from .. import contract
 from ..artifacts import file_sha256, make_provenance, read_artifact, write_artifact
 from ..records import read_record
+from ..result_records import CampaignRecord, WorstSampleRecord
 from ..campaign.executor import chunk_path, chunk_plan, run_chunks
 from ..campaign.statistics import summarise
 from ..campaign.worker import METRIC_NAMES, CampaignJob, simulate_sample
@@ -98,17 +99,17 @@ def run(study: Study, out_dir: Path, command: str = "auvctl campaign", progress=
         "note_throughput": "includes samples resumed from earlier runs when any" ,
         "results": summarise(metrics, values, indices, scen, ctrl, names),
     }
-    arrays = {"indices": indices, "metrics": metrics, "values": values,
-              "metric_names": np.array(METRIC_NAMES), "parameter_names": np.array(names),
-              "scenarios": np.array(scen), "controllers": np.array(ctrl)}
     # the worst sample of each (scenario, controller), re-simulated for its time series
+    worst_runs = {}
     for i, sc_name in enumerate(scen):
         for j, c_name in enumerate(ctrl):
             worst = summary["results"][sc_name][c_name]["worst"][0]["sample"]
             res = simulate_sample(job, worst, i, j)
-            key_ = f"worst.{sc_name}.{c_name}."
-            arrays.update({key_ + "sample": np.array(worst), key_ + "t": res.t, key_ + "x": res.x,
-                           key_ + "references": res.references, key_ + "fins": res.fins})
+            worst_runs.setdefault(sc_name, {})[c_name] = WorstSampleRecord(
+                sample=int(worst), t=res.t, x=res.x, references=res.references, fins=res.fins)
+    arrays = CampaignRecord(indices=indices, metrics=metrics, values=values, metric_names=tuple(METRIC_NAMES),
+                            parameter_names=tuple(names), scenarios=tuple(scen), controllers=tuple(ctrl),
+                            worst=worst_runs).to_npz()
     prov = make_provenance(KIND, command, study, {"campaign": camp, "samples": n, "job_key": key},
                            parents=parents)
     path = write_artifact(out_dir / MANIFEST, prov, summary, arrays,

@@ -174,27 +174,24 @@ def _margin_summary(lft, K, r) -> dict:
 
 def _campaign_summary(camp_art, name, params, margin_lower, scenarios) -> dict | None:
     """The campaign's success rates of controller ``name`` beside the guaranteed margin, or None."""
-    s, z = camp_art.summary, camp_art.arrays
-    ctrls = [str(c) for c in z["controllers"]]
-    if name not in ctrls:
+    s, z = camp_art.summary, read_record(camp_art)
+    if name not in z.controllers:
         return None
-    j = ctrls.index(name)
-    scal = sample_scalings(params, s["parameters"], z["parameter_names"], z["values"])
-    mi = [str(m) for m in z["metric_names"]].index("passed")
+    scal = sample_scalings(params, s["parameters"], z.parameter_names, z.values)
     out = {}
-    for i, sc in enumerate(str(x) for x in z["scenarios"]):
+    for sc in z.scenarios:
         res = s["results"][sc][name]
         row = {"samples": res["samples"], "success_rate": res["success_rate"],
                "success_rate_ci95": res["success_rate_ci95"], "in_nonlinear_check": sc in scenarios}
         if scal is not None:
-            passed = z["metrics"][:, i, j, mi] > 0.5
+            passed = z.column(sc, name, "passed") > 0.5
             inside = scal < margin_lower
             row.update({"samples_inside_guaranteed_box": int(inside.sum()),
                         "passed_inside_guaranteed_box": int(passed[inside].sum()),
                         "smallest_failing_scaling": float(scal[~passed].min()) if (~passed).any() else None,
                         "largest_sample_scaling": float(scal.max()) if scal.size else None})
         out[sc] = row
-    return {"samples": int(z["values"].shape[0]), "scenarios": out,
+    return {"samples": int(z.values.shape[0]), "scenarios": out,
             "scaling_rule": None if scal is None else
             "A sample's scaling is max |delta_i| of its values of these parameters in the normalised ranges "
             "(a parameter the campaign does not sample counts as nominal); inside the guaranteed box the linear "

@@ -3,7 +3,8 @@
 Reads ``linearize`` (trim, linear model) and the design artifacts of the
 controllers listed in ``simulate.controllers``; writes ``simulate.yaml``
 (metrics per scenario, controller and channel; the range search) and
-``simulate.npz`` (time series, keys ``<scenario>.<controller>.<signal>``).
+``simulate.npz`` (time series, keys ``<scenario>.<controller>.<signal>``:
+:class:`auvctl.result_records.SimulateRecord`).
 
 Every case also runs as its linear prediction: the same controller, noise and
 output uncertainty on the linear attitude model of ``linearize`` with no fin
@@ -23,6 +24,7 @@ import numpy as np
 
 from .. import contract
 from ..records import read_record
+from ..result_records import SimulateRecord, SimulationRunRecord
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, SpecError
 from ..simulation.controllers import LtiController, SmcController
@@ -126,7 +128,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
                                                   "fin_limits": False,
                                                   "actuator_time_constant_s": lin_settings.actuator_time_constant}},
                "cases": {}, "range_search": None}
-    arrays = {}
+    runs = {}
     packed = pack(model)
     if simulator_needs_compiling():
         say(COMPILING_MESSAGE)
@@ -147,11 +149,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
             summary["cases"][sc.name][c.name] = m
             say(f"case {sc.name}, {c.name}: {res.status} ({res.t[-1]:.1f} s simulated in {wall:.2f} s;"
                 f" linear prediction {lres.status})")
-            key = f"{sc.name}.{c.name}."
-            arrays.update({key + "t": res.t, key + "x": res.x, key + "fins": res.fins,
-                           key + "commands": res.commands, key + "measurements": res.measurements,
-                           key + "references": res.references, key + "controller_state": res.controller_state,
-                           key + "linear.t": lres.t, key + "linear.x": lres.x, key + "linear.fins": lres.fins})
+            runs.setdefault(sc.name, {})[c.name] = SimulationRunRecord.of(res, lres)
     rs = sim["range_search"]
     if rs is not None:
         base = next(sc for sc in scenarios if sc.name == rs["scenario"])
@@ -162,6 +160,6 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
                 "largest_passing_amplitude_rad": rr.largest_passing,
                 "smallest_failing_amplitude_rad": rr.smallest_failing, "probes": rr.probes}
     prov = make_provenance(KIND, command, study, {"simulate": sim}, parents=[lin_path, *parents])
-    path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, arrays)
+    path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, SimulateRecord(cases=runs).to_npz())
     say(f"wrote {path}")
     return path
