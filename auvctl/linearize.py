@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ModelError, TrimError
+from .freqresp import ss_response
 from .vehicle.model import STATE_NAMES, VehicleModel, rhs
 
 __all__ = [
@@ -353,12 +354,8 @@ class FrequencyData:
 
 
 def frequency_response(lin: LinearModel, omega):
-    """G(jw) stacked (nw, ny, nu), by batched solves of (jwI - A) X = B."""
-    n = lin.A.shape[0]
-    eye = np.eye(n)
-    jw = 1j * np.asarray(omega)[:, None, None]
-    X = np.linalg.solve(jw * eye[None] - lin.A[None], np.broadcast_to(lin.B, (len(omega),) + lin.B.shape))
-    return lin.C[None] @ X + lin.D[None]
+    """G(jw) stacked (nw, ny, nu) (:func:`auvctl.freqresp.ss_response`)."""
+    return ss_response(lin.A, lin.B, lin.C, lin.D, omega)
 
 
 def _crossing(omega, gain, level):

@@ -33,6 +33,7 @@ import numpy as np
 import scipy.linalg
 from scipy.optimize import brentq
 
+from ..freqresp import ss_response
 from .blocks import BlockStructure
 from .mu import mu_frequency_response
 
@@ -42,14 +43,8 @@ __all__ = ["LoopResponses", "loop_responses", "InputLoopResponses", "input_loop_
 
 
 def _response(sys, omega):
-    """(nw, ny, nu) frequency response of a StateSpace."""
-    A, B, C, D = (np.asarray(m, float) for m in control.ssdata(sys))
-    n = A.shape[0]
-    if n == 0:
-        return np.broadcast_to(D, (len(omega),) + D.shape).astype(complex)
-    jw = 1j * np.asarray(omega)[:, None, None]
-    X = np.linalg.solve(jw * np.eye(n)[None] - A[None], np.broadcast_to(B, (len(omega),) + B.shape))
-    return C[None] @ X + D[None]
+    """(nw, ny, nu) frequency response of a StateSpace (:func:`auvctl.freqresp.ss_response`)."""
+    return ss_response(*control.ssdata(sys), omega)
 
 
 @dataclass(frozen=True)
@@ -172,13 +167,8 @@ class Crossovers:
 
 
 def _siso_response(A, B, C, D, w):
-    """L(jw) of a SISO state-space model, batched over ``w`` (nw,)."""
-    w = np.atleast_1d(np.asarray(w, float))
-    if A.shape[0] == 0:
-        return np.full(w.shape, complex(D[0, 0]))
-    X = np.linalg.solve(1j * w[:, None, None] * np.eye(A.shape[0])[None] - A[None],
-                        np.broadcast_to(B, (w.size,) + B.shape))
-    return (C[None] @ X)[:, 0, 0] + D[0, 0]
+    """L(jw) of a SISO state-space model, batched over ``w`` (nw,) (:func:`auvctl.freqresp.ss_response`)."""
+    return ss_response(A, B, C, D, np.atleast_1d(np.asarray(w, float)))[:, 0, 0]
 
 
 def _imaginary_zeros(A, B, C, D, lo, hi, rtol=1e-6):

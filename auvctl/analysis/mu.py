@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from auvctl.analysis.blocks import Block, BlockStructure, MuError
+from auvctl.freqresp import StateSpaceResponse, check_omega
 from auvctl.analysis.mu_lower import ORDER_RTOL, MuLowerBound, mu_lower_bound
 from auvctl.analysis.mu_upper import MuUpperBound, mu_upper_bound
 
@@ -164,14 +165,7 @@ class _Eval:
 
 
 def _check_omega(omega, name="omega"):
-    try:
-        w = np.asarray(omega, dtype=float).ravel()
-    except (TypeError, ValueError) as exc:
-        raise MuError(f"{name} must be an array of frequencies, got {omega!r}") from exc
-    if w.size == 0 or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise MuError(f"{name} must be a non-empty array of finite frequencies >= 0 rad/s, "
-                      f"got {np.asarray(omega).ravel()[:5]}...")
-    return w
+    return check_omega(omega, name, error=MuError)
 
 
 def _evaluator(sys, omega):
@@ -199,7 +193,7 @@ def _evaluator(sys, omega):
         if dt > 0 and np.any(w > np.pi / dt):
             raise MuError(f"omega must be <= the Nyquist frequency pi/dt = {np.pi / dt:g} "
                           f"rad/s for a discrete-time system, got max {w.max():g}")
-        return _Eval(lambda x: _ss_response(A, B, C, D, dt, x), True), w, (poles, dt)
+        return _Eval(_ss_evaluator(A, B, C, D, dt), True), w, (poles, dt)
     if omega is None:
         raise MuError("omega must be given with a precomputed response array, got None")
     w = _check_omega(omega)
@@ -221,19 +215,18 @@ def _frd_eval(sys, w):
         raise MuError(f"cannot evaluate the FRD at the requested frequencies: {exc}") from exc
 
 
-def _ss_response(A, B, C, D, dt, w):
-    """``C (sI - A)^-1 B + D`` at ``s = jw`` (or ``exp(jw dt)``), batched."""
-    s = np.exp(1j * w * dt) if dt > 0 else 1j * w
-    n = A.shape[0]
-    if n == 0:
-        return np.broadcast_to(D, (w.size,) + D.shape).astype(complex)
-    try:
-        X = np.linalg.solve(s[:, None, None] * np.eye(n) - A,
-                            np.broadcast_to(B, (w.size,) + B.shape))
-    except np.linalg.LinAlgError as exc:
-        raise MuError("the system has a pole on the evaluated frequency grid (sI - A is "
-                      "singular); choose omega away from its imaginary-axis poles") from exc
-    return C @ X + D
+def _ss_evaluator(A, B, C, D, dt):
+    """``C (sI - A)^-1 B + D`` at ``s = jw`` (or ``exp(jw dt)``), batched (:class:`auvctl.freqresp.StateSpaceResponse`,
+    its Schur form computed once for every evaluation, the refinement's included)."""
+    resp = StateSpaceResponse.of(A, B, C, D, dt)
+
+    def evaluate(w):
+        try:
+            return resp(w)
+        except np.linalg.LinAlgError as exc:
+            raise MuError("the system has a pole on the evaluated frequency grid (sI - A is "
+                          "singular); choose omega away from its imaginary-axis poles") from exc
+    return evaluate
 
 
 def _default_grid(poles, dt):

@@ -54,6 +54,7 @@ from auvctl.analysis.blocks import Block, BlockStructure, MuError
 from auvctl.analysis.mu_lower import mu_lower_bound
 from auvctl.analysis.mu_upper import mu_upper_bound
 from auvctl.errors import DesignError
+from auvctl.freqresp import ss_response
 
 __all__ = ["CHANNELS", "closed_loop", "RobustStabilityMargin", "robust_stability_margin",
            "WorstCaseGain", "worst_case_gain", "closed_loop_matrix", "loop_poles", "VERTEX_MAX"]
@@ -230,16 +231,7 @@ class RobustStabilityMargin:
 
 def closed_loop_matrix(cl, omega):
     """Frequency response ``(nf, ny, nu)`` of a StateSpace; ``omega = inf`` gives ``D``."""
-    A, B, C, D = (np.asarray(x, float) for x in (cl.A, cl.B, cl.C, cl.D))
-    w = np.asarray(omega, float)
-    out = np.empty((w.size,) + D.shape, complex)
-    fin = np.isfinite(w)
-    if fin.any():
-        s = 1j * w[fin]
-        X = np.linalg.solve(s[:, None, None] * np.eye(A.shape[0]) - A, np.broadcast_to(B, (s.size,) + B.shape))
-        out[fin] = C @ X + D
-    out[~fin] = D
-    return out
+    return ss_response(cl.A, cl.B, cl.C, cl.D, omega)   # continuous time: omega = inf gives D
 
 
 def _deltas_of(blocks, D):

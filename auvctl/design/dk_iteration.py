@@ -57,8 +57,8 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
-import scipy.linalg
 
+from auvctl import freqresp
 from auvctl.design.dscale_fit import DEFAULT_TOL, MAX_ORDER, fit_magnitude
 from auvctl.design.generalized_plant import GeneralizedPlant
 from auvctl.design.hinf import GAMMA_MARGIN, hinf_synthesis
@@ -290,31 +290,9 @@ class DkResult:
 # numerics
 # ----------------------------------------------------------------------------
 def frequency_response(sys, omega) -> np.ndarray:
-    """``C (j w I - A)^-1 B + D`` for all ``w``, shape ``(nf, p, m)``.
-
-    Uses one complex Schur form ``A = Z T Z^H`` and back substitution with the
-    triangular ``j w I - T`` for all frequencies at once (backward stable;
-    python-control's evaluation lost ~1e-8 relative accuracy at low frequency on
-    interconnected plants in our tests).
-    """
-    sys = control.ss(sys)
-    w = np.asarray(omega, dtype=float).ravel()
-    D = np.asarray(sys.D, dtype=complex)
-    if sys.nstates == 0:
-        return np.broadcast_to(D, (w.size,) + D.shape).copy()
-    T, Z = scipy.linalg.schur(sys.A.astype(complex), output="complex")
-    Bt = Z.conj().T @ sys.B
-    Ct = sys.C @ Z
-    n = T.shape[0]
-    # back substitution of (j w I - T) X = Bt, vectorised over frequency
-    X = np.empty((w.size, n, Bt.shape[1]), dtype=complex)
-    jw = 1j * w[:, None]
-    for i in range(n - 1, -1, -1):
-        rhs = np.broadcast_to(Bt[i], (w.size, Bt.shape[1]))
-        if i < n - 1:
-            rhs = rhs + np.einsum("j,fjm->fm", T[i, i + 1:], X[:, i + 1:, :])
-        X[:, i, :] = rhs / (jw - T[i, i])
-    return np.einsum("pn,fnm->fpm", Ct, X) + D
+    """``C (j w I - A)^-1 B + D`` for all ``w``, shape ``(nf, p, m)`` (:func:`auvctl.freqresp.response`:
+    the complex Schur form and back substitution, backward stable)."""
+    return freqresp.response(sys, omega)
 
 
 def _mu_api():
@@ -365,13 +343,7 @@ def _closed_loop_response(P, K, nu, ny, omega):
 
 
 def _check_omega(omega, name="omega", min_points=8):
-    w = np.asarray(omega, dtype=float)
-    if w.ndim != 1 or w.size < min_points:
-        raise DesignError(f"{name} must be a 1-D grid of at least {min_points} frequencies, "
-                          f"got shape {w.shape}")
-    if not (np.all(np.isfinite(w)) and np.all(w > 0) and np.all(np.diff(w) > 0)):
-        raise DesignError(f"{name} must be finite, > 0 and strictly increasing (rad/s)")
-    return w
+    return freqresp.check_omega(omega, name, min_points=min_points, positive=True, error=DesignError)
 
 
 def _fit_weights(upper, power):

@@ -42,6 +42,7 @@ import numpy as np
 import scipy.optimize
 
 from auvctl.errors import DesignError
+from auvctl.freqresp import check_omega
 
 __all__ = [
     "MAX_ORDER",
@@ -225,8 +226,7 @@ def _check_data(omega, magnitude, weights):
     if w.size < 2 or w.shape != m.shape:
         raise DesignError(f"omega and magnitude must be 1-D of equal length >= 2, got "
                           f"{np.shape(omega)} and {np.shape(magnitude)}")
-    if not (np.all(np.isfinite(w)) and np.all(w > 0) and np.all(np.diff(w) > 0)):
-        raise DesignError("omega must be finite, > 0 and strictly increasing")
+    check_omega(w, min_points=2, positive=True, error=DesignError)
     if not (np.all(np.isfinite(m)) and np.all(m > 0)):
         raise DesignError(f"magnitude must be finite and > 0, got min {np.min(m)}")
     if weights is None:

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import math
 
-import control
 import numpy as np
 
 from markupsafe import Markup
 
 from .. import contract
 from ..design.weights import AsymptoteBound
+from ..freqresp import magnitude
 from ..records import read_record
 from . import figures
 from .section import RunData, Section
@@ -152,7 +152,7 @@ def mu_context(run: RunData) -> dict:
             curves.append(("M_o bound (from the fin limits)", db, db))
             bounds[1] = {**bounds[1], "name": "control bound (study's, not used)"}
             continue
-        mag = np.abs(control.frequency_response(control.ss(ab.bound()), grid).complex).ravel()
+        mag = magnitude(ab.bound(), grid)
         curves.append((label, ab.asymptote_db(grid), 20.0 * np.log10(mag)))
     bounds_svg = figures.design_bounds(grid, curves)
 
