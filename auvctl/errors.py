@@ -20,6 +20,7 @@ __all__ = [
     "DesignError",
     "SynthesisError",
     "SimulationError",
+    "SOLVER_ERRORS",
 ]
 
 
@@ -99,3 +100,12 @@ class SynthesisError(AuvctlError, RuntimeError):
 
 class SimulationError(AuvctlError, RuntimeError):
     """A simulation could not be run."""
+
+
+#: What the solvers auvctl calls (python-control ``lqr``/``lqe``/``place``/``dlqe``, slycot, scipy)
+#: raise when a problem has no solution: caught by the design functions and re-raised as a
+#: :class:`DesignError` naming the parameter. ``numpy.linalg.LinAlgError`` is a ValueError; slycot
+#: 0.7's ``SlycotError`` (``SlycotArithmeticError``, ``SlycotParameterError``) a RuntimeError;
+#: python-control's ``ControlDimension`` a ValueError, ``ControlSlycot`` an ImportError (not caught:
+#: a missing dependency is not an infeasible design). The one definition of this tuple.
+SOLVER_ERRORS = (ValueError, TypeError, ArithmeticError, RuntimeError)

@@ -33,7 +33,7 @@ import scipy.linalg
 import scipy.signal
 
 from auvctl.design.regular_form import _as_abc, _as_matrix, _name
-from auvctl.errors import DesignError
+from auvctl.errors import SOLVER_ERRORS, DesignError
 
 __all__ = [
     "DEFAULT_W_DIAG",
@@ -53,7 +53,6 @@ DEFAULT_W_DIAG = (100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0)
 #: Study's measurement-noise intensity: ``V = 0.1 I``.
 DEFAULT_V_SCALE = 0.1
 
-_SOLVER_ERRORS = (ValueError, TypeError, ArithmeticError, RuntimeError, np.linalg.LinAlgError)
 
 
 def _covariance(value, size, param, keys, *, definite):
@@ -189,7 +188,7 @@ def kalman_continuous(A, B, C, *, W=None, V=None, G=None, keys=None) -> KalmanEs
     A, B, C, W, V, G = _plant(A, B, C, W, V, G, keys)
     try:
         L, P, E = control.lqe(A, G, C, W, V)
-    except _SOLVER_ERRORS as exc:
+    except SOLVER_ERRORS as exc:
         raise DesignError(
             f"Kalman estimator has no stabilising solution (is (A, C) detectable and "
             f"(A, G W^1/2) free of uncontrollable imaginary-axis modes?): {exc}"
@@ -248,7 +247,7 @@ def kalman_discrete(A, B, C, dt, *, W=None, V=None, G=None, noise="van_loan",
     Vd = V / dt
     try:
         Lp, P, E = control.dlqe(Ad, np.eye(n), C, Wd, Vd)
-    except _SOLVER_ERRORS as exc:
+    except SOLVER_ERRORS as exc:
         raise DesignError(f"discrete Kalman filter at dt={dt} has no stabilising solution: {exc}") from exc
     P = 0.5 * (np.asarray(P) + np.asarray(P).T)
     Mg = P @ C.T @ np.linalg.inv(C @ P @ C.T + Vd)

@@ -51,12 +51,11 @@ import control
 import numpy as np
 
 from auvctl.design.regular_form import _as_abc, _as_matrix, _name
-from auvctl.errors import DesignError, SynthesisError
+from auvctl.errors import SOLVER_ERRORS, DesignError, SynthesisError
 
 __all__ = ["BrysonWeights", "bryson_weights", "lqi_augment", "LqiDesign", "design_lqi", "lqi_controller",
            "DiscreteLqiController", "lqi_controller_discrete", "closed_loop_poles"]
 
-_SOLVER_ERRORS = (ValueError, TypeError, ArithmeticError, RuntimeError, np.linalg.LinAlgError)
 
 
 def _freeze(obj):
@@ -203,7 +202,7 @@ def design_lqi(A, B, C, Q, R, *, keys=None) -> LqiDesign:
         raise DesignError(f"the augmented plant is not stabilisable: modes {bad} cannot be moved by the inputs")
     try:
         K, S, E = control.lqr(Aa, Ba, Q, R)
-    except _SOLVER_ERRORS as exc:
+    except SOLVER_ERRORS as exc:
         raise DesignError(f"LQR on the augmented plant has no stabilising solution: {exc}") from exc
     K, S, E = np.asarray(K), np.asarray(S), np.asarray(E)
     # verification: the loop is stable and S solves the Riccati equation

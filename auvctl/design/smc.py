@@ -60,7 +60,7 @@ from auvctl.design.regular_form import (
     fin_allocation,
     regular_form,
 )
-from auvctl.errors import DesignError
+from auvctl.errors import SOLVER_ERRORS, DesignError
 
 __all__ = [
     "DEFAULT_Q_DIAG",
@@ -104,7 +104,6 @@ DEFAULT_DELTA = 0.01
 #: actuators allow.
 DEFAULT_PHI_FACTOR = 1.0
 
-_SOLVER_ERRORS = (ValueError, TypeError, ArithmeticError, RuntimeError, np.linalg.LinAlgError)
 
 
 def _readonly(*arrays):
@@ -225,7 +224,7 @@ def surface_lqr(rf: RegularForm, Q, *, SB=None, keys=None) -> SwitchingSurface:
         )
     try:
         K, P, _ = control.lqr(rf.A11, rf.A12, Q11, Q22, Q12)
-    except _SOLVER_ERRORS as exc:
+    except SOLVER_ERRORS as exc:
         raise DesignError(
             f"surface LQR on (A11, A12) with {_name(keys, 'Q')} has no stabilising "
             f"solution (is (A11, A12) stabilisable and Q11 - Q12 Q22^-1 Q12' detectable "
@@ -260,7 +259,7 @@ def surface_poles(rf: RegularForm, poles, *, SB=None, keys=None) -> SwitchingSur
     arg = p.real if np.all(p.imag == 0) else p
     try:
         K = control.place(rf.A11, rf.A12, arg)
-    except _SOLVER_ERRORS as exc:
+    except SOLVER_ERRORS as exc:
         raise DesignError(f"{_name(keys, 'poles')} cannot be placed on (A11, A12): {exc}") from exc
     return _surface(rf, np.asarray(K, dtype=float), SB, "poles", keys)
 
