@@ -117,8 +117,8 @@ class SlidingModeController:
 
     def linearized(self) -> control.StateSpace:
         """The small-signal LTI equivalent u = K(s) e of ``analyze`` (inside the boundary layer,
-        continuous Kalman estimator; :func:`auvctl.stages.analyze.smc_equivalent_controller`)."""
-        from .stages.analyze import smc_equivalent_controller
+        continuous Kalman estimator; :func:`auvctl.analysis.controller_analysis.smc_equivalent_controller`)."""
+        from .analysis.controller_analysis import smc_equivalent_controller
         K = smc_equivalent_controller(self._arrays)
         return control.ss(K.A, K.B, K.C, K.D, inputs=[f"e_{o}" for o in self.outputs], outputs=list(self.fins),
                           name="K_smc")

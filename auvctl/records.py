@@ -94,7 +94,7 @@ class SmcLawRecord(NpzRecord):
 @dataclass(frozen=True, eq=False, kw_only=True)
 class SmcLinearRecord(NpzRecord):
     """The part of a ``design smc`` artifact its small-signal LTI equivalent is made of (inside the
-    boundary layer, continuous estimator: :func:`auvctl.stages.analyze.smc_equivalent_controller`)."""
+    boundary layer, continuous estimator: :func:`auvctl.analysis.controller_analysis.smc_equivalent_controller`)."""
 
     A: np.ndarray = _f("1/s", "attitude model state matrix")
     B: np.ndarray = _f("state units per rad of fin", "attitude model input matrix")

@@ -58,12 +58,6 @@ def disk_ranges(alpha: float) -> dict:
             "phase_deg": phase}
 
 
-def _peak(omega, values, weight=None):
-    v = np.asarray(values, float) * (1.0 if weight is None else np.asarray(weight, float))
-    i = int(np.argmax(v))
-    return float(v[i]), float(omega[i])
-
-
 def edge_note(w: float, grid) -> str:
     """A warning when a peak sits at an end of the analysed frequency grid (the supremum may lie beyond)."""
     lo, hi = float(grid[0]), float(grid[-1])
@@ -96,12 +90,12 @@ def _db(x):
     return 20.0 * math.log10(x) if x > 0 and math.isfinite(x) else math.nan
 
 
-def _controller(name: str, c: dict, z: AnalyzeRecord, omega, bS, bKS) -> dict:
-    r = z.controllers[name]
-    poles = sorted_poles(r.poles)
-    S, KS = np.asarray(r.sigma_S), np.asarray(r.sigma_KS)
-    np_value, np_w = _peak(omega, S[:, 0], 1.0 / bS)
-    rs_value, rs_w = _peak(omega, KS[:, 0], 1.0 / bKS)
+def _controller(name: str, c: dict, z: AnalyzeRecord, omega) -> dict:
+    poles = sorted_poles(z.controllers[name].poles)
+    # nominal performance and robust stability as the analyze stage computed them
+    # (auvctl.analysis.controller_analysis.weighted_peak), value and frequency
+    np_value, np_w = fval(c["nominal_performance"]["value"]), fval(c["nominal_performance"]["peak_frequency_rad_s"])
+    rs_value, rs_w = fval(c["robust_stability"]["value"]), fval(c["robust_stability"]["peak_frequency_rad_s"])
     rp = c.get("robust_performance")
     mimo = c["multivariable_disk_margin"]
     guaranteed = disk_ranges(mimo["alpha_guaranteed_from_mu_upper_bound"])
@@ -137,9 +131,9 @@ def _controller(name: str, c: dict, z: AnalyzeRecord, omega, bS, bKS) -> dict:
         "min_damping": min(zeta) if zeta else math.nan,
         "peaks": {k: fval(v) for k, v in c["peaks"].items()},
         "peaks_db": {k: _db(v) for k, v in c["peaks"].items()},
-        "np": fval(c["nominal_performance"]["value"]), "np_at": np_w, "np_check": np_value,
+        "np": np_value, "np_at": np_w,
         "np_definition": c["nominal_performance"]["definition"],
-        "rs": fval(c["robust_stability"]["value"]), "rs_at": rs_w, "rs_check": rs_value,
+        "rs": rs_value, "rs_at": rs_w,
         "rs_definition": c["robust_stability"]["definition"],
         "rp": None if rp is None else {"upper": fval(rp["mu_upper_bound_peak"]),
                                        "lower": fval(rp["mu_lower_bound_peak"]),
@@ -316,7 +310,7 @@ def analysis_context(run: RunData) -> dict:
     s, z = art.summary, read_record(art)
     omega = np.asarray(z.omega, float)
     bS, bKS = np.asarray(z.bound_S, float), np.asarray(z.bound_KS, float)
-    ctrls = [_controller(name, c, z, omega, bS, bKS) for name, c in s["controllers"].items()]
+    ctrls = [_controller(name, c, z, omega) for name, c in s["controllers"].items()]
     open_loop = [complex(p["re"], p["im"]) for p in s["open_loop"]["poles"]]
     if contract.LINEARIZE.manifest in run.artifacts:
         open_loop = list(np.asarray(_linearize_record(run).poles, complex))

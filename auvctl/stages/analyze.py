@@ -36,19 +36,15 @@ import control
 import numpy as np
 
 from .. import contract
-from ..records import LinearizeRecord, SmcLinearRecord, read_record
-from ..result_records import AnalyzeRecord, AnalyzedControllerRecord
 from ..analysis import input_side as inside
-from ..analysis.loops import closed_loop_poles, loop_margins, loop_responses, multivariable_disk_margin
-from ..analysis.mu import mu_frequency_response
+from ..analysis.controller_analysis import (CURRENT_NAMES, analyse_controller, attitude_plant, current_input_matrix,
+                                            smc_equivalent_controller)
 from ..artifacts import make_provenance, read_artifact, write_artifact
-from ..errors import ArtifactError, ModelError
-from ..linearize import reduce
+from ..errors import ModelError
+from ..freqresp import magnitude
+from ..records import LinearizeRecord, read_record
+from ..result_records import AnalyzeRecord, AnalyzedControllerRecord
 from ..spec import Study
-from . import design_lqr as lqr_stage
-from . import design_mu as mu_stage
-from . import design_smc as smc_stage
-from . import linearize as linearize_stage
 from . import mu_weights
 
 __all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller", "current_input_matrix",
@@ -65,59 +61,9 @@ FIN_BIAS_DEG = 1.0
 #: The steady current: body-frame components and value [m/s]. A beam current (vc) of
 #: 0.5 m/s, the campaign's largest current speed, from the side that excites yaw; switched
 #: on at t = 0 with zero derivative input (as the simulator applies a constant current).
-CURRENT_NAMES = ("uc", "vc", "wc")
-CURRENT_M_S = (0.0, 0.5, 0.0)
-
-
-def current_input_matrix(lin: LinearizeRecord | dict, path="linearize.npz"):
-    """Columns of the current components of the attitude model, from the stored 12-state Jacobians.
-
-    The linearize artifact stores the full B_full (12 x (n_fins + 12)) but reduces only the fin
-    columns; the current columns are reduced here the same way (``auvctl.linearize.reduce``:
-    the rows of the kept states; exact because no kept state depends on a dropped one, which
-    linearize records as ``dropped_state_coupling``). ``lin``: the artifact's record, or its
-    arrays (read through :class:`LinearizeRecord`, which names ``path`` and a missing array).
-    """
-    z = lin if isinstance(lin, LinearizeRecord) else LinearizeRecord.from_npz(lin, path)
-    inputs = list(z.full_inputs)
-    absent = [c for c in CURRENT_NAMES if c not in inputs]
-    if absent:
-        raise ArtifactError(f"{path}: full_inputs: expected the current components {', '.join(CURRENT_NAMES)}, "
-                            f"got {', '.join(inputs)}")
-    red = reduce(z.A_full, z.B_full, list(z.full_states), inputs, list(z.states), list(CURRENT_NAMES),
-                 list(z.outputs))
-    return red.B
-
-
-def smc_equivalent_controller(z: SmcLinearRecord | dict) -> control.StateSpace:
-    """Small-signal LTI equivalent of the SMC + continuous Kalman estimator (u = K(s)(r - y)).
-
-    Inside the boundary layer the law is u = K_a [x_I; x_hat] with
-    K_a = T_alloc (L + (rho/delta) N) (regulation, x_ref = 0). Without integral action
-    (``n_integrators`` = 0) the controller state is z = -x_hat:
-    z' = (A + B K_x - L_k C) z + L_k e, u = -K_x z. With integral action the
-    integrators x_I' = r - y = e of the design join it, state [z; x_I]:
-    z' = (A + B K_x - L_k C) z - B K_i x_I + L_k e, x_I' = e, u = -K_x z + K_i x_I,
-    so the controller has p poles at s = 0 and the loop's S_o(0) = 0.
-    """
-    r = z if isinstance(z, SmcLinearRecord) else SmcLinearRecord.from_npz(z)
-    A, B, C = r.A, r.B, r.C
-    delta, rho = r.delta, r.rho
-    gain = r.L + (rho / delta) * r.N if delta > 0 else r.L
-    Ka = r.T_alloc @ gain
-    ni = r.n_integrators
-    Ki, Kx = Ka[:, :ni], Ka[:, ni:]
-    Lk = r.est_L
-    n, p = A.shape[0], C.shape[0]
-    Ak = np.block([[A + B @ Kx - Lk @ C, -B @ Ki], [np.zeros((ni, n)), np.zeros((ni, ni))]])
-    Bk = np.vstack([Lk, np.eye(ni, p)])
-    Ck = np.hstack([-Kx, Ki])
-    return control.ss(Ak, Bk, Ck, np.zeros((Kx.shape[0], p)), name="K_smc")
-
-
-def _sv(M):
-    s = np.linalg.svd(M, compute_uv=False)
-    return s[:, 0], s[:, -1]
+CURRENT_M_S = (0.0, 0.5, 0.0)   # components CURRENT_NAMES (auvctl.analysis.controller_analysis)
+#: the spec section of the optional LQI baseline (auvctl.stages.design_lqr.SECTION)
+LQR_SECTION = "design_lqr"
 
 
 def _response_summary(r) -> dict | None:
@@ -161,21 +107,22 @@ def _input_side_summary(ins, group) -> dict:
 def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=None) -> Path:
     say = progress or (lambda msg: None)
     out_dir = Path(out_dir)
-    lin_path = out_dir / linearize_stage.MANIFEST
-    lin = read_artifact(lin_path, kind=linearize_stage.KIND)
+    lin_path = out_dir / contract.LINEARIZE.manifest
+    lin = read_artifact(lin_path, kind=contract.LINEARIZE.kind)
     lr: LinearizeRecord = read_record(lin)
-    G = mu_stage.plant_from_artifact(lr)
-    omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s]
+    G = attitude_plant(lr)
+    omega = mu_weights.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s]
 
     controllers, parents = {}, [lin_path]
-    smc_path = out_dir / smc_stage.MANIFEST
+    smc_path = out_dir / contract.DESIGN_SMC.manifest
     if smc_path.exists():
-        controllers["smc"] = smc_equivalent_controller(read_record(read_artifact(smc_path, kind=smc_stage.KIND)))
+        controllers["smc"] = smc_equivalent_controller(read_record(read_artifact(smc_path,
+                                                                                 kind=contract.DESIGN_SMC.kind)))
         parents.append(smc_path)
-    mu_path = out_dir / mu_stage.MANIFEST
+    mu_path = out_dir / contract.DESIGN_MU.manifest
     mu_art = None
     if mu_path.exists():
-        mu_art = read_artifact(mu_path, kind=mu_stage.KIND)
+        mu_art = read_artifact(mu_path, kind=contract.DESIGN_MU.kind)
         r = read_record(mu_art)
         controllers["mu"] = control.ss(r.K_A, r.K_B, r.K_C, r.K_D, name="K_mu")
         parents.append(mu_path)
@@ -184,17 +131,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     dw = (mu_weights.weights_from_summary(mu_art.summary["weights"]) if mu_art is not None
           else mu_weights.design_weights(study, G, progress=say))
     bound_S, bound_M = dw.bound_S, dw.bound_M
-    P = mu_stage.generalized_plant(G, bound_S, bound_M, None, dw.dist_level)
-    lqr_path = out_dir / lqr_stage.MANIFEST
-    if study.spec.get(lqr_stage.SECTION) is not None and lqr_path.exists():  # the optional baseline
-        r = read_record(read_artifact(lqr_path, kind=lqr_stage.KIND))
+    P = mu_weights.generalized_plant(G, bound_S, bound_M, None, dw.dist_level)
+    lqr_path = out_dir / contract.DESIGN_LQR.manifest
+    if study.spec.get(LQR_SECTION) is not None and lqr_path.exists():  # the optional baseline
+        r = read_record(read_artifact(lqr_path, kind=contract.DESIGN_LQR.kind))
         controllers["lqr"] = control.ss(r.Kc_A, r.Kc_B, r.Kc_C, r.Kc_D, name="K_lqr")
         parents.append(lqr_path)
 
-    def mag(tf):
-        return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
-
-    bS, bM = mag(bound_S.bound()), mag(bound_M.bound())
+    bS, bM = magnitude(bound_S.bound(), omega), magnitude(bound_M.bound(), omega)
     summary = {"open_loop": {"poles": lin.summary["poles"], "source": str(lin_path.name)},
                "frequency_grid_rad_s": [float(omega[0]), float(omega[-1]), len(omega)],
                "weights": {"option": dw.option, "source": mu_path.name if mu_art is not None else "spec",
@@ -226,29 +170,19 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     }
     for name, K in controllers.items():
         say(f"analysing {name} (order {K.nstates})")
-        poles = closed_loop_poles(G, K)
-        lr = loop_responses(G, K, omega)
-        sS, sT, sKS = _sv(lr.S), _sv(lr.T), _sv(lr.KS)
-        Wp, Wu = 1.0 / bS, 1.0 / bM
-        nominal_perf = float(np.max(sS[0] * Wp))
-        robust_stab = float(np.max(sKS[0] * Wu))
-        np_freq = float(omega[np.argmax(sS[0] * Wp)])
-        rs_freq = float(omega[np.argmax(sKS[0] * Wu)])
-        N = P.closed_loop(K)
-        stable = bool(np.max(poles.real) < 0)
-        rp = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), omega, P.blocks, refine=True) if stable \
-            else None
-        margins = loop_margins(G, K, omega, outputs)
-        mimo = multivariable_disk_margin(G, K, omega)
+        a = analyse_controller(G, K, omega, bS, bM, P, outputs, bias, B_current, CURRENT_M_S)
+        rp, margins, mimo, ins = a.robust_performance, a.margins, a.mimo, a.input_side
         summary["controllers"][name] = {
-            "order": int(K.nstates),
-            "closed_loop_stable": stable,
-            "closed_loop_max_real_pole": float(np.max(poles.real)),
-            "peaks": {"sigma_max_S": float(np.max(sS[0])), "sigma_max_T": float(np.max(sT[0])),
-                      "sigma_max_KS": float(np.max(sKS[0]))},
-            "nominal_performance": {"value": nominal_perf, "peak_frequency_rad_s": np_freq,
+            "order": a.order,
+            "closed_loop_stable": a.stable,
+            "closed_loop_max_real_pole": a.max_real_pole,
+            "peaks": {"sigma_max_S": float(np.max(a.sigma_S[:, 0])), "sigma_max_T": float(np.max(a.sigma_T[:, 0])),
+                      "sigma_max_KS": float(np.max(a.sigma_KS[:, 0]))},
+            "nominal_performance": {"value": a.nominal_performance.value,
+                                    "peak_frequency_rad_s": a.nominal_performance.frequency,
                                     "definition": "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"},
-            "robust_stability": {"value": robust_stab, "peak_frequency_rad_s": rs_freq,
+            "robust_stability": {"value": a.robust_stability.value,
+                                 "peak_frequency_rad_s": a.robust_stability.frequency,
                                  "uncertainty_block": [ny, nu],
                                  "definition": f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive "
                                                f"uncertainty block Delta_A, which sees the {nu}x{ny} W_unc K S_o "
@@ -268,11 +202,10 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
                 "alpha_destabilising_from_mu_lower_bound": mimo["alpha_destabilising"],
                 "mu_upper_bound_peak": mimo["mu_upper_peak"], "mu_lower_bound_peak": mimo["mu_lower_peak"]},
         }
-        ins = inside.input_side(G, K, omega, bias, B_current, np.asarray(CURRENT_M_S, float))
         summary["controllers"][name]["input_side"] = _input_side_summary(ins, group)
         fb, cur = ins.fin_bias, ins.current
         records[name] = AnalyzedControllerRecord(
-            poles=poles, sigma_S=np.column_stack(sS), sigma_T=np.column_stack(sT), sigma_KS=np.column_stack(sKS),
+            poles=a.poles, sigma_S=a.sigma_S, sigma_T=a.sigma_T, sigma_KS=a.sigma_KS,
             sigma_Si=ins.sensitivity.sigma_Si, sigma_SoG=ins.sensitivity.sigma_SoG,
             bias_t=None if fb is None else fb.t, bias_y=None if fb is None else fb.y,
             current_t=None if fb is None else cur.t, current_y=None if fb is None else cur.y,

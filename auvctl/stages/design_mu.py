@@ -33,16 +33,18 @@ import numpy as np
 from .. import contract
 from ..records import DFitRecord, LinearizeRecord, MuDesignRecord, read_record
 from ..analysis.blocks import MuError
+from ..analysis.controller_analysis import attitude_plant
 from ..analysis.mu import mu_frequency_response
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..design.anti_windup import design_anti_windup
 from ..design.dk_iteration import dk_iteration
 from ..design.reduction import reduce_controller
 from ..errors import DesignError, SpecError, SynthesisError
+from ..freqresp import magnitude
 from ..spec import Study
 from . import linearize as linearize_stage
 from . import mu_weights
-from .mu_weights import bounds_from_spec, generalized_plant  # noqa: F401  (the stage's API, used by analyze)
+from .mu_weights import analysis_grid, bounds_from_spec, generalized_plant  # noqa: F401  (the stage's API)
 
 __all__ = ["KIND", "MANIFEST", "run", "bounds_from_spec", "plant_from_artifact", "generalized_plant", "analysis_grid",
            "verification_range"]
@@ -54,12 +56,6 @@ MANIFEST = contract.DESIGN_MU.manifest
 VERIFICATION_RANGE_RAD_S = (1e-4, 1e4)
 
 
-def analysis_grid(cfg) -> np.ndarray:
-    """The analyze stage's frequency grid [rad/s] from the ``design_mu`` section (``analysis_frequency``)."""
-    a = cfg["analysis_frequency"]
-    return np.logspace(np.log10(a["min"]), np.log10(a["max"]), a["points"])
-
-
 def verification_range(cfg) -> tuple[float, float]:
     """[rad/s] spanned by design mu's final mu checks: the design grid and the analyze grid."""
     f, a = cfg["frequency"], cfg["analysis_frequency"]
@@ -67,9 +63,9 @@ def verification_range(cfg) -> tuple[float, float]:
 
 
 def plant_from_artifact(lin) -> control.StateSpace:
-    """The attitude model G of a ``linearize`` artifact (or its :class:`LinearizeRecord`), named signals."""
-    r = lin if isinstance(lin, LinearizeRecord) else read_record(lin)
-    return control.ss(r.A, r.B, r.C, r.D, **r.plant_signals(), name="G")
+    """The attitude model G of a ``linearize`` artifact (or its :class:`LinearizeRecord`), named signals
+    (:func:`auvctl.analysis.controller_analysis.attitude_plant`)."""
+    return attitude_plant(lin if isinstance(lin, LinearizeRecord) else read_record(lin))
 
 
 @dataclass(frozen=True)
@@ -81,9 +77,7 @@ class _Bounds:
 
 def _bound_arrays(dw, omega) -> _Bounds:
     """The bounds the design used, over the verification grid (magnitudes, rad/rad)."""
-    def mag(tf):
-        return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
-    return _Bounds(omega, mag(dw.bound_S.bound()), mag(dw.bound_M.bound()))
+    return _Bounds(omega, magnitude(dw.bound_S.bound(), omega), magnitude(dw.bound_M.bound(), omega))
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress=None) -> Path:

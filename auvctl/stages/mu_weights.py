@@ -34,7 +34,7 @@ from ..errors import DesignError, SpecError
 from ..simulation.scenario import CHANNELS, Scenario, reference
 from ..spec import Study
 
-__all__ = ["DesignWeights", "bounds_from_spec", "design_weights", "weights_from_summary", "generalized_plant",
+__all__ = ["DesignWeights", "analysis_grid", "bounds_from_spec", "design_weights", "weights_from_summary", "generalized_plant",
            "reference_envelope", "delivered_fin_demand", "DEMAND_TIME_STEP_S"]
 
 #: time step of the linear fin-demand simulation of the corner rule [s] (the controllers' 100 Hz)
@@ -80,6 +80,12 @@ class DesignWeights:
                 "disturbance_weight": self.dist_level,
                 **(self.derivation or {})}
         return out
+
+
+def analysis_grid(cfg) -> np.ndarray:
+    """The analyze stage's frequency grid [rad/s] from the ``design_mu`` section (``analysis_frequency``)."""
+    a = cfg["analysis_frequency"]
+    return np.logspace(np.log10(a["min"]), np.log10(a["max"]), a["points"])
 
 
 def bounds_from_spec(study: Study):

@@ -47,10 +47,11 @@ from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..analysis.parameter_sets import run_parameter_set, sample_scalings
 from ..errors import ArtifactError, ModelError, SpecError
 from ..records import read_record
+from ..simulation.metrics import channel_summary
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
 from ..vehicle.model import build_model
-from .analyze import smc_equivalent_controller
+from ..analysis.controller_analysis import smc_equivalent_controller
 from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
 
 __all__ = ["KIND", "MANIFEST", "SECTION", "run", "uncertain_parameters", "linear_controllers",
@@ -206,7 +207,7 @@ def _nominal_check(sim_art, scenario, name, metrics) -> dict | None:
     case = (sim_art.summary.get("cases") or {}).get(scenario, {}).get(name)
     if case is None:
         return None
-    iae = float(sum(c["iae"] for c in case["channels"].values()))
+    iae = channel_summary(case)["iae_sum"]   # the one definition of the summed IAE
     return {"iae_sum": iae, "agrees": bool(abs(iae - metrics["iae_sum"]) <= 1e-9 * max(abs(iae), 1e-12))}
 
 
