@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .artifacts import fval
+from .simulation.metrics import channel_summary
 from .simulation.scenario import CHANNELS, final_reference, measurement_floor
 
 __all__ = ["EQUAL_BAND", "VERDICTS", "LIMIT_OCCUPANCY_NOTABLE", "BASELINE", "Row", "Conclusion", "Comparison", "better",
@@ -124,16 +125,16 @@ def case_roles(params: dict) -> dict:
 def _run_numbers(r: dict) -> dict:
     """The numbers of one run (a simulate summary entry) the comparison uses."""
     ch, fins = r["channels"], r.get("fins") or {}
-    over = [fval(m.get("overshoot_pct")) for m in ch.values()]
+    cs = channel_summary(r)   # the one definition of the summed IAE, the peak and the overshoot over the channels
     return {
         "status": r.get("status", "completed"),
-        "iae_sum": sum(fval(m["iae"]) for m in ch.values()),
-        "peak_max": max(fval(m["peak_error"]) for m in ch.values()),
+        "iae_sum": cs["iae_sum"],
+        "peak_max": cs["peak_error_max"],
         "coupling_max": max((fval(m["cross_coupling_peak"]) for m in ch.values()
                              if math.isfinite(fval(m["cross_coupling_peak"]))), default=math.nan),
         "sse": [fval(ch[k]["steady_state_error"]) if k in ch else math.nan for k in CHANNELS],
         "settling_max": max(fval(m["settling_time"]) for m in ch.values()),
-        "overshoot_max": max((v for v in over if math.isfinite(v)), default=math.nan),
+        "overshoot_max": cs["overshoot_max_pct"],
         "fin_rate_rms": fval(fins.get("rate_rms_deg_s")),
         "fin_rate_peak": fval(fins.get("peak_rate_deg_s")),
         "fin_peak": fval(fins.get("peak_deg")),

@@ -16,7 +16,7 @@ import numpy as np
 
 from .worker import METRIC_NAMES
 
-__all__ = ["wilson_interval", "summarise", "spearman"]
+__all__ = ["wilson_interval", "summarise", "spearman", "compare_success_rates"]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054):
@@ -69,6 +69,25 @@ def summarise(metrics, values, indices, scenarios, controllers, parameter_names,
                     sens[p] = spearman(x, y)
             entry["sensitivity_spearman_iae"] = sens
             out.setdefault(sc, {})[ctrl] = entry
+    return out
+
+
+def compare_success_rates(results: dict, scenarios, controllers) -> list[dict]:
+    """Per scenario and pair of controllers: do their 95 % Wilson intervals separate them?
+
+    The rule: controller a passes more often than b when the lower end of a's interval lies above the
+    upper end of b's; when the intervals overlap the samples do not separate the two. ``results``:
+    :func:`summarise`'s dict (its ``success_rate_ci95``). Returns one dict per (scenario, a, b), a before
+    b in ``controllers``' order: ``scenario``, ``controllers`` [a, b], ``separated`` (bool) and
+    ``better`` (the controller passing more often, None when they overlap).
+    """
+    out = []
+    for sc in scenarios:
+        for k, a in enumerate(controllers):
+            for b in controllers[k + 1:]:
+                (la, ha), (lb, hb) = (tuple(float(v) for v in results[sc][c]["success_rate_ci95"]) for c in (a, b))
+                better = a if la > hb else b if lb > ha else None
+                out.append({"scenario": sc, "controllers": [a, b], "separated": better is not None, "better": better})
     return out
 
 

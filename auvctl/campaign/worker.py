@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..artifacts import canonical_hash
-from ..simulation.metrics import run_metrics
+from ..simulation.metrics import channel_summary, run_metrics
 from ..simulation.runner import SimulationSettings, perturbed_model, simulate
 from ..simulation.scenario import CHANNELS
 from ..vehicle.compiled import pack
@@ -142,9 +142,8 @@ def evaluate_run(res, sc, criteria, settling_band, final_window):
     campaign's criterion: not diverged, and the largest steady-state and peak tracking
     errors over the channels within ``criteria`` (``campaign.pass_criteria``)."""
     m = run_metrics(res, sc, settling_band, final_window)
-    ch = m["channels"]
-    iae = sum(ch[c]["iae"] for c in CHANNELS)
-    peak = max(ch[c]["peak_error"] for c in CHANNELS)
+    ch, cs = m["channels"], channel_summary(m)   # the one definition of the summed IAE and the peak
+    iae, peak = cs["iae_sum"], cs["peak_error_max"]
     ss = max(ch[c]["steady_state_error"] for c in CHANNELS)
     diverged = res.diverged
     passed = (not diverged and ss <= criteria["steady_state_error_max"]

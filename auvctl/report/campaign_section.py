@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from .. import contract
+from ..campaign.statistics import compare_success_rates
 from ..records import read_record
 from ..simulation.scenario import CHANNELS
 from . import figures
@@ -163,20 +164,22 @@ def _success(s: dict) -> tuple[list, list]:
             rows.append({"scenario": sc, "controller": controller_label(c), "samples": n,
                          "passed": int(round(fval(r["success_rate"]) * n)), "rate": pct(r["success_rate"]),
                          "ci": ci_text(r["success_rate_ci95"]), "diverged": int(r["diverged"])})
-        ctrls = list(s["controllers"])
-        for a in range(len(ctrls)):
-            for b in range(a + 1, len(ctrls)):
-                ra, rb = res[ctrls[a]], res[ctrls[b]]
-                (la, ha), (lb, hb) = ([fval(v) for v in r["success_rate_ci95"]] for r in (ra, rb))
-                na, nb = controller_label(ctrls[a]), controller_label(ctrls[b])
-                head = (f"Scenario {sc}: {na} passes {pct(ra['success_rate'])} % {ci_text(ra['success_rate_ci95'])}, "
-                        f"{nb} {pct(rb['success_rate'])} % {ci_text(rb['success_rate_ci95'])}")
-                if la > hb or lb > ha:
-                    better = na if la > hb else nb
-                    verdicts.append(f"{head}: the intervals do not overlap, {better} passes more often.")
-                else:
-                    verdicts.append(f"{head}: the intervals overlap, so {int(ra['samples'])} samples do not "
-                                    f"separate the two controllers.")
+    # the verdicts are the campaign stage's (auvctl.campaign.statistics.compare_success_rates); an artifact
+    # written before it stored them gets them from the same function
+    comparisons = s.get("success_comparisons")
+    if comparisons is None:
+        comparisons = compare_success_rates(s["results"], list(s["scenarios"]), list(s["controllers"]))
+    for cmp in comparisons:
+        sc, (a, b) = cmp["scenario"], cmp["controllers"]
+        ra, rb = s["results"][sc][a], s["results"][sc][b]
+        na, nb = controller_label(a), controller_label(b)
+        head = (f"Scenario {sc}: {na} passes {pct(ra['success_rate'])} % {ci_text(ra['success_rate_ci95'])}, "
+                f"{nb} {pct(rb['success_rate'])} % {ci_text(rb['success_rate_ci95'])}")
+        if cmp["separated"]:
+            verdicts.append(f"{head}: the intervals do not overlap, {controller_label(cmp['better'])} passes more often.")
+        else:
+            verdicts.append(f"{head}: the intervals overlap, so {int(ra['samples'])} samples do not "
+                            f"separate the two controllers.")
     return rows, verdicts
 
 

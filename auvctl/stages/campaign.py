@@ -25,7 +25,7 @@ from ..artifacts import file_sha256, make_provenance, read_artifact, write_artif
 from ..records import read_record
 from ..result_records import CampaignRecord, WorstSampleRecord
 from ..campaign.executor import chunk_path, chunk_plan, run_chunks
-from ..campaign.statistics import summarise
+from ..campaign.statistics import compare_success_rates, summarise
 from ..campaign.worker import METRIC_NAMES, CampaignJob, simulate_sample
 from ..errors import SpecError
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
@@ -99,6 +99,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl campaign", progress=
         "note_throughput": "includes samples resumed from earlier runs when any" ,
         "results": summarise(metrics, values, indices, scen, ctrl, names),
     }
+    summary["success_comparisons"] = compare_success_rates(summary["results"], scen, ctrl)
     # the worst sample of each (scenario, controller), re-simulated for its time series
     worst_runs = {}
     for i, sc_name in enumerate(scen):
