@@ -258,7 +258,7 @@ def test_campaign_placed_beside_the_margin(study):
     art = SimpleNamespace(
         summary={"parameters": [{"name": "hull.Muw", "mode": "relative"}, {"name": "current.speed", "mode": "absolute"}],
                  "results": {"A": {"smc": {"samples": 4, "success_rate": 0.75, "success_rate_ci95": [0.3, 0.95]}}}},
-        arrays={"controllers": np.array(["smc"]), "scenarios": np.array(["A"]),
+        arrays={"indices": np.arange(4), "controllers": np.array(["smc"]), "scenarios": np.array(["A"]),
                 "parameter_names": np.array(["hull.Muw", "current.speed"]),
                 "metric_names": np.array(["passed", "diverged", "iae_sum", "peak_error_max", "steady_state_error_max",
                                           "fin_saturated_fraction", "fin_rate_rms_deg_s"]),

@@ -47,6 +47,7 @@ from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..analysis.parameter_sets import run_parameter_set, sample_scalings
 from ..errors import ArtifactError, ModelError, SpecError
 from ..records import read_record
+from ..result_records import CampaignRecord
 from ..simulation.metrics import channel_summary
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
@@ -175,7 +176,7 @@ def _margin_summary(lft, K, r) -> dict:
 
 def _campaign_summary(camp_art, name, params, margin_lower, scenarios) -> dict | None:
     """The campaign's success rates of controller ``name`` beside the guaranteed margin, or None."""
-    s, z = camp_art.summary, read_record(camp_art)
+    s, z = camp_art.summary, CampaignRecord.from_npz(camp_art.arrays, contract.CAMPAIGN.npz)
     if name not in z.controllers:
         return None
     scal = sample_scalings(params, s["parameters"], z.parameter_names, z.values)
