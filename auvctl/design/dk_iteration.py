@@ -431,13 +431,100 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
         computation not finite.
     """
     t0 = time.perf_counter()
+    Pss, nmeas, ncon, blocks, names = _plant_and_signals(P, nmeas, ncon, blocks)
+    nw, nz = Pss.ninputs - ncon, Pss.noutputs - nmeas
+    if nw < 1 or nz < 1:
+        raise DesignError(f"P ({Pss.noutputs}x{Pss.ninputs}) leaves no exogenous signals "
+                          f"with nmeas={nmeas}, ncon={ncon}")
+    bs = _block_structure(blocks, nz, nw)
+    if omega is None:
+        raise DesignError("omega (design frequency grid, rad/s) is required")
+    w = _check_omega(omega)
+    d_extrapolation = _check_parameters(max_iter, d_order, tol, patience, reduce_order, time_limit, progress,
+                                        step_progress, d_extrapolation, line_search_below)
+    wf = (np.geomspace(w[0], w[-1], max(4 * w.size, 200)) if final_omega is None
+          else _check_omega(final_omega, "final_omega"))
+    api = _mu_api()
+    n_fit = bs.n_blocks - 1
+
+    records, dfits = [], []
+    best = None  # (peak, iteration, K)
+    stale = 0
+    stop = f"reached max_iter={max_iter}"
+    def on_step(it, step, value):
+        if step_progress is not None:
+            step_progress(DkStep(it, step, float(value), time.perf_counter() - t0))
+
+    # iteration 0: D = I
+    cur = _k_and_d_step(Pss, Pss, bs, w, nmeas, ncon, gamma_margin, None, api, on_step=lambda *a: on_step(0, *a))
+    cur_fits, d_prev = None, None
+    for it in range(max_iter):
+        if it > 0:
+            new, errors = _d_step(it, cur, d_prev, cur_fits, Pss, bs, w, nmeas, ncon, api, on_step,
+                                  d_extrapolation=d_extrapolation, line_search_below=line_search_below,
+                                  fit_weight_power=fit_weight_power, d_order=d_order, d_tol=d_tol,
+                                  d_max_order=d_max_order, gamma_margin=gamma_margin)
+            if new is None:
+                stop = f"K step failed at iteration {it}: " + "; ".join(errors)
+                break
+            d_cur = cur["d"]
+            dfits.append(DScaleIteration(
+                it, w.copy(), d_cur.copy(), new["target"].copy(),
+                np.column_stack([f.fitted_magnitude for f in new["fits"]]),
+                tuple(f.order for f in new["fits"]), tuple(f.error for f in new["fits"]),
+                new["fits"], float(new["beta"])))
+            d_prev, cur, cur_fits = d_cur, new, new["fits"]
+        rec = DkIterationRecord(
+            it, cur["gamma"], cur["peak"], float(w[cur["k"]]),
+            tuple(f.order for f in cur_fits) if cur_fits else (0,) * n_fit,
+            int(cur["K"].nstates), time.perf_counter() - t0,
+            float(cur.get("beta", 0.0)), int(cur.get("k_steps", 1)))
+        records.append(rec)
+        if progress is not None:
+            progress(rec)
+        improved = best is None or rec.mu_upper_peak < best[0] * (1.0 - tol)
+        if best is None or rec.mu_upper_peak < best[0]:
+            best = (rec.mu_upper_peak, it, cur["K"])
+        stale = 0 if improved else stale + 1
+        if stale >= patience:
+            stop = (f"mu upper-bound peak did not decrease by more than tol={tol:g} "
+                    f"for {patience} iteration(s)")
+            break
+        if n_fit == 0:
+            stop = "single block: the K step alone is optimal (no D scaling)"
+            break
+        if time_limit is not None and time.perf_counter() - t0 > time_limit:
+            stop = f"time limit {time_limit:g} s reached"
+            break
+        if not (np.all(np.isfinite(cur["d"])) and np.all(cur["d"] > 0)):
+            raise SynthesisError(f"D scalings of iteration {it} are not finite and positive")
+
+    _, best_it, K_full = best
+    K_final, check, full_check, reduced = _verified_controller(Pss, K_full, ncon, nmeas, bs, wf, api, reduce_order)
+    if names is not None:
+        K_final = control.ss(K_final.A, K_final.B, K_final.C, K_final.D,
+                             inputs=names[0], outputs=names[1], name="K_mu")
+    return DkResult(
+        controller=K_final, best_iteration=best_it, iterations=tuple(records),
+        d_fits=tuple(dfits), omega=check["omega"], mu_upper=check["upper"],
+        mu_lower=check["lower"], mu_upper_peak=check["upper_peak"],
+        mu_lower_peak=check["lower_peak"], mu_upper_peak_frequency=check["peak_freq"],
+        closed_loop_max_real_pole=check["max_re"], full_order=int(K_full.nstates),
+        reduced=reduced, full_order_mu_upper_peak=full_check["upper_peak"],
+        stop_reason=stop, blocks=bs.to_matlab())
+
+
+# ----------------------------------------------------------------------------
+# the steps of dk_iteration
+# ----------------------------------------------------------------------------
+def _plant_and_signals(P, nmeas, ncon, blocks):
+    """(StateSpace P, nmeas, ncon, blocks, controller signal names or None) of a GeneralizedPlant or a StateSpace."""
     if isinstance(P, GeneralizedPlant):
-        gp = P
-        Pss = gp.system
-        nmeas = gp.ny if nmeas is None else nmeas
-        ncon = gp.nu if ncon is None else ncon
-        blocks = gp.blocks if blocks is None else blocks
-        names = (list(gp.controller_inputs), list(gp.controller_outputs))
+        nmeas = P.ny if nmeas is None else nmeas
+        ncon = P.nu if ncon is None else ncon
+        blocks = P.blocks if blocks is None else blocks
+        names = (list(P.controller_inputs), list(P.controller_outputs))
+        Pss = P.system
     elif isinstance(P, control.StateSpace):
         Pss = P
         if nmeas is None or ncon is None or blocks is None:
@@ -449,14 +536,12 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
     for v, nm in ((nmeas, "nmeas"), (ncon, "ncon")):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
             raise DesignError(f"{nm} must be an integer >= 1, got {v!r}")
-    nw, nz = Pss.ninputs - ncon, Pss.noutputs - nmeas
-    if nw < 1 or nz < 1:
-        raise DesignError(f"P ({Pss.noutputs}x{Pss.ninputs}) leaves no exogenous signals "
-                          f"with nmeas={nmeas}, ncon={ncon}")
-    bs = _block_structure(blocks, nz, nw)
-    if omega is None:
-        raise DesignError("omega (design frequency grid, rad/s) is required")
-    w = _check_omega(omega)
+    return Pss, nmeas, ncon, blocks, names
+
+
+def _check_parameters(max_iter, d_order, tol, patience, reduce_order, time_limit, progress, step_progress,
+                      d_extrapolation, line_search_below) -> tuple[float, ...]:
+    """Check dk_iteration's scalar parameters (before any synthesis); the extrapolation exponents as a tuple."""
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) \
             or not 1 <= max_iter <= 100:
         raise DesignError(f"max_iter must be an integer in 1..100, got {max_iter!r}")
@@ -490,108 +575,58 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
     if isinstance(line_search_below, bool) or not isinstance(line_search_below, (int, float)) \
             or not line_search_below >= 0:
         raise DesignError(f"line_search_below must be a number >= 0, got {line_search_below!r}")
-    wf = (np.geomspace(w[0], w[-1], max(4 * w.size, 200)) if final_omega is None
-          else _check_omega(final_omega, "final_omega"))
-    api = _mu_api()
-    n_fit = bs.n_blocks - 1
+    return d_extrapolation
 
-    records, dfits = [], []
-    best = None  # (peak, iteration, K)
-    stale = 0
-    stop = f"reached max_iter={max_iter}"
-    def on_step(it, step, value):
-        if step_progress is not None:
-            step_progress(DkStep(it, step, float(value), time.perf_counter() - t0))
 
-    # iteration 0: D = I
-    cur = _k_and_d_step(Pss, Pss, bs, w, nmeas, ncon, gamma_margin, None, api, on_step=lambda *a: on_step(0, *a))
-    cur_fits, d_prev = None, None
-    for it in range(max_iter):
-        if it > 0:
-            d_cur = cur["d"]
-            betas = tuple(d_extrapolation) if d_prev is not None else (0.0,)
-            weights = _fit_weights(cur["upper"], fit_weight_power)
-            cands, errors, evaluated = [], [], 0
-            for beta in betas:
-                if cands and (cur["peak"] - cands[0]["peak"]) >= line_search_below * cur["peak"]:
-                    break  # the first candidate made enough progress: no line search
-                evaluated += 1
-                target = d_cur * (d_cur / d_prev) ** beta if beta else d_cur
-                fits = _fit_all(w, target, d_order, weights, d_tol, d_max_order, cur_fits)
-                on_step(it, "fit", max((f.error for f in fits), default=0.0))
-                Pd = _scaled_plant(Pss, bs, fits, ncon, nmeas)
-                try:
-                    res = _k_and_d_step(Pss, Pd, bs, w, nmeas, ncon, gamma_margin,
-                                        1.05 * cur["peak"], api, fits, on_step=lambda *a, it=it: on_step(it, *a))
-                except (SynthesisError, DesignError) as exc:
-                    errors.append(f"extrapolation {beta:g}: {exc}")
-                    continue
-                res.update(fits=fits, beta=beta, target=target)
-                cands.append(res)
-            if not cands:
-                stop = f"K step failed at iteration {it}: " + "; ".join(errors)
-                break
-            new = min(cands, key=lambda c: c["peak"])
-            new["k_steps"] = evaluated
-            dfits.append(DScaleIteration(
-                it, w.copy(), d_cur.copy(), new["target"].copy(),
-                np.column_stack([f.fitted_magnitude for f in new["fits"]]),
-                tuple(f.order for f in new["fits"]), tuple(f.error for f in new["fits"]),
-                new["fits"], float(new["beta"])))
-            d_prev, cur, cur_fits = d_cur, new, new["fits"]
-        rec = DkIterationRecord(
-            it, cur["gamma"], cur["peak"], float(w[cur["k"]]),
-            tuple(f.order for f in cur_fits) if cur_fits else (0,) * n_fit,
-            int(cur["K"].nstates), time.perf_counter() - t0,
-            float(cur.get("beta", 0.0)), int(cur.get("k_steps", 1)))
-        records.append(rec)
-        if progress is not None:
-            progress(rec)
-        improved = best is None or rec.mu_upper_peak < best[0] * (1.0 - tol)
-        if best is None or rec.mu_upper_peak < best[0]:
-            best = (rec.mu_upper_peak, it, cur["K"])
-        stale = 0 if improved else stale + 1
-        if stale >= patience:
-            stop = (f"mu upper-bound peak did not decrease by more than tol={tol:g} "
-                    f"for {patience} iteration(s)")
-            break
-        if n_fit == 0:
-            stop = "single block: the K step alone is optimal (no D scaling)"
-            break
-        if time_limit is not None and time.perf_counter() - t0 > time_limit:
-            stop = f"time limit {time_limit:g} s reached"
-            break
-        if not (np.all(np.isfinite(cur["d"])) and np.all(cur["d"] > 0)):
-            raise SynthesisError(f"D scalings of iteration {it} are not finite and positive")
+def _d_step(it, cur, d_prev, cur_fits, Pss, bs, w, nmeas, ncon, api, on_step, *, d_extrapolation,
+            line_search_below, fit_weight_power, d_order, d_tol, d_max_order, gamma_margin):
+    """One D step and its K step(s): fit the D scales of ``cur`` (extrapolated along the line search of the
+    module docstring), synthesise K on the scaled plant; (the best candidate, []) or (None, the errors)."""
+    d_cur = cur["d"]
+    betas = tuple(d_extrapolation) if d_prev is not None else (0.0,)
+    weights = _fit_weights(cur["upper"], fit_weight_power)
+    cands, errors, evaluated = [], [], 0
+    for beta in betas:
+        if cands and (cur["peak"] - cands[0]["peak"]) >= line_search_below * cur["peak"]:
+            break  # the first candidate made enough progress: no line search
+        evaluated += 1
+        target = d_cur * (d_cur / d_prev) ** beta if beta else d_cur
+        fits = _fit_all(w, target, d_order, weights, d_tol, d_max_order, cur_fits)
+        on_step(it, "fit", max((f.error for f in fits), default=0.0))
+        Pd = _scaled_plant(Pss, bs, fits, ncon, nmeas)
+        try:
+            res = _k_and_d_step(Pss, Pd, bs, w, nmeas, ncon, gamma_margin,
+                                1.05 * cur["peak"], api, fits, on_step=lambda *a, it=it: on_step(it, *a))
+        except (SynthesisError, DesignError) as exc:
+            errors.append(f"extrapolation {beta:g}: {exc}")
+            continue
+        res.update(fits=fits, beta=beta, target=target)
+        cands.append(res)
+    if not cands:
+        return None, errors
+    new = min(cands, key=lambda c: c["peak"])
+    new["k_steps"] = evaluated
+    return new, []
 
-    _, best_it, K_best = best
-    K_full = K_best
+
+def _verified_controller(Pss, K_full, ncon, nmeas, bs, wf, api, reduce_order):
+    """(returned controller, its check, the full-order check, reduced?): the best controller verified on the
+    final grid, and reduced by balanced truncation to ``reduce_order`` (then verified again) when asked."""
     full_check = _verify(Pss, K_full, ncon, nmeas, bs, wf, api)
-    K_final, check, reduced = K_full, full_check, False
-    if reduce_order is not None and reduce_order < K_full.nstates:
-        try:
-            K_red = control.balred(K_full, reduce_order)
-        except (ValueError, AuvctlError, ArithmeticError) as exc:
-            raise SynthesisError(f"balanced truncation to order {reduce_order} failed: "
-                                 f"{exc}") from exc
-        K_red = control.ss(K_red.A, K_red.B, K_red.C, K_red.D)
-        try:
-            check = _verify(Pss, K_red, ncon, nmeas, bs, wf, api)
-        except SynthesisError as exc:
-            raise SynthesisError(f"controller reduced to order {reduce_order} fails "
-                                 f"verification ({exc}); use a higher reduce_order") from exc
-        K_final, reduced = K_red, True
-    if names is not None:
-        K_final = control.ss(K_final.A, K_final.B, K_final.C, K_final.D,
-                             inputs=names[0], outputs=names[1], name="K_mu")
-    return DkResult(
-        controller=K_final, best_iteration=best_it, iterations=tuple(records),
-        d_fits=tuple(dfits), omega=check["omega"], mu_upper=check["upper"],
-        mu_lower=check["lower"], mu_upper_peak=check["upper_peak"],
-        mu_lower_peak=check["lower_peak"], mu_upper_peak_frequency=check["peak_freq"],
-        closed_loop_max_real_pole=check["max_re"], full_order=int(K_full.nstates),
-        reduced=reduced, full_order_mu_upper_peak=full_check["upper_peak"],
-        stop_reason=stop, blocks=bs.to_matlab())
+    if reduce_order is None or reduce_order >= K_full.nstates:
+        return K_full, full_check, full_check, False
+    try:
+        K_red = control.balred(K_full, reduce_order)
+    except (ValueError, AuvctlError, ArithmeticError) as exc:
+        raise SynthesisError(f"balanced truncation to order {reduce_order} failed: "
+                             f"{exc}") from exc
+    K_red = control.ss(K_red.A, K_red.B, K_red.C, K_red.D)
+    try:
+        check = _verify(Pss, K_red, ncon, nmeas, bs, wf, api)
+    except SynthesisError as exc:
+        raise SynthesisError(f"controller reduced to order {reduce_order} fails "
+                             f"verification ({exc}); use a higher reduce_order") from exc
+    return K_red, check, full_check, True
 
 
 def _fit_all(w, target, order, weights, tol, max_order, warm):
