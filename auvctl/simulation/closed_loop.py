@@ -53,12 +53,13 @@ The loop is compiled with numba when available (``auvctl.vehicle.compiled``).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from ..vehicle.compiled import njit, vehicle_rhs
 
-__all__ = ["fin_angle", "closed_loop", "STATUS"]
+__all__ = ["fin_angle", "closed_loop", "LoopPlant", "LoopFins", "LoopController", "LoopInputs", "LoopOutputs", "compiled_loop", "STATUS"]
 
 STATUS = {0: "completed", 1: "diverged"}
 
@@ -139,12 +140,93 @@ def _plant_rhs(x, fins, tau_g, cur, cur_dot, P, plant_linear, A_lin, B_lin, x_tr
     out[0] = x[6]  # position kept for plotting only (not used)
 
 
+class LoopPlant(NamedTuple):
+    """The plant of :func:`closed_loop`: the vehicle (or its linear model) at its trim."""
+
+    P: np.ndarray            # packed vehicle parameters (auvctl.vehicle.compiled.pack)
+    plant_linear: int        # 0: the nonlinear model, 1: the linear model A_lin, B_lin
+    A_lin: np.ndarray        # (9, 9) linear attitude model [1/s] (plant_linear = 1)
+    B_lin: np.ndarray        # (9, nf) its fin input matrix
+    x0: np.ndarray           # (12,) initial state (m, rad, m/s, rad/s)
+    fin_trim: np.ndarray     # (nf,) fin angles at trim [rad]
+    tau_g: np.ndarray        # generalised forces at trim other than the fins (N, N m)
+    x_trim: np.ndarray       # (12,) trim state
+    speed_bound: float       # [m/s] surge deviation at which the run counts as diverged
+
+
+class LoopFins(NamedTuple):
+    """The fin servos of :func:`closed_loop`."""
+
+    max_angle: np.ndarray    # (nf,) [rad] (inf: no limit)
+    max_rate: np.ndarray     # (nf,) [rad/s] (inf: no limit)
+    act_tau: float           # servo time constant [s] (0: ideal rate limiter)
+    dt: float                # controller sample time [s]
+    n_sub: int               # RK4 sub-steps per sample
+
+
+class LoopController(NamedTuple):
+    """The sampled controller of :func:`closed_loop` (module docstring: kind 0 SMC + estimator, kind 1 LTI)."""
+
+    kind: int
+    G: np.ndarray            # kind 0: unit-vector law gains (zeros for kind 1)
+    rho: float
+    dls: float               # boundary-layer delta
+    F_ff: np.ndarray         # reference feed-forward ((0, 9): none)
+    Ad: np.ndarray           # kind 0: discrete estimator
+    Bd: np.ndarray
+    Cm: np.ndarray
+    Mk: np.ndarray
+    Ak: np.ndarray           # kind 1: discrete LTI controller
+    Bk: np.ndarray
+    Ck: np.ndarray
+    Dk: np.ndarray
+    Lk: np.ndarray           # (nc, nf) anti-windup gain, (nc, 0): none
+    aw_band: np.ndarray      # (nf,) [rad]
+
+
+class LoopInputs(NamedTuple):
+    """The scenario's signals at the N samples of :func:`closed_loop`."""
+
+    x_ref: np.ndarray        # (N, 9) reference states
+    att_ref: np.ndarray      # (N, 3) attitude references [rad]
+    noise: np.ndarray        # (N, 3) measurement noise [rad]
+    Delta: np.ndarray        # (3, 3) static output uncertainty
+    current: np.ndarray      # (N, 3) current [m/s] (body frame, or earth frame with current_earth)
+    current_dot: np.ndarray  # (N, 3) its derivative [m/s^2]
+    current_earth: bool
+
+
+class LoopOutputs(NamedTuple):
+    """The arrays :func:`closed_loop` fills (N samples)."""
+
+    X: np.ndarray            # (N+1, 12) states
+    FIN: np.ndarray          # (N+1, nf) fin angles [rad]
+    CMD: np.ndarray          # (N, nf) fin commands [rad]
+    YM: np.ndarray           # (N, 3) measurements [rad]
+    XC: np.ndarray           # (N+1, nc) controller states (XC[0]: the initial one)
+
+
+def closed_loop(plant: LoopPlant, fins: LoopFins, controller: LoopController, inputs: LoopInputs,
+                outputs: LoopOutputs) -> tuple[int, int]:
+    """Run the loop; fill ``outputs``; return (status, samples done) (:data:`STATUS`).
+
+    The arguments are unpacked here, in Python, into the compiled loop's flat argument list
+    (:func:`compiled_loop`): numba then sees the same 41 arrays and scalars as before the grouping,
+    so the grouping costs one tuple unpacking per run (benchmarks/bench_simulate.py: no measurable
+    change).
+    """
+    p, f, c, u, o = plant, fins, controller, inputs, outputs
+    return compiled_loop(p.P, p.plant_linear, p.A_lin, p.B_lin, p.x0, p.fin_trim, p.tau_g, f.max_angle, f.max_rate,
+                        f.act_tau, f.dt, f.n_sub, *c, u.x_ref, u.att_ref, u.noise, u.Delta, u.current, u.current_dot,
+                        u.current_earth, p.x_trim, p.speed_bound, *o)
+
+
 @njit
-def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, max_rate, act_tau,
-                dt, n_sub, kind, G, rho, dls, F_ff, Ad, Bd, Cm, Mk, Ak, Bk, Ck, Dk, Lk, aw_band,
-                x_ref, att_ref, noise, Delta, current, current_dot, current_earth, x_trim, speed_bound,
-                X, FIN, CMD, YM, XC):
-    """Run the loop; fill the output arrays; return (status, samples done).
+def compiled_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, max_rate, act_tau,
+                 dt, n_sub, kind, G, rho, dls, F_ff, Ad, Bd, Cm, Mk, Ak, Bk, Ck, Dk, Lk, aw_band,
+                 x_ref, att_ref, noise, Delta, current, current_dot, current_earth, x_trim, speed_bound,
+                 X, FIN, CMD, YM, XC):
+    """The compiled loop of :func:`closed_loop`; fill the output arrays; return (status, samples done).
 
     Shapes: N samples; X (N+1, 12), FIN (N+1, nf), CMD (N, nf), YM (N, 3),
     XC (N+1, nc) controller state (estimate for kind 0); x_ref (N, 9),

@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..vehicle.compiled import pack
 from ..vehicle.model import VehicleModel
-from .closed_loop import STATUS, closed_loop
+from .closed_loop import STATUS, LoopController, LoopFins, LoopInputs, LoopOutputs, LoopPlant, closed_loop, compiled_loop
 from .controllers import LtiController, SmcController
 from .scenario import Scenario, noise_samples, reference
 
@@ -35,7 +35,7 @@ COMPILING_MESSAGE = ("compiling the simulator (once: about 15 s of CPU time, lon
 def simulator_needs_compiling() -> bool:
     """Whether the next simulation compiles the simulator first (see :func:`auvctl.vehicle.compiled.compilation_pending`)."""
     from ..vehicle.compiled import compilation_pending
-    return compilation_pending(closed_loop)
+    return compilation_pending(compiled_loop)
 
 
 #: states of the linear plant, in the simulator's order (indices 3..11 of the 12-state vector)
@@ -289,10 +289,12 @@ def simulate(model: VehicleModel, x_trim, u_trim, controller, scenario: Scenario
     else:  # fin_angle and the command clip are exact with infinite limits (first-order lag only)
         max_angle, max_rate = np.full(n, np.inf), np.full(n, np.inf)
     status, done = closed_loop(
-        P, plant_linear, A_lin, B_lin, x_trim.copy(), fin_trim, tau_g, max_angle, max_rate,
-        float(settings.actuator_time_constant), dt, int(settings.substeps), controller.kind, *args,
-        x_ref, np.ascontiguousarray(r), noise, np.ascontiguousarray(Delta if Delta.shape == (3, 3) else e33),
-        current, current_dot, earth, x_trim, float(settings.speed_bound), X, FIN, CMD, YM, XC)
+        LoopPlant(P, plant_linear, A_lin, B_lin, x_trim.copy(), fin_trim, tau_g, x_trim, float(settings.speed_bound)),
+        LoopFins(max_angle, max_rate, float(settings.actuator_time_constant), dt, int(settings.substeps)),
+        LoopController(controller.kind, *args),
+        LoopInputs(x_ref, np.ascontiguousarray(r), noise,
+                   np.ascontiguousarray(Delta if Delta.shape == (3, 3) else e33), current, current_dot, earth),
+        LoopOutputs(X, FIN, CMD, YM, XC))
     refs = np.vstack([r, r[-1:]]) + x_trim[3:6]
     return SimulationResult(controller.name, scenario.name, t[:done + 1], X[:done + 1], FIN[:done + 1],
                             CMD[:done], YM[:done], refs[:done + 1], XC[:done + 1], STATUS[int(status)],
