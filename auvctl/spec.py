@@ -103,13 +103,6 @@ _CROSSFLOW = s.Record({
 })
 
 
-def _coefficient_key(convention):
-    def check(name):
-        term = parse_term(name, convention)
-        return term if isinstance(term, str) else None
-    return check
-
-
 VEHICLE_SCHEMA = s.Record({
     "kind": s.Choice(("vehicle",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="vehicle spec schema version"),
@@ -154,10 +147,6 @@ VEHICLE_SCHEMA = s.Record({
         "source": _SOURCE,
     }), max_length=64), []),
 })
-
-
-def _stage_section(fields):
-    return s.Optional(s.Record(fields), None)
 
 
 _STATE = s.Choice(("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"))
@@ -1121,14 +1110,6 @@ class Study:
     vehicle: dict
     sha256: str
     variants: dict = field(default_factory=dict)
-
-    def section(self, name) -> dict:
-        return self.spec.get(name) or {}
-
-    def section_hash(self, *names) -> str:
-        """Hash of the named study sections plus the vehicle (stage up-to-date checks)."""
-        return canonical_hash({"vehicle": self.vehicle,
-                               **{n: self.spec.get(n) for n in names}})
 
 
 def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> Study:

@@ -51,9 +51,6 @@ __all__ = ["KIND", "MANIFEST", "run", "bounds_from_spec", "plant_from_artifact",
 
 KIND = contract.DESIGN_MU.kind
 MANIFEST = contract.DESIGN_MU.manifest
-#: frequencies [rad/s] every final mu check covers by default: the default of ``design_mu.analysis_frequency``
-#: (the analyze stage's grid); the final checks span that grid and design_mu.frequency
-VERIFICATION_RANGE_RAD_S = (1e-4, 1e4)
 
 
 def verification_range(cfg) -> tuple[float, float]:
