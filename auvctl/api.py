@@ -254,7 +254,8 @@ class Run:
         """
         z = self._linearize()
         if not full:
-            return control.ss(z.A, z.B, z.C, z.D, **z.plant_signals(), name="G")
+            from .analysis.controller_analysis import attitude_plant
+            return attitude_plant(z)
         states = list(z.full_states)
         A, B = np.asarray(z.A_full, float), np.asarray(z.B_full, float)
         return control.ss(A, B, np.eye(len(states)), np.zeros((len(states), B.shape[1])),
@@ -381,8 +382,8 @@ class Run:
         1e4 rad/s; peaks are refined). The weights are those the mu design recorded, or
         the spec's when the run has no mu design.
         """
+        from .analysis.controller_analysis import robust_performance_mu
         from .analysis.loops import closed_loop_poles
-        from .analysis.mu import mu_frequency_response
         from .stages import mu_weights
         G = self.plant()
         K = self.continuous_controller(controller)
@@ -397,8 +398,7 @@ class Run:
                                  f"(max Re(pole) = {np.max(poles.real):.3g}); mu is not defined for it")
         omega = np.logspace(np.log10(DEFAULT_OMEGA[0]), np.log10(DEFAULT_OMEGA[1]), DEFAULT_OMEGA[2]) \
             if omega is None else np.asarray(omega, float)
-        N = P.closed_loop(K)
-        r = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), omega, P.blocks, refine=True)
+        r = robust_performance_mu(P, K, omega)
         return LoopMu(controller, r.omega, r.upper, r.lower, float(r.peak_upper), float(r.peak_lower),
                       float(r.peak_upper_omega), P.blocks.tolist(), f"{dw.option} ({source})", r)
 

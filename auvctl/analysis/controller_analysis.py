@@ -30,7 +30,7 @@ from .loops import LoopMargin, closed_loop_poles, loop_margins, loop_responses, 
 from .mu import MuResponse, mu_frequency_response
 
 __all__ = ["attitude_plant", "smc_equivalent_controller", "current_input_matrix", "CURRENT_NAMES", "WeightedPeak",
-           "weighted_peak", "ControllerAnalysis", "analyse_controller"]
+           "weighted_peak", "robust_performance_mu", "ControllerAnalysis", "analyse_controller"]
 
 #: The current components of the linear model's full inputs, body frame [m/s].
 CURRENT_NAMES = ("uc", "vc", "wc")
@@ -108,6 +108,13 @@ def weighted_peak(omega, sigma_max, bound) -> WeightedPeak:
     return WeightedPeak(float(v[k]), float(np.asarray(omega, float)[k]))
 
 
+def robust_performance_mu(P, K, omega) -> MuResponse:
+    """mu (upper and lower bound, peaks refined) of F_l(P, K) for P's [uncertainty, performance] block structure
+    on ``omega`` [rad/s]; the loop must be stable (the caller checks)."""
+    N = P.closed_loop(K)
+    return mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), omega, P.blocks, refine=True)
+
+
 def _sv(M):
     s = np.linalg.svd(M, compute_uv=False)
     return np.column_stack([s[:, 0], s[:, -1]])
@@ -166,10 +173,7 @@ def analyse_controller(G, K, omega, bound_S, bound_KS, P, outputs, fin_bias, B_c
     lr = loop_responses(G, K, omega)
     sS, sT, sKS = _sv(lr.S), _sv(lr.T), _sv(lr.KS)
     stable = bool(np.max(poles.real) < 0)
-    rp = None
-    if stable:
-        N = P.closed_loop(K)
-        rp = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), omega, P.blocks, refine=True)
+    rp = robust_performance_mu(P, K, omega) if stable else None
     return ControllerAnalysis(
         order=int(K.nstates), poles=poles, stable=stable, sigma_S=sS, sigma_T=sT, sigma_KS=sKS,
         nominal_performance=weighted_peak(omega, sS[:, 0], bound_S),
