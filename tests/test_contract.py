@@ -162,3 +162,27 @@ def test_result_record_names_a_missing_array_and_its_group():
         AnalyzeRecord.from_npz(z, "analyze.npz")
     with pytest.raises(ArtifactError, match=r"no time series of case 'A', controller 'smc'"):
         SimulateRecord().run("A", "smc")
+
+
+def test_simulate_summary_metrics_round_trip_through_run_metrics(result_run):
+    # Expected: the simulate stage's own manifest as yaml.safe_load reads it (the second reader): every run's
+    # metrics read into RunMetrics and written back (non-finite numbers as the strings to_plain stores) give the
+    # same mapping, so every key the stage writes is a field of the record, and no more
+    from auvctl.artifacts import read_artifact, to_plain
+    from auvctl.simulation.metrics_record import RunMetrics
+    s = read_artifact(result_run / contract.SIMULATE.manifest).summary
+    runs = [(case, ctrl, m) for case, per in s["cases"].items() for ctrl, m in per.items()]
+    assert len(runs) == 3
+    for case, ctrl, m in runs:
+        rec = RunMetrics.from_dict(m, f"cases.{case}.{ctrl}")
+        assert rec.linear is not None and rec.nonlinearity is not None and set(rec.channels) == {"phi", "theta", "psi"}
+        assert to_plain(rec.to_dict()) == m
+
+
+def test_run_metrics_names_a_missing_key():
+    # Expected: the message pattern of the records (where, the key, rerun the stage)
+    from auvctl.errors import ArtifactError
+    from auvctl.simulation.metrics_record import RunMetrics
+    with pytest.raises(ArtifactError, match=r"cases.A.smc.channels.psi: expected the key 'ise'"):
+        RunMetrics.from_dict({"status": "completed", "simulated_time": 1.0, "channels": {"psi": {"iae": 0.1}},
+                              "fins": {}}, "cases.A.smc")

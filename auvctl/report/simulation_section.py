@@ -26,6 +26,7 @@ from .. import contract
 from ..records import read_record
 from ..result_records import SimulateRecord
 from ..simulation.metrics import fin_rates
+from ..simulation.metrics_record import RunMetrics
 from ..simulation.scenario import CHANNELS, final_reference, measurement_floor
 from . import figures
 from .analysis_section import controller_label, fval
@@ -85,14 +86,14 @@ def _pct(value) -> float:
     return 100.0 * fval(value)
 
 
-def _linear_rows(ctrls, results) -> list[dict]:
+def _linear_rows(ctrls, results: dict[str, RunMetrics]) -> list[dict]:
     """Per controller: the linear prediction beside the nonlinear run (from ``nonlinearity``)."""
     rows = []
     for c in ctrls:
-        nl = results[c].get("nonlinearity")
-        if not nl:
+        nl = results[c].nonlinearity
+        if not nl or results[c].linear is None:
             continue
-        lf = results[c]["linear"]["fins"]
+        lf = results[c].linear.fins
         rows.append({"controller": controller_label(c),
                      "status": f"{nl['status']['linear']} / {nl['status']['nonlinear']}",
                      "cells": [tiny(nl["overshoot_max_pct"]["linear"], ".3g"),
@@ -102,12 +103,13 @@ def _linear_rows(ctrls, results) -> list[dict]:
                                tiny(nl["peak_error_max"]["nonlinear"], ".4g"),
                                format(fval(nl["peak_fin_deg"]["linear"]), ".3g"),
                                format(fval(nl["peak_fin_rate_deg_s"]["linear"]), ".3g"),
-                               format(_pct(lf["angle_limit_fraction"]), ".3g"),
-                               format(_pct(lf["rate_limit_fraction"]), ".3g")]})
+                               format(_pct(lf.angle_limit_fraction), ".3g"),
+                               format(_pct(lf.rate_limit_fraction), ".3g")]})
     return rows
 
 
-def _case(name: str, results: dict, params: dict, z: SimulateRecord, fins: list, dt: float | None) -> dict:
+def _case(name: str, results: dict[str, RunMetrics], params: dict, z: SimulateRecord, fins: list,
+          dt: float | None) -> dict:
     ctrls = list(results)
     runs = {c: z.run(name, c) for c in ctrls}
     fin_names = [f["name"] for f in fins]
@@ -138,27 +140,27 @@ def _case(name: str, results: dict, params: dict, z: SimulateRecord, fins: list,
     rows = []
     for ch in CHANNELS:
         for c in ctrls:
-            m = results[c]["channels"][ch]
+            m = results[c].channels[ch]
             rows.append({"channel": ch, "controller": controller_label(c),
-                         "cells": [tiny(m[k], spec) for k, _, _, spec in METRIC_COLUMNS]
-                         + [tiny(m["overshoot_pct"], ".3g")]})
+                         "cells": [tiny(getattr(m, k), spec) for k, _, _, spec in METRIC_COLUMNS]
+                         + [tiny(m.overshoot_pct, ".3g")]})
     fin_rows, per_fin, notes = [], [], []
     for c in ctrls:
-        f = results[c]["fins"]
-        fin_rows.append({"controller": controller_label(c), "status": results[c]["status"],
-                         "simulated": fval(results[c]["simulated_time"]), "rms": fval(f["rms_deg"]),
-                         "peak": fval(f["peak_deg"]), "angle_pct": _pct(f["angle_limit_fraction"]),
-                         "rate_pct": _pct(f["rate_limit_fraction"]), "rate_rms": fval(f["rate_rms_deg_s"]),
-                         "rate_peak": fval(f["peak_rate_deg_s"]), "chatter": fval(f["chattering_reversals_per_s"]),
-                         "chatter_max": fval(f["max_reversals_per_s"])})
-        for k, pf in enumerate(f["per_fin"]):
-            per_fin.append({"controller": controller_label(c), "first": k == 0, "name": pf["name"],
-                            "angle_pct": _pct(pf["angle_limit_fraction"]), "rate_pct": _pct(pf["rate_limit_fraction"]),
-                            "reversals": fval(pf["reversals_per_s"]), "peak": fval(pf["peak_deg"]),
-                            "rms": fval(pf["rms_deg"]), "rate_peak": fval(pf["peak_rate_deg_s"]),
-                            "rate_rms": fval(pf["rms_rate_deg_s"])})
-        if results[c]["status"] != "completed":
-            notes.append(f"{controller_label(c)} {results[c]['status']} at t = {fval(results[c]['simulated_time']):.3g} s;"
+        r, f = results[c], results[c].fins
+        fin_rows.append({"controller": controller_label(c), "status": r.status,
+                         "simulated": r.simulated_time, "rms": f.rms_deg,
+                         "peak": f.peak_deg, "angle_pct": _pct(f.angle_limit_fraction),
+                         "rate_pct": _pct(f.rate_limit_fraction), "rate_rms": f.rate_rms_deg_s,
+                         "rate_peak": f.peak_rate_deg_s, "chatter": f.chattering_reversals_per_s,
+                         "chatter_max": f.max_reversals_per_s})
+        for k, pf in enumerate(f.per_fin):
+            per_fin.append({"controller": controller_label(c), "first": k == 0, "name": pf.name,
+                            "angle_pct": _pct(pf.angle_limit_fraction), "rate_pct": _pct(pf.rate_limit_fraction),
+                            "reversals": pf.reversals_per_s, "peak": pf.peak_deg,
+                            "rms": pf.rms_deg, "rate_peak": pf.peak_rate_deg_s,
+                            "rate_rms": pf.rms_rate_deg_s})
+        if r.status != "completed":
+            notes.append(f"{controller_label(c)} {r.status} at t = {r.simulated_time:.3g} s;"
                          f" its metrics cover the simulated part only.")
     noise = fval(params.get("noise_power", 0.0))
     D = np.asarray(params.get("output_uncertainty") or np.zeros((3, 3)), float)
@@ -214,7 +216,9 @@ def simulation_context(run: RunData) -> dict:
     fins = s["settings"]["fins"]
     dts = [fval(v) for v in (s["settings"].get("sample_times_s") or {}).values()]
     dt = min(dts) if dts else None
-    cases = [_case(name, results, params.get(name, {"references": {}}), z, fins, dt)
+    where = f"{art.path}: summary.cases"
+    cases = [_case(name, {c: RunMetrics.from_dict(m, f"{where}.{name}.{c}") for c, m in results.items()},
+                   params.get(name, {"references": {}}), z, fins, dt)
              for name, results in s["cases"].items() if results]
     st = s["settings"]
     return {

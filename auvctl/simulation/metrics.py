@@ -40,10 +40,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .metrics_record import ChannelMetrics, FinMetrics, FinUsage, RunMetrics
 from .scenario import CHANNELS
 
 __all__ = ["LIMIT_TOLERANCE", "CHATTER_THRESHOLD", "overshoot_pct", "fin_rates", "at_angle_limit",
-           "at_rate_limit", "reversals_per_s", "tracking_metrics", "fin_metrics", "run_metrics",
+           "at_rate_limit", "reversals_per_s", "tracking_metrics", "fin_metrics", "run_metrics", "run_metrics_record",
            "channel_summary", "nonlinearity", "SaturationRow", "saturation_rows"]
 
 #: relative tolerance of the limit-occupancy tests: "at the limit" = within 1 % of the limit
@@ -98,6 +99,10 @@ def overshoot_pct(t, error, end: float, amplitude: float) -> float:
 def tracking_metrics(result, scenario, settling_band=0.05, final_window=2.0):
     """Per channel (phi, theta, psi): iae, ise, peak_error, steady_state_error,
     cross_coupling_peak, settling_time, overshoot_pct (plain floats, NaN where undefined)."""
+    return {ch: m.to_dict() for ch, m in _tracking(result, scenario, settling_band, final_window).items()}
+
+
+def _tracking(result, scenario, settling_band, final_window) -> dict[str, ChannelMetrics]:
     t = result.t
     dt = t[1] - t[0] if len(t) > 1 else 1.0
     e = result.attitude - result.references
@@ -106,30 +111,25 @@ def tracking_metrics(result, scenario, settling_band=0.05, final_window=2.0):
     for i, ch in enumerate(CHANNELS):
         ei = e[:, i]
         win = _command_window(scenario.references.get(ch))
-        m = {
-            "iae": float(np.sum(np.abs(ei[:-1])) * dt),
-            "ise": float(np.sum(ei[:-1] ** 2) * dt),
-            "peak_error": float(np.max(np.abs(ei))),
-            "steady_state_error": float(np.mean(np.abs(ei[final]))),
-            "cross_coupling_peak": math.nan,
-            "settling_time": math.nan,
-            "overshoot_pct": math.nan,
-        }
+        coupling = settling = overshoot = math.nan
         if win is not None:
             start, end, signed, scale = win
             before = t < start
             if start > 0 and np.any(before):
-                m["cross_coupling_peak"] = float(np.max(np.abs(ei[before])))
-            m["overshoot_pct"] = overshoot_pct(t, ei, end, signed)
+                coupling = float(np.max(np.abs(ei[before])))
+            overshoot = overshoot_pct(t, ei, end, signed)
             after = t >= end
             if np.any(after) and scale > 0:
                 outside = np.abs(ei[after]) > settling_band * scale
                 if not np.any(outside):
-                    m["settling_time"] = 0.0
+                    settling = 0.0
                 elif not outside[-1]:
                     last = np.flatnonzero(outside)[-1]
-                    m["settling_time"] = float(t[after][last + 1] - end)
-        out[ch] = m
+                    settling = float(t[after][last + 1] - end)
+        out[ch] = ChannelMetrics(
+            iae=float(np.sum(np.abs(ei[:-1])) * dt), ise=float(np.sum(ei[:-1] ** 2) * dt),
+            peak_error=float(np.max(np.abs(ei))), steady_state_error=float(np.mean(np.abs(ei[final]))),
+            cross_coupling_peak=coupling, settling_time=settling, overshoot_pct=overshoot)
     return out
 
 
@@ -173,6 +173,10 @@ def fin_metrics(result, tolerance: float = LIMIT_TOLERANCE) -> dict:
     angle_limit_fraction, rate_limit_fraction, reversals_per_s, peak_deg, rms_deg,
     peak_rate_deg_s, rms_rate_deg_s).
     """
+    return _fins(result, tolerance).to_dict()
+
+
+def _fins(result, tolerance: float = LIMIT_TOLERANCE) -> FinMetrics:
     fins = np.asarray(result.fins, float)
     t = result.t
     nf = fins.shape[1]
@@ -185,39 +189,41 @@ def fin_metrics(result, tolerance: float = LIMIT_TOLERANCE) -> dict:
     rate_deg = np.degrees(rate)
     per_fin = []
     for j in range(nf):
-        per_fin.append({
-            "name": str(names[j]),
-            "angle_limit_fraction": _fraction(angle[:, j]),
-            "rate_limit_fraction": _fraction(on_rate[:, j]),
-            "reversals_per_s": float(rev[j]),
-            "peak_deg": float(np.degrees(np.max(np.abs(fins[:, j])))),
-            "rms_deg": float(np.degrees(np.sqrt(np.mean(fins[:, j] ** 2)))),
-            "peak_rate_deg_s": float(np.max(np.abs(rate_deg[:, j]))) if rate.size else 0.0,
-            "rms_rate_deg_s": float(np.sqrt(np.mean(rate_deg[:, j] ** 2))) if rate.size else 0.0,
-        })
-    return {
-        "angle_limit_fraction": _fraction(np.any(angle, axis=1)),
-        "rate_limit_fraction": _fraction(np.any(on_rate, axis=1)),
-        "rms_deg": float(np.degrees(np.sqrt(np.mean(fins ** 2)))),
-        "peak_deg": float(np.degrees(np.max(np.abs(fins)))),
-        "rate_rms_deg_s": float(np.sqrt(np.mean(rate_deg ** 2))) if rate.size else 0.0,
-        "peak_rate_deg_s": float(np.max(np.abs(rate_deg))) if rate.size else 0.0,
-        "chattering_reversals_per_s": float(np.mean(rev)) if nf else 0.0,
-        "max_reversals_per_s": float(np.max(rev)) if nf else 0.0,
-        "limit_tolerance": float(tolerance),
-        "limits_enforced": bool(getattr(result, "fin_limits", True)),
-        "per_fin": per_fin,
-    }
+        per_fin.append(FinUsage(
+            name=str(names[j]),
+            angle_limit_fraction=_fraction(angle[:, j]),
+            rate_limit_fraction=_fraction(on_rate[:, j]),
+            reversals_per_s=float(rev[j]),
+            peak_deg=float(np.degrees(np.max(np.abs(fins[:, j])))),
+            rms_deg=float(np.degrees(np.sqrt(np.mean(fins[:, j] ** 2)))),
+            peak_rate_deg_s=float(np.max(np.abs(rate_deg[:, j]))) if rate.size else 0.0,
+            rms_rate_deg_s=float(np.sqrt(np.mean(rate_deg[:, j] ** 2))) if rate.size else 0.0,
+        ))
+    return FinMetrics(
+        angle_limit_fraction=_fraction(np.any(angle, axis=1)),
+        rate_limit_fraction=_fraction(np.any(on_rate, axis=1)),
+        rms_deg=float(np.degrees(np.sqrt(np.mean(fins ** 2)))),
+        peak_deg=float(np.degrees(np.max(np.abs(fins)))),
+        rate_rms_deg_s=float(np.sqrt(np.mean(rate_deg ** 2))) if rate.size else 0.0,
+        peak_rate_deg_s=float(np.max(np.abs(rate_deg))) if rate.size else 0.0,
+        chattering_reversals_per_s=float(np.mean(rev)) if nf else 0.0,
+        max_reversals_per_s=float(np.max(rev)) if nf else 0.0,
+        limit_tolerance=float(tolerance),
+        limits_enforced=bool(getattr(result, "fin_limits", True)),
+        per_fin=tuple(per_fin),
+    )
 
 
 def run_metrics(result, scenario, settling_band=0.05, final_window=2.0):
-    """All metrics of one run (plain floats, NaN where undefined)."""
-    return {
-        "status": result.status,
-        "simulated_time": float(result.t[-1]),
-        "channels": tracking_metrics(result, scenario, settling_band, final_window),
-        "fins": fin_metrics(result),
-    }
+    """All metrics of one run (plain floats, NaN where undefined): :meth:`RunMetrics.to_dict` of
+    :func:`run_metrics_record`."""
+    return run_metrics_record(result, scenario, settling_band, final_window).to_dict()
+
+
+def run_metrics_record(result, scenario, settling_band=0.05, final_window=2.0) -> RunMetrics:
+    """All metrics of one run as a :class:`~auvctl.simulation.metrics_record.RunMetrics`."""
+    return RunMetrics(status=result.status, simulated_time=float(result.t[-1]),
+                      channels=_tracking(result, scenario, settling_band, final_window), fins=_fins(result))
 
 
 def _nanmax(values) -> float:

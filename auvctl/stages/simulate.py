@@ -18,6 +18,7 @@ comparison under ``cases.<case>.<controller>.nonlinearity``
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ from ..result_records import SimulateRecord, SimulationRunRecord
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, SpecError
 from ..simulation.controllers import LtiController, SmcController
-from ..simulation.metrics import LIMIT_TOLERANCE, nonlinearity, run_metrics
+from ..simulation.metrics import LIMIT_TOLERANCE, nonlinearity, run_metrics_record
 from ..simulation.range_search import working_range
 from ..simulation.runner import SimulationSettings, attitude_model, linear_prediction, simulate
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
@@ -138,15 +139,13 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
             t0 = time.perf_counter()
             res = simulate(model, x_trim, u_trim, c, sc, settings, packed=packed)
             wall = time.perf_counter() - t0
-            m = run_metrics(res, sc, sim["settling_band"], sim["final_window"])
-            m["wall_time_s"] = wall
+            m = replace(run_metrics_record(res, sc, sim["settling_band"], sim["final_window"]), wall_time_s=wall)
             t0 = time.perf_counter()
             lres = simulate(model, x_trim, u_trim, c, sc, lin_settings, linear=linear, packed=packed)
-            lm = run_metrics(lres, sc, sim["settling_band"], sim["final_window"])
-            lm["wall_time_s"] = time.perf_counter() - t0
-            m["linear"] = lm
-            m["nonlinearity"] = nonlinearity(m, lm)
-            summary["cases"][sc.name][c.name] = m
+            lm = replace(run_metrics_record(lres, sc, sim["settling_band"], sim["final_window"]),
+                         wall_time_s=time.perf_counter() - t0)
+            m = replace(m, linear=lm, nonlinearity=nonlinearity(m.to_dict(), lm.to_dict()))
+            summary["cases"][sc.name][c.name] = m.to_dict()
             say(f"case {sc.name}, {c.name}: {res.status} ({res.t[-1]:.1f} s simulated in {wall:.2f} s;"
                 f" linear prediction {lres.status})")
             runs.setdefault(sc.name, {})[c.name] = SimulationRunRecord.of(res, lres)
