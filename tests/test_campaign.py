@@ -286,3 +286,14 @@ def test_workers_exit_when_the_campaign_process_is_killed(run_dir, tmp_path):
         for w in workers + _children(parent.pid):
             if _alive(w):
                 os.kill(w, signal.SIGKILL)
+
+
+def test_success_rates_compared_by_their_intervals():
+    # Expected by hand from the rule (a passes more often than b when a's lower end lies above b's upper end):
+    # A: smc [0.8, 0.95] above mu [0.1, 0.3] -> smc; B: [0.4, 0.7] and [0.5, 0.9] overlap -> not separated
+    from auvctl.campaign.statistics import compare_success_rates
+    res = {"A": {"smc": {"success_rate_ci95": [0.8, 0.95]}, "mu": {"success_rate_ci95": [0.1, 0.3]}},
+           "B": {"smc": {"success_rate_ci95": [0.4, 0.7]}, "mu": {"success_rate_ci95": ["0.5", 0.9]}}}
+    assert compare_success_rates(res, ["A", "B"], ["mu", "smc"]) == [
+        {"scenario": "A", "controllers": ["mu", "smc"], "separated": True, "better": "smc"},
+        {"scenario": "B", "controllers": ["mu", "smc"], "separated": False, "better": None}]
