@@ -24,7 +24,7 @@ from . import schema as s
 from .artifacts import canonical_hash
 from .errors import SpecError
 from .package_data import data_folder
-from .yaml_file import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, _read_bounded, read_yaml  # noqa: F401
+from .yaml_file import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, read_yaml  # noqa: F401
 from .overrides import STUDY_ROW, VARIANT_SECTIONS, variant_document, variant_error
 from .vehicle.hydrodynamics import parse_term
 
