@@ -186,3 +186,18 @@ def test_run_metrics_names_a_missing_key():
     with pytest.raises(ArtifactError, match=r"cases.A.smc.channels.psi: expected the key 'ise'"):
         RunMetrics.from_dict({"status": "completed", "simulated_time": 1.0, "channels": {"psi": {"iae": 0.1}},
                               "fins": {}}, "cases.A.smc")
+
+
+def test_analyze_summary_round_trips_through_its_record(result_run):
+    # Expected: the analyze stage's own manifest as yaml.safe_load reads it: every controller's entry read into
+    # AnalyzedControllerSummary and written back (non-finite numbers as to_plain's strings) is the same mapping
+    from auvctl.artifacts import read_artifact, to_plain
+    from auvctl.result_summaries import AnalyzedControllerSummary
+    s = read_artifact(result_run / contract.ANALYZE.manifest).summary
+    assert set(s["controllers"]) == {"smc", "mu", "lqr"}
+    for name, c in s["controllers"].items():
+        rec = AnalyzedControllerSummary.from_dict(c, name)
+        assert len(rec.loop_margins) == 3 and rec.input_side is not None
+        assert to_plain(rec.to_dict()) == c
+    with pytest.raises(Exception, match=r"mu.peaks: expected the key 'sigma_max_T'"):
+        AnalyzedControllerSummary.from_dict(dict(s["controllers"]["mu"], peaks={"sigma_max_S": 1.0}), "mu")

@@ -24,6 +24,7 @@ from .. import contract
 from ..artifacts import fval
 from ..records import LinearizeRecord, read_record
 from ..result_records import AnalyzeRecord
+from ..result_summaries import AnalyzedControllerSummary
 from markupsafe import Markup
 
 from . import figures
@@ -90,30 +91,23 @@ def _db(x):
     return 20.0 * math.log10(x) if x > 0 and math.isfinite(x) else math.nan
 
 
-def _controller(name: str, c: dict, z: AnalyzeRecord, omega) -> dict:
+def _controller(name: str, c: AnalyzedControllerSummary, z: AnalyzeRecord, omega) -> dict:
     poles = sorted_poles(z.controllers[name].poles)
     # nominal performance and robust stability as the analyze stage computed them
     # (auvctl.analysis.controller_analysis.weighted_peak), value and frequency
-    np_value, np_w = fval(c["nominal_performance"]["value"]), fval(c["nominal_performance"]["peak_frequency_rad_s"])
-    rs_value, rs_w = fval(c["robust_stability"]["value"]), fval(c["robust_stability"]["peak_frequency_rad_s"])
-    rp = c.get("robust_performance")
-    mimo = c["multivariable_disk_margin"]
-    guaranteed = disk_ranges(mimo["alpha_guaranteed_from_mu_upper_bound"])
-    destabilising = disk_ranges(mimo["alpha_destabilising_from_mu_lower_bound"])
-    margins = []
-    for m in c["loop_margins"]:
-        margins.append(dict(m, gain_margin=fval(m["gain_margin"]), gain_margin_db=fval(m["gain_margin_db"]),
-                            phase_margin_deg=fval(m["phase_margin_deg"]), crossover_rad_s=fval(m["crossover_rad_s"]),
-                            disk_margin=fval(m["disk_margin"]),
-                            disk_gain_range=[fval(g) for g in m["disk_gain_range"]],
-                            disk_phase_margin_deg=fval(m["disk_phase_margin_deg"])))
+    np_value, np_w = c.nominal_performance.value, c.nominal_performance.peak_frequency_rad_s
+    rs_value, rs_w = c.robust_stability.value, c.robust_stability.peak_frequency_rad_s
+    rp, mimo = c.robust_performance, c.multivariable_disk_margin
+    guaranteed = disk_ranges(mimo.alpha_guaranteed_from_mu_upper_bound)
+    destabilising = disk_ranges(mimo.alpha_destabilising_from_mu_lower_bound)
+    margins = [dict(m.to_dict(), gain_margin_db=fval(m.gain_margin_db)) for m in c.loop_margins]
     zeta = [(-p.real / abs(p)) for p in poles if abs(p) > 0]
     label = controller_label(name, analysis=True)
     grid = (float(omega[0]), float(omega[-1]))
     findings = [_np_text(np_value, np_w, grid), _rs_text(rs_value, rs_w, grid)]
     if rp is not None:
-        up, lo = fval(rp["mu_upper_bound_peak"]), fval(rp["mu_lower_bound_peak"])
-        at = f"{fval(rp['peak_frequency_rad_s']):.3g}"
+        up, lo = rp.mu_upper_bound_peak, rp.mu_lower_bound_peak
+        at = f"{rp.peak_frequency_rad_s:.3g}"
         if up < 1:
             findings.append(Markup("Robust performance: mu upper bound peak {}, mu lower bound peak {} at {} rad/s: "
                                    "achieved (mu upper bound below 1).").format(mu_span(up, "upper"),
@@ -123,27 +117,27 @@ def _controller(name: str, c: dict, z: AnalyzeRecord, omega) -> dict:
                                    "not achieved; in the worst case over the uncertainty set the bounds are violated "
                                    "by a factor between {} (mu lower bound) and {} (mu upper bound).").format(
                 mu_span(up, "upper"), mu_span(lo, "lower"), at, mu_span(lo, "lower", ".3g"),
-                mu_span(up, "upper", ".3g")) + edge_note(fval(rp["peak_frequency_rad_s"]), grid))
+                mu_span(up, "upper", ".3g")) + edge_note(rp.peak_frequency_rad_s, grid))
+    peaks = c.peaks.to_dict()
     return {
-        "name": name, "label": label, "order": c["order"], "findings": findings,
-        "stable": c["closed_loop_stable"], "max_real_pole": fval(c["closed_loop_max_real_pole"]),
+        "name": name, "label": label, "order": c.order, "findings": findings,
+        "stable": c.closed_loop_stable, "max_real_pole": c.closed_loop_max_real_pole,
         "n_poles": len(poles), "slowest": poles_text(poles[:_SLOWEST]),
         "min_damping": min(zeta) if zeta else math.nan,
-        "peaks": {k: fval(v) for k, v in c["peaks"].items()},
-        "peaks_db": {k: _db(v) for k, v in c["peaks"].items()},
+        "peaks": peaks,
+        "peaks_db": {k: _db(v) for k, v in peaks.items()},
         "np": np_value, "np_at": np_w,
-        "np_definition": c["nominal_performance"]["definition"],
+        "np_definition": c.nominal_performance.definition,
         "rs": rs_value, "rs_at": rs_w,
-        "rs_definition": c["robust_stability"]["definition"],
-        "rp": None if rp is None else {"upper": fval(rp["mu_upper_bound_peak"]),
-                                       "lower": fval(rp["mu_lower_bound_peak"]),
-                                       "at": fval(rp["peak_frequency_rad_s"]), "achieved": rp["achieved"]},
+        "rs_definition": c.robust_stability.definition,
+        "rp": None if rp is None else {"upper": rp.mu_upper_bound_peak, "lower": rp.mu_lower_bound_peak,
+                                       "at": rp.peak_frequency_rad_s, "achieved": rp.achieved},
         "margins": margins,
-        "mimo": {"alpha_upper": fval(mimo["alpha_guaranteed_from_mu_upper_bound"]),
-                 "alpha_lower": fval(mimo["alpha_destabilising_from_mu_lower_bound"]),
-                 "mu_upper": fval(mimo["mu_upper_bound_peak"]), "mu_lower": fval(mimo["mu_lower_bound_peak"]),
+        "mimo": {"alpha_upper": mimo.alpha_guaranteed_from_mu_upper_bound,
+                 "alpha_lower": mimo.alpha_destabilising_from_mu_lower_bound,
+                 "mu_upper": mimo.mu_upper_bound_peak, "mu_lower": mimo.mu_lower_bound_peak,
                  "guaranteed": guaranteed, "destabilising": destabilising},
-        "min_loop_disk_margin": min((m["disk_margin"] for m in margins), default=math.nan),
+        "min_loop_disk_margin": min((m.disk_margin for m in c.loop_margins), default=math.nan),
     }
 
 
@@ -310,7 +304,8 @@ def analysis_context(run: RunData) -> dict:
     s, z = art.summary, read_record(art)
     omega = np.asarray(z.omega, float)
     bS, bKS = np.asarray(z.bound_S, float), np.asarray(z.bound_KS, float)
-    ctrls = [_controller(name, c, z, omega) for name, c in s["controllers"].items()]
+    ctrls = [_controller(name, AnalyzedControllerSummary.from_dict(c, f"{art.path}: summary.controllers.{name}"),
+                         z, omega) for name, c in s["controllers"].items()]
     open_loop = [complex(p["re"], p["im"]) for p in s["open_loop"]["poles"]]
     if contract.LINEARIZE.manifest in run.artifacts:
         open_loop = list(np.asarray(_linearize_record(run).poles, complex))

@@ -44,6 +44,8 @@ from ..errors import ModelError
 from ..freqresp import magnitude
 from ..records import LinearizeRecord, read_record
 from ..result_records import AnalyzeRecord, AnalyzedControllerRecord
+from ..result_summaries import (AnalyzedControllerSummary, LoopMarginSummary, LoopPeaks, MultivariableDiskMargin,
+                                NominalPerformance, RobustPerformance, RobustStability)
 from ..spec import Study
 from . import mu_weights
 
@@ -172,37 +174,27 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
         say(f"analysing {name} (order {K.nstates})")
         a = analyse_controller(G, K, omega, bS, bM, P, outputs, bias, B_current, CURRENT_M_S)
         rp, margins, mimo, ins = a.robust_performance, a.margins, a.mimo, a.input_side
-        summary["controllers"][name] = {
-            "order": a.order,
-            "closed_loop_stable": a.stable,
-            "closed_loop_max_real_pole": a.max_real_pole,
-            "peaks": {"sigma_max_S": float(np.max(a.sigma_S[:, 0])), "sigma_max_T": float(np.max(a.sigma_T[:, 0])),
-                      "sigma_max_KS": float(np.max(a.sigma_KS[:, 0]))},
-            "nominal_performance": {"value": a.nominal_performance.value,
-                                    "peak_frequency_rad_s": a.nominal_performance.frequency,
-                                    "definition": "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"},
-            "robust_stability": {"value": a.robust_stability.value,
-                                 "peak_frequency_rad_s": a.robust_stability.frequency,
-                                 "uncertainty_block": [ny, nu],
-                                 "definition": f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive "
-                                               f"uncertainty block Delta_A, which sees the {nu}x{ny} W_unc K S_o "
-                                               "(exact for one full block; < 1: robustly stable)"},
-            "robust_performance": None if rp is None else {
-                "mu_upper_bound_peak": rp.peak_upper, "mu_lower_bound_peak": rp.peak_lower,
-                "peak_frequency_rad_s": rp.peak_upper_omega,
-                "achieved": bool(rp.peak_upper < 1.0)},
-            "loop_margins": [
-                {"output": m.output, "gain_margin": m.gain_margin, "gain_margin_db": float(20 * np.log10(m.gain_margin))
-                 if np.isfinite(m.gain_margin) and m.gain_margin > 0 else None,
-                 "phase_margin_deg": m.phase_margin, "crossover_rad_s": m.phase_margin_frequency,
-                 "disk_margin": m.disk_margin, "disk_gain_range": list(m.disk_gain_range),
-                 "disk_phase_margin_deg": m.disk_phase_margin} for m in margins],
-            "multivariable_disk_margin": {
-                "alpha_guaranteed_from_mu_upper_bound": mimo["alpha_guaranteed"],
-                "alpha_destabilising_from_mu_lower_bound": mimo["alpha_destabilising"],
-                "mu_upper_bound_peak": mimo["mu_upper_peak"], "mu_lower_bound_peak": mimo["mu_lower_peak"]},
-        }
-        summary["controllers"][name]["input_side"] = _input_side_summary(ins, group)
+        rs_definition = (f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive uncertainty block "
+                         f"Delta_A, which sees the {nu}x{ny} W_unc K S_o (exact for one full block; < 1: robustly "
+                         "stable)")
+        summary["controllers"][name] = AnalyzedControllerSummary(
+            order=a.order, closed_loop_stable=a.stable, closed_loop_max_real_pole=a.max_real_pole,
+            peaks=LoopPeaks(float(np.max(a.sigma_S[:, 0])), float(np.max(a.sigma_T[:, 0])),
+                            float(np.max(a.sigma_KS[:, 0]))),
+            nominal_performance=NominalPerformance(a.nominal_performance.value, a.nominal_performance.frequency,
+                                                   "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"),
+            robust_stability=RobustStability(a.robust_stability.value, a.robust_stability.frequency, [ny, nu],
+                                             rs_definition),
+            robust_performance=None if rp is None else RobustPerformance(
+                rp.peak_upper, rp.peak_lower, rp.peak_upper_omega, bool(rp.peak_upper < 1.0)),
+            loop_margins=tuple(LoopMarginSummary(
+                m.output, m.gain_margin,
+                float(20 * np.log10(m.gain_margin)) if np.isfinite(m.gain_margin) and m.gain_margin > 0 else None,
+                m.phase_margin, m.phase_margin_frequency, m.disk_margin, list(m.disk_gain_range),
+                m.disk_phase_margin) for m in margins),
+            multivariable_disk_margin=MultivariableDiskMargin(
+                mimo["alpha_guaranteed"], mimo["alpha_destabilising"], mimo["mu_upper_peak"], mimo["mu_lower_peak"]),
+            input_side=_input_side_summary(ins, group)).to_dict()
         fb, cur = ins.fin_bias, ins.current
         records[name] = AnalyzedControllerRecord(
             poles=a.poles, sigma_S=a.sigma_S, sigma_T=a.sigma_T, sigma_KS=a.sigma_KS,
