@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .artifacts import fval
+from .result_summaries import AnalyzedControllerSummary
 from .simulation.metrics import channel_summary
 from .simulation.scenario import CHANNELS, final_reference, measurement_floor
 
@@ -229,18 +230,18 @@ def gather(smc: dict, mu: dict, analysis: dict | None = None, simulation: dict |
     if analysis is not None:
         data["robust"], data["input_side"] = {}, {}
         for c, a in analysis["summary"]["controllers"].items():
-            rp = a.get("robust_performance") or {}
-            mimo = a["multivariable_disk_margin"]
+            r = AnalyzedControllerSummary.from_dict(a, f"analyze.yaml: summary.controllers.{c}")
+            rp, mimo, lm = r.robust_performance, r.multivariable_disk_margin, r.loop_margins
             data["robust"][c] = {
-                "stable": bool(a["closed_loop_stable"]), "np": fval(a["nominal_performance"]["value"]),
-                "rs": fval(a["robust_stability"]["value"]),
-                "rp_upper": fval(rp.get("mu_upper_bound_peak")), "rp_lower": fval(rp.get("mu_lower_bound_peak")),
-                "mimo_alpha_upper": fval(mimo["alpha_guaranteed_from_mu_upper_bound"]),
-                "mimo_alpha_lower": fval(mimo["alpha_destabilising_from_mu_lower_bound"]),
-                "min_disk": min(fval(m["disk_margin"]) for m in a["loop_margins"]),
-                "min_gm_db": min(fval(m["gain_margin_db"]) for m in a["loop_margins"]),
-                "min_pm": min(fval(m["phase_margin_deg"]) for m in a["loop_margins"]),
-                "crossover": [fval(m["crossover_rad_s"]) for m in a["loop_margins"]]}
+                "stable": r.closed_loop_stable, "np": r.nominal_performance.value, "rs": r.robust_stability.value,
+                "rp_upper": math.nan if rp is None else rp.mu_upper_bound_peak,
+                "rp_lower": math.nan if rp is None else rp.mu_lower_bound_peak,
+                "mimo_alpha_upper": mimo.alpha_guaranteed_from_mu_upper_bound,
+                "mimo_alpha_lower": mimo.alpha_destabilising_from_mu_lower_bound,
+                "min_disk": min(m.disk_margin for m in lm),
+                "min_gm_db": min(fval(m.gain_margin_db) for m in lm),
+                "min_pm": min(m.phase_margin_deg for m in lm),
+                "crossover": [m.crossover_rad_s for m in lm]}
             side = _input_side(a)
             if side is not None:
                 data["input_side"][c] = side
