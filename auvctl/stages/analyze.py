@@ -26,6 +26,11 @@ Every frequency response is sampled on ``design_mu.analysis_frequency`` (rad/s, 
 default 1e-4..1e4 rad/s, 400 points), a key of the design_mu section because design mu's
 final mu checks span it (:func:`auvctl.stages.design_mu.verification_range`); the classical
 margins are computed at the exact crossovers inside that band.
+
+The stage reads the artifacts, calls :func:`auvctl.analysis.controller_analysis.analyse_controller`
+per controller and writes what it returns: the arrays through
+:class:`auvctl.result_records.AnalyzeRecord`, each controller's summary through
+:class:`auvctl.result_summaries.AnalyzedControllerSummary`.
 """
 
 from __future__ import annotations
