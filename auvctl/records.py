@@ -23,10 +23,10 @@ import numpy as np
 from . import contract
 from .errors import ArtifactError
 from .record_base import _FLOAT, _INT, _NAMES, _TEXT, NpzRecord, _f
-from .result_records import AnalyzeRecord, CampaignRecord, SimulateRecord
+from .result_records import AnalyzeRecord, CampaignRecord, RobustnessRecord, SimulateRecord
 
 __all__ = ["NpzRecord", "LinearizeRecord", "SmcLawRecord", "SmcLinearRecord", "SmcDesignRecord", "MuControllerRecord", "MuDesignRecord", "DFitRecord", "LqrDesignRecord", "AnalyzeRecord",
-           "SimulateRecord", "CampaignRecord", "RECORDS", "read_record"]
+           "SimulateRecord", "CampaignRecord", "RobustnessRecord", "RECORDS", "read_record"]
 
 # --- linearize ------------------------------------------------------------------------------------------
 
@@ -273,7 +273,7 @@ class LqrDesignRecord(NpzRecord):
 #: the record of each artifact with a typed record, by contract name
 RECORDS = {contract.LINEARIZE: LinearizeRecord, contract.DESIGN_SMC: SmcDesignRecord, contract.DESIGN_MU: MuDesignRecord,
            contract.DESIGN_LQR: LqrDesignRecord, contract.ANALYZE: AnalyzeRecord, contract.SIMULATE: SimulateRecord,
-           contract.CAMPAIGN: CampaignRecord}
+           contract.CAMPAIGN: CampaignRecord, contract.ROBUSTNESS: RobustnessRecord}
 
 
 def read_record(artifact):

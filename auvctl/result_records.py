@@ -1,4 +1,4 @@
-"""Typed records of the result artifacts' NPZ data: analyze, simulate, campaign.
+"""Typed records of the result artifacts' NPZ data: analyze, simulate, campaign, robustness.
 
 Each artifact holds one group of arrays per controller (analyze), per case and controller
 (simulate) or per worst sample of a (scenario, controller) pair (campaign); each group is a
@@ -9,7 +9,10 @@ record of its own, stored under a key prefix (:func:`auvctl.record_base.prefixed
 - ``simulate.npz``: ``<case>.<controller>.<field>`` of a :class:`SimulationRunRecord`
   (``step.smc.t``, ``step.smc.linear.x``);
 - ``campaign.npz``: the sample table (``metrics``, ``values``, ...) and
-  ``worst.<scenario>.<controller>.<field>`` of a :class:`WorstSampleRecord`.
+  ``worst.<scenario>.<controller>.<field>`` of a :class:`WorstSampleRecord`;
+- ``robustness.npz``: per controller ``<controller>.<field>`` (:class:`RobustMarginRecord`),
+  ``<controller>.<channel>.<field>`` (:class:`WorstGainRecord`) and
+  ``<controller>.<set>.<case>.<field>`` (:class:`ParameterSetRunRecord`).
 
 Case names may contain dots (:data:`auvctl.spec.SLUG_PATTERN`), controller names do not
 (``smc``, ``mu``, ``lqr``), so a group's prefix splits at its last dot. The key strings are
@@ -29,7 +32,8 @@ from .errors import ArtifactError
 from .record_base import _INT, _NAMES, NpzRecord, _f, from_prefixed, group_names, prefixed
 
 __all__ = ["AnalyzedControllerRecord", "AnalyzeRecord", "SimulationRunRecord", "SimulateRecord",
-           "WorstSampleRecord", "CampaignRecord"]
+           "WorstSampleRecord", "CampaignRecord", "RobustMarginRecord", "WorstGainRecord", "ParameterSetRunRecord",
+           "RobustnessRecord"]
 
 
 # --- analyze --------------------------------------------------------------------------------------------
@@ -230,3 +234,75 @@ class CampaignRecord(NpzRecord):
     def parameter(self, name: str) -> np.ndarray:
         """The sampled values of the parameter ``name`` (n_samples,)."""
         return np.asarray(self.values, float)[:, self.parameter_names.index(name)]
+
+
+# --- robustness -----------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class RobustMarginRecord(NpzRecord):
+    """One controller's robust stability mu over the parameter ranges (NPZ keys ``<controller>.<field>``)."""
+
+    omega: np.ndarray = _f("rad/s", "frequency grid of the mixed (real parameter) mu")
+    mu_upper: np.ndarray = _f("1", "mixed mu upper bound of the normalised parameter block")
+    mu_lower: np.ndarray = _f("1", "mixed mu lower bound")
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class WorstGainRecord(NpzRecord):
+    """One controller's worst-case gain of one channel (NPZ keys ``<controller>.<channel>.<field>``)."""
+
+    omega: np.ndarray = _f("rad/s", "frequency grid")
+    gain_upper: np.ndarray = _f("channel units", "guaranteed bound on the gain over the scaled ranges (mu upper bound)")
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class ParameterSetRunRecord(NpzRecord):
+    """One controller's nonlinear run at one parameter set in one case
+    (NPZ keys ``<controller>.<set>.<case>.<field>``)."""
+
+    t: np.ndarray = _f("s", "time")
+    x: np.ndarray = _f("m, rad, m/s, rad/s", "full vehicle state (n, 12)")
+    references: np.ndarray = _f("rad", "attitude references (n, 3)")
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class RobustnessRecord(NpzRecord):
+    """The arrays of a ``robustness`` artifact (:mod:`auvctl.stages.robustness`), per controller: the robust
+    stability mu, the worst-case gains {channel: record} and the parameter-set runs {set: {case: record}}.
+    Controller, channel and set names have no dots; a case name may."""
+
+    ARTIFACT: ClassVar = contract.ROBUSTNESS
+
+    margins: dict = field(default_factory=dict)
+    gains: dict = field(default_factory=dict)
+    runs: dict = field(default_factory=dict)
+
+    def to_npz(self) -> dict:
+        out = super().to_npz()
+        for name, m in self.margins.items():
+            out.update(prefixed(f"{name}.", m))
+            for ch, g in self.gains.get(name, {}).items():
+                out.update(prefixed(f"{name}.{ch}.", g))
+            for key, per in self.runs.get(name, {}).items():
+                for case, r in per.items():
+                    out.update(prefixed(f"{name}.{key}.{case}.", r))
+        return out
+
+    @classmethod
+    def _extra_from_npz(cls, arrays, keys, path=None) -> dict:
+        order = list(getattr(arrays, "files", None) or arrays.keys())
+        margins = {p: from_prefixed(RobustMarginRecord, arrays, keys, p + ".", path)
+                   for p in group_names(order, "mu_lower") if "." not in p}
+        gains: dict = {}
+        for p in group_names(order, "gain_upper"):
+            name, ch = p.split(".", 1)
+            gains.setdefault(name, {})[ch] = from_prefixed(WorstGainRecord, arrays, keys, p + ".", path)
+        runs: dict = {}
+        for p in group_names(order, "references"):
+            parts = p.split(".", 2)
+            if len(parts) != 3:
+                raise ArtifactError(f"{path}: array group {p!r} is not '<controller>.<set>.<case>'")
+            name, key, case = parts
+            runs.setdefault(name, {}).setdefault(key, {})[case] = from_prefixed(ParameterSetRunRecord, arrays, keys,
+                                                                                p + ".", path)
+        return {"margins": margins, "gains": gains, "runs": runs}

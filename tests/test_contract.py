@@ -77,9 +77,10 @@ _RESULTS = ["ANALYZE", "SIMULATE", "CAMPAIGN"]
 
 def test_every_npz_artifact_has_a_record():
     # Expected: every stage that passes arrays to write_artifact (grep 'write_artifact(' in auvctl/stages) except
-    # robustness and sweep, whose arrays are not yet typed (listed here so that adding a record updates this test)
+    # sweep, whose arrays no module reads and are not yet typed (listed here so that adding a record updates this
+    # test); robustness's round trip is in tests/test_robustness.py (its fixture runs the stage)
     from auvctl.records import RECORDS
-    assert {a.stage for a in RECORDS} == {getattr(contract, n).stage for n in _DESIGN + _RESULTS}
+    assert {a.stage for a in RECORDS} == {getattr(contract, n).stage for n in _DESIGN + _RESULTS + ["ROBUSTNESS"]}
 
 
 @pytest.mark.parametrize("name", _DESIGN + _RESULTS)

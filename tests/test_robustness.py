@@ -269,3 +269,28 @@ def test_campaign_placed_beside_the_margin(study):
     assert row["smallest_failing_scaling"] == pytest.approx(0.5) and row["largest_sample_scaling"] == pytest.approx(1.0)
     assert row["success_rate"] == 0.75 and got["other_campaign_parameters"] == ["current.speed"]
     assert _campaign_summary(art, "mu", params, 0.6, ["A"]) is None
+
+
+def test_record_round_trip_through_the_artifact(rob_run, tmp_path):
+    # Expected: the artifact's own NPZ file as numpy.load reads it (the second reader): RobustnessRecord read from it
+    # and written back gives the same keys and bit-identical arrays; its groups are the spec's controllers,
+    # channels and parameter sets (SECTION: smc and mu, case A)
+    from auvctl.artifacts import read_artifact, write_artifact
+    from auvctl.records import read_record
+    from auvctl.result_records import RobustnessRecord
+    out, _ = rob_run
+    art = read_artifact(out / rob_stage.MANIFEST, kind=rob_stage.KIND)
+    rec = read_record(art)
+    assert type(rec) is RobustnessRecord
+    with np.load(out / "robustness.npz") as z:
+        raw = {k: z[k] for k in z.files if k != "_provenance"}
+    arrays = rec.to_npz()
+    assert set(arrays) == set(raw)
+    for k, v in raw.items():
+        assert arrays[k].dtype.kind == v.dtype.kind and np.array_equal(arrays[k], v), k
+    assert set(rec.margins) == set(art.summary["controllers"])
+    for name, c in art.summary["controllers"].items():
+        assert set(rec.gains.get(name, {})) == set(c["worst_case_gain"])
+        assert set(rec.runs[name]) == {r["set"] for r in c["nonlinear"]}
+    path = write_artifact(tmp_path / rob_stage.MANIFEST, art.provenance | {"parents": []}, art.summary, arrays)
+    assert read_record(read_artifact(path, kind=rob_stage.KIND)) == rec

@@ -16,6 +16,7 @@ import math
 
 from .. import contract
 from ..artifacts import fval
+from ..records import read_record
 from . import figures
 from .analysis_section import controller_label
 from .section import RunData, Section
@@ -46,14 +47,14 @@ def _verdict(case) -> str | None:
 
 def robustness_context(run: RunData) -> dict:
     art = run[MANIFEST]
-    s, z = art.summary, art.arrays
+    s, z = art.summary, read_record(art)
     curves, controllers, key_numbers = [], [], []
     scenarios = s["nonlinear_check"]["scenarios"]
     for name, c in s["controllers"].items():
         m = c["margin"]
         label = controller_label(name)
-        curves.append({"label": label, "omega": z[f"{name}.omega"], "upper": z[f"{name}.mu_upper"],
-                       "lower": z[f"{name}.mu_lower"],
+        mu = z.margins[name]
+        curves.append({"label": label, "omega": mu.omega, "upper": mu.mu_upper, "lower": mu.mu_lower,
                        "at_zero": (fval(m["mu_at_zero_frequency"]["upper_bound"]),
                                    fval(m["mu_at_zero_frequency"]["lower_bound"]))})
         gains = [{"channel": ch, "scale": _g(g["scale"], ".3g"), "over_ranges": g["over_ranges"],

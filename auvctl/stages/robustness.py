@@ -47,7 +47,8 @@ from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..analysis.parameter_sets import run_parameter_set, sample_scalings
 from ..errors import ArtifactError, ModelError, SpecError
 from ..records import read_record
-from ..result_records import CampaignRecord
+from ..result_records import (CampaignRecord, ParameterSetRunRecord, RobustMarginRecord, RobustnessRecord,
+                              WorstGainRecord)
 from ..simulation.metrics import channel_summary
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
@@ -278,7 +279,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                             "sets": dict(SET_LABELS)},
         "controllers": {},
     }
-    arrays = {}
+    margins, gains, runs = {}, {}, {}
     for name in names:
         K = Ks[name]
         t0 = time.perf_counter()
@@ -289,7 +290,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         say(f"robustness {name}: margin {LOWER_LABEL} {r.margin_lower:.4g}, {UPPER_LABEL} "
             f"{r.margin_upper:.4g} (crossing at {m['crossing_frequency_rad_s'] if m['crossing_frequency_rad_s'] is None else format(m['crossing_frequency_rad_s'], '.3g')} rad/s) "
             f"in {time.perf_counter() - t0:.1f} s")
-        arrays.update({f"{name}.omega": r.omega, f"{name}.mu_upper": r.mu_upper, f"{name}.mu_lower": r.mu_lower})
+        margins[name] = RobustMarginRecord(omega=r.omega, mu_upper=r.mu_upper, mu_lower=r.mu_lower)
         sets = {"nominal": np.zeros(len(params))}
         if np.all(np.isfinite(r.destabilising_delta)):
             dd = r.destabilising_delta
@@ -312,7 +313,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                                                                 "(loop stable there)",
                 "gain_lower_frequency_rad_s": g.gain_lower_omega, "nominal_gain": g.nominal_gain,
                 "worst_set": _set_rows(lft, g.worst_delta)}
-            arrays.update({f"{name}.{ch}.omega": g.omega, f"{name}.{ch}.gain_upper": g.upper})
+            gains.setdefault(name, {})[ch] = WorstGainRecord(omega=g.omega, gain_upper=g.upper)
             sets[f"worst_gain_{ch}"] = g.worst_delta
             say(f"robustness {name}: worst-case {ch} gain {g.gain_lower:.4g} (found) .. {g.gain_upper:.4g} "
                 f"(guaranteed) in {time.perf_counter() - t0:.1f} s")
@@ -330,9 +331,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                 row["cases"][sc.name] = {**sr.metrics, "status": sr.result.status}
                 if key == "nominal" and sim_art is not None:
                     row["cases"][sc.name]["simulate_stage"] = _nominal_check(sim_art, sc.name, name, sr.metrics)
-                prefix = f"{name}.{key}.{sc.name}."
-                arrays.update({prefix + "t": sr.result.t, prefix + "x": sr.result.x,
-                               prefix + "references": sr.result.references})
+                runs.setdefault(name, {}).setdefault(key, {})[sc.name] = ParameterSetRunRecord(
+                    t=sr.result.t, x=sr.result.x, references=sr.result.references)
                 say(f"robustness {name}: {key} set in case {sc.name}: {'passes' if sr.passed else 'FAILS'} "
                     f"({sr.result.status}; {time.perf_counter() - t0:.1f} s)")
             entry["nonlinear"].append(row)
@@ -342,6 +342,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
     prov = make_provenance(KIND, command, study, {
         "robustness": rob, "parameters": summary["parameters"], "omega_rad_s": [f["min"], f["max"], f["points"]],
         "worst_case_gain_scale_fraction": WCG_SCALE_FRACTION}, parents=[lin_path, *parents])
+    arrays = RobustnessRecord(margins=margins, gains=gains, runs=runs).to_npz()
     path = write_artifact(out_dir / MANIFEST, prov, summary, arrays)
     say(f"wrote {path}")
     return path
