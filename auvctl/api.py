@@ -117,8 +117,8 @@ class SlidingModeController:
 
     def linearized(self) -> control.StateSpace:
         """The small-signal LTI equivalent u = K(s) e of ``analyze`` (inside the boundary layer,
-        continuous Kalman estimator; :func:`auvctl.stages.analyze.smc_equivalent_controller`)."""
-        from .stages.analyze import smc_equivalent_controller
+        continuous Kalman estimator; :func:`auvctl.analysis.controller_analysis.smc_equivalent_controller`)."""
+        from .analysis.controller_analysis import smc_equivalent_controller
         K = smc_equivalent_controller(self._arrays)
         return control.ss(K.A, K.B, K.C, K.D, inputs=[f"e_{o}" for o in self.outputs], outputs=list(self.fins),
                           name="K_smc")
@@ -260,7 +260,8 @@ class Run:
         """
         z = self._linearize()
         if not full:
-            return control.ss(z.A, z.B, z.C, z.D, **z.plant_signals(), name="G")
+            from .analysis.controller_analysis import attitude_plant
+            return attitude_plant(z)
         states = list(z.full_states)
         A, B = np.asarray(z.A_full, float), np.asarray(z.B_full, float)
         return control.ss(A, B, np.eye(len(states)), np.zeros((len(states), B.shape[1])),
@@ -387,8 +388,8 @@ class Run:
         1e4 rad/s; peaks are refined). The weights are those the mu design recorded, or
         the spec's when the run has no mu design.
         """
+        from .analysis.controller_analysis import robust_performance_mu
         from .analysis.loops import closed_loop_poles
-        from .analysis.mu import mu_frequency_response
         from .stages import mu_weights
         G = self.plant()
         K = self.continuous_controller(controller)
@@ -403,8 +404,7 @@ class Run:
                                  f"(max Re(pole) = {np.max(poles.real):.3g}); mu is not defined for it")
         omega = np.logspace(np.log10(DEFAULT_OMEGA[0]), np.log10(DEFAULT_OMEGA[1]), DEFAULT_OMEGA[2]) \
             if omega is None else np.asarray(omega, float)
-        N = P.closed_loop(K)
-        r = mu_frequency_response(control.ss(N.A, N.B, N.C, N.D), omega, P.blocks, refine=True)
+        r = robust_performance_mu(P, K, omega)
         return LoopMu(controller, r.omega, r.upper, r.lower, float(r.peak_upper), float(r.peak_lower),
                       float(r.peak_upper_omega), P.blocks.tolist(), f"{dw.option} ({source})", r)
 

@@ -40,6 +40,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .artifacts import fval
+from .result_summaries import AnalyzedControllerSummary
+from .simulation.metrics import channel_summary
 from .simulation.scenario import CHANNELS, final_reference, measurement_floor
 
 __all__ = ["EQUAL_BAND", "VERDICTS", "LIMIT_OCCUPANCY_NOTABLE", "BASELINE", "Row", "Conclusion", "Comparison", "better",
@@ -124,16 +126,16 @@ def case_roles(params: dict) -> dict:
 def _run_numbers(r: dict) -> dict:
     """The numbers of one run (a simulate summary entry) the comparison uses."""
     ch, fins = r["channels"], r.get("fins") or {}
-    over = [fval(m.get("overshoot_pct")) for m in ch.values()]
+    cs = channel_summary(r)   # the one definition of the summed IAE, the peak and the overshoot over the channels
     return {
         "status": r.get("status", "completed"),
-        "iae_sum": sum(fval(m["iae"]) for m in ch.values()),
-        "peak_max": max(fval(m["peak_error"]) for m in ch.values()),
+        "iae_sum": cs["iae_sum"],
+        "peak_max": cs["peak_error_max"],
         "coupling_max": max((fval(m["cross_coupling_peak"]) for m in ch.values()
                              if math.isfinite(fval(m["cross_coupling_peak"]))), default=math.nan),
         "sse": [fval(ch[k]["steady_state_error"]) if k in ch else math.nan for k in CHANNELS],
         "settling_max": max(fval(m["settling_time"]) for m in ch.values()),
-        "overshoot_max": max((v for v in over if math.isfinite(v)), default=math.nan),
+        "overshoot_max": cs["overshoot_max_pct"],
         "fin_rate_rms": fval(fins.get("rate_rms_deg_s")),
         "fin_rate_peak": fval(fins.get("peak_rate_deg_s")),
         "fin_peak": fval(fins.get("peak_deg")),
@@ -228,18 +230,18 @@ def gather(smc: dict, mu: dict, analysis: dict | None = None, simulation: dict |
     if analysis is not None:
         data["robust"], data["input_side"] = {}, {}
         for c, a in analysis["summary"]["controllers"].items():
-            rp = a.get("robust_performance") or {}
-            mimo = a["multivariable_disk_margin"]
+            r = AnalyzedControllerSummary.from_dict(a, f"analyze.yaml: summary.controllers.{c}")
+            rp, mimo, lm = r.robust_performance, r.multivariable_disk_margin, r.loop_margins
             data["robust"][c] = {
-                "stable": bool(a["closed_loop_stable"]), "np": fval(a["nominal_performance"]["value"]),
-                "rs": fval(a["robust_stability"]["value"]),
-                "rp_upper": fval(rp.get("mu_upper_bound_peak")), "rp_lower": fval(rp.get("mu_lower_bound_peak")),
-                "mimo_alpha_upper": fval(mimo["alpha_guaranteed_from_mu_upper_bound"]),
-                "mimo_alpha_lower": fval(mimo["alpha_destabilising_from_mu_lower_bound"]),
-                "min_disk": min(fval(m["disk_margin"]) for m in a["loop_margins"]),
-                "min_gm_db": min(fval(m["gain_margin_db"]) for m in a["loop_margins"]),
-                "min_pm": min(fval(m["phase_margin_deg"]) for m in a["loop_margins"]),
-                "crossover": [fval(m["crossover_rad_s"]) for m in a["loop_margins"]]}
+                "stable": r.closed_loop_stable, "np": r.nominal_performance.value, "rs": r.robust_stability.value,
+                "rp_upper": math.nan if rp is None else rp.mu_upper_bound_peak,
+                "rp_lower": math.nan if rp is None else rp.mu_lower_bound_peak,
+                "mimo_alpha_upper": mimo.alpha_guaranteed_from_mu_upper_bound,
+                "mimo_alpha_lower": mimo.alpha_destabilising_from_mu_lower_bound,
+                "min_disk": min(m.disk_margin for m in lm),
+                "min_gm_db": min(fval(m.gain_margin_db) for m in lm),
+                "min_pm": min(m.phase_margin_deg for m in lm),
+                "crossover": [m.crossover_rad_s for m in lm]}
             side = _input_side(a)
             if side is not None:
                 data["input_side"][c] = side

@@ -24,7 +24,7 @@ from . import schema as s
 from .artifacts import canonical_hash
 from .errors import SpecError
 from .package_data import data_folder
-from .yaml_file import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, _read_bounded, read_yaml  # noqa: F401
+from .yaml_file import MAX_SPEC_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES, read_yaml  # noqa: F401
 from .overrides import (DERIVED_DROPPED, STUDY_ROW, VARIANT_SECTIONS, operating_point_override, variant_document,
                         variant_error)
 from .schedule import MAX_POINTS as SCHEDULE_MAX_POINTS, check_schedule, schedule_points
@@ -106,13 +106,6 @@ _CROSSFLOW = s.Record({
 })
 
 
-def _coefficient_key(convention):
-    def check(name):
-        term = parse_term(name, convention)
-        return term if isinstance(term, str) else None
-    return check
-
-
 VEHICLE_SCHEMA = s.Record({
     "kind": s.Choice(("vehicle",), doc="spec kind"),
     "schema_version": s.Choice((1,), doc="vehicle spec schema version"),
@@ -157,10 +150,6 @@ VEHICLE_SCHEMA = s.Record({
         "source": _SOURCE,
     }), max_length=64), []),
 })
-
-
-def _stage_section(fields):
-    return s.Optional(s.Record(fields), None)
 
 
 _STATE = s.Choice(("x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r"))
@@ -1273,14 +1262,6 @@ class Study:
     vehicle: dict
     sha256: str
     variants: dict = field(default_factory=dict)
-
-    def section(self, name) -> dict:
-        return self.spec.get(name) or {}
-
-    def section_hash(self, *names) -> str:
-        """Hash of the named study sections plus the vehicle (stage up-to-date checks)."""
-        return canonical_hash({"vehicle": self.vehicle,
-                               **{n: self.spec.get(n) for n in names}})
 
 
 def load_study(path=DEFAULT_STUDY, *, allow_external_vehicle: bool = False) -> Study:

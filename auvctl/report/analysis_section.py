@@ -22,7 +22,9 @@ import numpy as np
 
 from .. import contract
 from ..artifacts import fval
-from ..records import LinearizeRecord
+from ..records import LinearizeRecord, read_record
+from ..result_records import AnalyzeRecord
+from ..result_summaries import AnalyzedControllerSummary
 from markupsafe import Markup
 
 from . import figures
@@ -57,12 +59,6 @@ def disk_ranges(alpha: float) -> dict:
             "phase_deg": phase}
 
 
-def _peak(omega, values, weight=None):
-    v = np.asarray(values, float) * (1.0 if weight is None else np.asarray(weight, float))
-    i = int(np.argmax(v))
-    return float(v[i]), float(omega[i])
-
-
 def edge_note(w: float, grid) -> str:
     """A warning when a peak sits at an end of the analysed frequency grid (the supremum may lie beyond)."""
     lo, hi = float(grid[0]), float(grid[-1])
@@ -95,29 +91,23 @@ def _db(x):
     return 20.0 * math.log10(x) if x > 0 and math.isfinite(x) else math.nan
 
 
-def _controller(name: str, c: dict, z, omega, bS, bKS) -> dict:
-    poles = sorted_poles(z[f"{name}.poles"])
-    S, KS = np.asarray(z[f"{name}.sigma_S"]), np.asarray(z[f"{name}.sigma_KS"])
-    np_value, np_w = _peak(omega, S[:, 0], 1.0 / bS)
-    rs_value, rs_w = _peak(omega, KS[:, 0], 1.0 / bKS)
-    rp = c.get("robust_performance")
-    mimo = c["multivariable_disk_margin"]
-    guaranteed = disk_ranges(mimo["alpha_guaranteed_from_mu_upper_bound"])
-    destabilising = disk_ranges(mimo["alpha_destabilising_from_mu_lower_bound"])
-    margins = []
-    for m in c["loop_margins"]:
-        margins.append(dict(m, gain_margin=fval(m["gain_margin"]), gain_margin_db=fval(m["gain_margin_db"]),
-                            phase_margin_deg=fval(m["phase_margin_deg"]), crossover_rad_s=fval(m["crossover_rad_s"]),
-                            disk_margin=fval(m["disk_margin"]),
-                            disk_gain_range=[fval(g) for g in m["disk_gain_range"]],
-                            disk_phase_margin_deg=fval(m["disk_phase_margin_deg"])))
+def _controller(name: str, c: AnalyzedControllerSummary, z: AnalyzeRecord, omega) -> dict:
+    poles = sorted_poles(z.controllers[name].poles)
+    # nominal performance and robust stability as the analyze stage computed them
+    # (auvctl.analysis.controller_analysis.weighted_peak), value and frequency
+    np_value, np_w = c.nominal_performance.value, c.nominal_performance.peak_frequency_rad_s
+    rs_value, rs_w = c.robust_stability.value, c.robust_stability.peak_frequency_rad_s
+    rp, mimo = c.robust_performance, c.multivariable_disk_margin
+    guaranteed = disk_ranges(mimo.alpha_guaranteed_from_mu_upper_bound)
+    destabilising = disk_ranges(mimo.alpha_destabilising_from_mu_lower_bound)
+    margins = [dict(m.to_dict(), gain_margin_db=fval(m.gain_margin_db)) for m in c.loop_margins]
     zeta = [(-p.real / abs(p)) for p in poles if abs(p) > 0]
     label = controller_label(name, analysis=True)
     grid = (float(omega[0]), float(omega[-1]))
     findings = [_np_text(np_value, np_w, grid), _rs_text(rs_value, rs_w, grid)]
     if rp is not None:
-        up, lo = fval(rp["mu_upper_bound_peak"]), fval(rp["mu_lower_bound_peak"])
-        at = f"{fval(rp['peak_frequency_rad_s']):.3g}"
+        up, lo = rp.mu_upper_bound_peak, rp.mu_lower_bound_peak
+        at = f"{rp.peak_frequency_rad_s:.3g}"
         if up < 1:
             findings.append(Markup("Robust performance: mu upper bound peak {}, mu lower bound peak {} at {} rad/s: "
                                    "achieved (mu upper bound below 1).").format(mu_span(up, "upper"),
@@ -127,27 +117,27 @@ def _controller(name: str, c: dict, z, omega, bS, bKS) -> dict:
                                    "not achieved; in the worst case over the uncertainty set the bounds are violated "
                                    "by a factor between {} (mu lower bound) and {} (mu upper bound).").format(
                 mu_span(up, "upper"), mu_span(lo, "lower"), at, mu_span(lo, "lower", ".3g"),
-                mu_span(up, "upper", ".3g")) + edge_note(fval(rp["peak_frequency_rad_s"]), grid))
+                mu_span(up, "upper", ".3g")) + edge_note(rp.peak_frequency_rad_s, grid))
+    peaks = c.peaks.to_dict()
     return {
-        "name": name, "label": label, "order": c["order"], "findings": findings,
-        "stable": c["closed_loop_stable"], "max_real_pole": fval(c["closed_loop_max_real_pole"]),
+        "name": name, "label": label, "order": c.order, "findings": findings,
+        "stable": c.closed_loop_stable, "max_real_pole": c.closed_loop_max_real_pole,
         "n_poles": len(poles), "slowest": poles_text(poles[:_SLOWEST]),
         "min_damping": min(zeta) if zeta else math.nan,
-        "peaks": {k: fval(v) for k, v in c["peaks"].items()},
-        "peaks_db": {k: _db(v) for k, v in c["peaks"].items()},
-        "np": fval(c["nominal_performance"]["value"]), "np_at": np_w, "np_check": np_value,
-        "np_definition": c["nominal_performance"]["definition"],
-        "rs": fval(c["robust_stability"]["value"]), "rs_at": rs_w, "rs_check": rs_value,
-        "rs_definition": c["robust_stability"]["definition"],
-        "rp": None if rp is None else {"upper": fval(rp["mu_upper_bound_peak"]),
-                                       "lower": fval(rp["mu_lower_bound_peak"]),
-                                       "at": fval(rp["peak_frequency_rad_s"]), "achieved": rp["achieved"]},
+        "peaks": peaks,
+        "peaks_db": {k: _db(v) for k, v in peaks.items()},
+        "np": np_value, "np_at": np_w,
+        "np_definition": c.nominal_performance.definition,
+        "rs": rs_value, "rs_at": rs_w,
+        "rs_definition": c.robust_stability.definition,
+        "rp": None if rp is None else {"upper": rp.mu_upper_bound_peak, "lower": rp.mu_lower_bound_peak,
+                                       "at": rp.peak_frequency_rad_s, "achieved": rp.achieved},
         "margins": margins,
-        "mimo": {"alpha_upper": fval(mimo["alpha_guaranteed_from_mu_upper_bound"]),
-                 "alpha_lower": fval(mimo["alpha_destabilising_from_mu_lower_bound"]),
-                 "mu_upper": fval(mimo["mu_upper_bound_peak"]), "mu_lower": fval(mimo["mu_lower_bound_peak"]),
+        "mimo": {"alpha_upper": mimo.alpha_guaranteed_from_mu_upper_bound,
+                 "alpha_lower": mimo.alpha_destabilising_from_mu_lower_bound,
+                 "mu_upper": mimo.mu_upper_bound_peak, "mu_lower": mimo.mu_lower_bound_peak,
                  "guaranteed": guaranteed, "destabilising": destabilising},
-        "min_loop_disk_margin": min((m["disk_margin"] for m in margins), default=math.nan),
+        "min_loop_disk_margin": min((m.disk_margin for m in c.loop_margins), default=math.nan),
     }
 
 
@@ -219,7 +209,7 @@ def _input_side_findings(label: str, side: dict, settings: dict, outputs, horizo
     return out
 
 
-def input_side_context(s: dict, z) -> dict | None:
+def input_side_context(s: dict, z: AnalyzeRecord) -> dict | None:
     """The input-side part of the chapter (None for an artifact written before it existed)."""
     settings = s.get("input_side_settings")
     ctrls = [(name, c) for name, c in s["controllers"].items() if "input_side" in c]
@@ -227,7 +217,7 @@ def input_side_context(s: dict, z) -> dict | None:
         return None
     horizons = [float(h) for h in settings["horizons_s"]]
     outputs = list(settings["outputs"])
-    omega = np.asarray(z["omega"], float)
+    omega = np.asarray(z.omega, float)
     rows, responses, flags, findings = [], [], [], []
     for name, c in ctrls:
         side, label = c["input_side"], controller_label(name, analysis=True)
@@ -247,14 +237,14 @@ def input_side_context(s: dict, z) -> dict | None:
         flags += [dict(_flag_row(f), label=label) for f in side["cancellation_candidates"]]
         findings.append({"label": label, "text": _input_side_findings(label, side, settings, outputs, horizons)})
     si_svg = figures.input_sensitivities(omega, [(controller_label(n, analysis=True),
-                                                  {"Si": z[f"{n}.sigma_Si"], "SoG": z[f"{n}.sigma_SoG"]})
+                                                  {"Si": z.controllers[n].sigma_Si, "SoG": z.controllers[n].sigma_SoG})
                                                  for n, _ in ctrls])
     band = fval(settings["thresholds"]["settle_band_rad"])
     fb = settings["fin_bias"]
-    bias_series = [(controller_label(n, analysis=True), z[f"{n}.bias_t"], z[f"{n}.bias_y"])
-                   for n, _ in ctrls if f"{n}.bias_t" in z]
-    cur_series = [(controller_label(n, analysis=True), z[f"{n}.current_t"], z[f"{n}.current_y"])
-                  for n, _ in ctrls if f"{n}.current_t" in z]
+    bias_series = [(controller_label(n, analysis=True), z.controllers[n].bias_t, z.controllers[n].bias_y)
+                   for n, _ in ctrls if z.controllers[n].bias_t is not None]
+    cur_series = [(controller_label(n, analysis=True), z.controllers[n].current_t, z.controllers[n].current_y)
+                  for n, _ in ctrls if z.controllers[n].current_t is not None]
     cur = settings["current"]
     cur_text = ", ".join(f"{k} = {fval(v):g}" for k, v in zip(cur["components"], cur["value_m_s"]))
     bias_svg = figures.disturbance_responses(
@@ -311,20 +301,22 @@ def smc_equivalent_text(run: RunData) -> list[str]:
 
 def analysis_context(run: RunData) -> dict:
     art = run[contract.ANALYZE.manifest]
-    s, z = art.summary, art.arrays
-    omega = np.asarray(z["omega"], float)
-    bS, bKS = np.asarray(z["bound_S"], float), np.asarray(z["bound_KS"], float)
-    ctrls = [_controller(name, c, z, omega, bS, bKS) for name, c in s["controllers"].items()]
+    s, z = art.summary, read_record(art)
+    omega = np.asarray(z.omega, float)
+    bS, bKS = np.asarray(z.bound_S, float), np.asarray(z.bound_KS, float)
+    ctrls = [_controller(name, AnalyzedControllerSummary.from_dict(c, f"{art.path}: summary.controllers.{name}"),
+                         z, omega) for name, c in s["controllers"].items()]
     open_loop = [complex(p["re"], p["im"]) for p in s["open_loop"]["poles"]]
     if contract.LINEARIZE.manifest in run.artifacts:
         open_loop = list(np.asarray(_linearize_record(run).poles, complex))
     pole_svg = figures.pole_map([("open loop", open_loop)]
-                                + [(f"closed loop, {c['label']}", z[f"{c['name']}.poles"]) for c in ctrls],
+                                + [(f"closed loop, {c['label']}", z.controllers[c["name"]].poles) for c in ctrls],
                                 title="Closed-loop poles of the linear attitude model", symlog=True)
-    sv_svg = figures.loop_gains(omega, [(c["label"], {"S": z[f"{c['name']}.sigma_S"], "T": z[f"{c['name']}.sigma_T"],
-                                                      "KS": z[f"{c['name']}.sigma_KS"]}) for c in ctrls], bS, bKS)
-    rp_curves = [{"label": c["label"], "omega": z[f"{c['name']}.rp_omega"], "upper": z[f"{c['name']}.rp_upper"],
-                  "lower": z[f"{c['name']}.rp_lower"]} for c in ctrls if f"{c['name']}.rp_omega" in z]
+    sv_svg = figures.loop_gains(omega, [(c["label"], {"S": z.controllers[c["name"]].sigma_S,
+                                                      "T": z.controllers[c["name"]].sigma_T,
+                                                      "KS": z.controllers[c["name"]].sigma_KS}) for c in ctrls], bS, bKS)
+    rp_curves = [{"label": c["label"], "omega": r.rp_omega, "upper": r.rp_upper, "lower": r.rp_lower}
+                 for c in ctrls if (r := z.controllers[c["name"]]).rp_omega is not None]
     rp_svg = figures.mu_bounds(rp_curves, title="Robust performance mu (study's bounds) per controller") \
         if rp_curves else None
     grid = s["frequency_grid_rad_s"]

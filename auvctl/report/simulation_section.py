@@ -23,7 +23,10 @@ import math
 import numpy as np
 
 from .. import contract
+from ..records import read_record
+from ..result_records import SimulateRecord
 from ..simulation.metrics import fin_rates
+from ..simulation.metrics_record import RunMetrics
 from ..simulation.scenario import CHANNELS, final_reference, measurement_floor
 from . import figures
 from .analysis_section import controller_label, fval
@@ -83,14 +86,14 @@ def _pct(value) -> float:
     return 100.0 * fval(value)
 
 
-def _linear_rows(ctrls, results) -> list[dict]:
+def _linear_rows(ctrls, results: dict[str, RunMetrics]) -> list[dict]:
     """Per controller: the linear prediction beside the nonlinear run (from ``nonlinearity``)."""
     rows = []
     for c in ctrls:
-        nl = results[c].get("nonlinearity")
-        if not nl:
+        nl = results[c].nonlinearity
+        if not nl or results[c].linear is None:
             continue
-        lf = results[c]["linear"]["fins"]
+        lf = results[c].linear.fins
         rows.append({"controller": controller_label(c),
                      "status": f"{nl['status']['linear']} / {nl['status']['nonlinear']}",
                      "cells": [tiny(nl["overshoot_max_pct"]["linear"], ".3g"),
@@ -100,63 +103,64 @@ def _linear_rows(ctrls, results) -> list[dict]:
                                tiny(nl["peak_error_max"]["nonlinear"], ".4g"),
                                format(fval(nl["peak_fin_deg"]["linear"]), ".3g"),
                                format(fval(nl["peak_fin_rate_deg_s"]["linear"]), ".3g"),
-                               format(_pct(lf["angle_limit_fraction"]), ".3g"),
-                               format(_pct(lf["rate_limit_fraction"]), ".3g")]})
+                               format(_pct(lf.angle_limit_fraction), ".3g"),
+                               format(_pct(lf.rate_limit_fraction), ".3g")]})
     return rows
 
 
-def _case(name: str, results: dict, params: dict, z, fins: list, dt: float | None) -> dict:
+def _case(name: str, results: dict[str, RunMetrics], params: dict, z: SimulateRecord, fins: list,
+          dt: float | None) -> dict:
     ctrls = list(results)
+    runs = {c: z.run(name, c) for c in ctrls}
     fin_names = [f["name"] for f in fins]
     angle_limit = max(fval(f["max_angle_deg"]) for f in fins)
-    first = f"{name}.{ctrls[0]}."
-    t_ref, ref = z[first + "t"], z[first + "references"]
+    first = runs[ctrls[0]]
+    t_ref, ref = first.t, first.references
     resp = figures.attitude_responses(CHANNELS, t_ref, ref,
-                                      [(controller_label(c), z[f"{name}.{c}.t"], np.asarray(z[f"{name}.{c}.x"])[:, 3:6])
-                                       for c in ctrls],
+                                      [(controller_label(c), r.t, r.attitude) for c, r in runs.items()],
                                       title=f"Case {name}: attitude against the reference")
-    lin = [c for c in ctrls if f"{name}.{c}.linear.x" in z]
+    lin = [c for c in ctrls if runs[c].linear_x is not None]
     lin_svg = None
     if lin:
         lin_svg = figures.linear_predictions(
             CHANNELS, t_ref, ref,
-            [{"label": controller_label(c), "t": z[f"{name}.{c}.t"], "attitude": np.asarray(z[f"{name}.{c}.x"])[:, 3:6],
-              "t_linear": z[f"{name}.{c}.linear.t"], "attitude_linear": np.asarray(z[f"{name}.{c}.linear.x"])[:, 3:6]}
+            [{"label": controller_label(c), "t": runs[c].t, "attitude": runs[c].attitude,
+              "t_linear": runs[c].linear_t, "attitude_linear": runs[c].linear_attitude}
              for c in lin], title=f"Case {name}: nonlinear runs and linear predictions")
-    fins_svg = figures.fin_angles([(controller_label(c), z[f"{name}.{c}.t"], np.degrees(z[f"{name}.{c}.fins"]))
-                                   for c in ctrls], fin_names, angle_limit, title=f"Case {name}: fin angles")
+    fins_svg = figures.fin_angles([(controller_label(c), r.t, np.degrees(r.fins)) for c, r in runs.items()],
+                                  fin_names, angle_limit, title=f"Case {name}: fin angles")
     rate_series = []
-    for c in ctrls:
-        t = np.asarray(z[f"{name}.{c}.t"], float)
+    for c, r in runs.items():
+        t = np.asarray(r.t, float)
         if t.size > 1:
             h = t[1] - t[0]
-            rate_series.append((controller_label(c), t[:-1] + 0.5 * h, np.degrees(fin_rates(z[f"{name}.{c}.fins"], h))))
+            rate_series.append((controller_label(c), t[:-1] + 0.5 * h, np.degrees(fin_rates(r.fins, h))))
     rates_svg = (figures.fin_rates(rate_series, fin_names, [fval(f["max_rate_deg_s"]) for f in fins],
                                    title=f"Case {name}: fin rates") if rate_series else None)
     rows = []
     for ch in CHANNELS:
         for c in ctrls:
-            m = results[c]["channels"][ch]
+            m = results[c].channels[ch]
             rows.append({"channel": ch, "controller": controller_label(c),
-                         "cells": [tiny(m[k], spec) for k, _, _, spec in METRIC_COLUMNS]
-                         + [tiny(m["overshoot_pct"], ".3g")]})
+                         "cells": [tiny(getattr(m, k), spec) for k, _, _, spec in METRIC_COLUMNS]
+                         + [tiny(m.overshoot_pct, ".3g")]})
     fin_rows, per_fin, notes = [], [], []
     for c in ctrls:
-        f = results[c]["fins"]
-        fin_rows.append({"controller": controller_label(c), "status": results[c]["status"],
-                         "simulated": fval(results[c]["simulated_time"]), "rms": fval(f["rms_deg"]),
-                         "peak": fval(f["peak_deg"]), "angle_pct": _pct(f["angle_limit_fraction"]),
-                         "rate_pct": _pct(f["rate_limit_fraction"]), "rate_rms": fval(f["rate_rms_deg_s"]),
-                         "rate_peak": fval(f["peak_rate_deg_s"]), "chatter": fval(f["chattering_reversals_per_s"]),
-                         "chatter_max": fval(f["max_reversals_per_s"])})
-        for k, pf in enumerate(f["per_fin"]):
-            per_fin.append({"controller": controller_label(c), "first": k == 0, "name": pf["name"],
-                            "angle_pct": _pct(pf["angle_limit_fraction"]), "rate_pct": _pct(pf["rate_limit_fraction"]),
-                            "reversals": fval(pf["reversals_per_s"]), "peak": fval(pf["peak_deg"]),
-                            "rms": fval(pf["rms_deg"]), "rate_peak": fval(pf["peak_rate_deg_s"]),
-                            "rate_rms": fval(pf["rms_rate_deg_s"])})
-        if results[c]["status"] != "completed":
-            notes.append(f"{controller_label(c)} {results[c]['status']} at t = {fval(results[c]['simulated_time']):.3g} s;"
+        r, f = results[c], results[c].fins
+        fin_rows.append({"controller": controller_label(c), "status": r.status,
+                         "simulated": r.simulated_time, "rms": f.rms_deg,
+                         "peak": f.peak_deg, "angle_pct": _pct(f.angle_limit_fraction),
+                         "rate_pct": _pct(f.rate_limit_fraction), "rate_rms": f.rate_rms_deg_s,
+                         "rate_peak": f.peak_rate_deg_s, "chatter": f.chattering_reversals_per_s,
+                         "chatter_max": f.max_reversals_per_s})
+        for k, pf in enumerate(f.per_fin):
+            per_fin.append({"controller": controller_label(c), "first": k == 0, "name": pf.name,
+                            "angle_pct": _pct(pf.angle_limit_fraction), "rate_pct": _pct(pf.rate_limit_fraction),
+                            "reversals": pf.reversals_per_s, "peak": pf.peak_deg,
+                            "rms": pf.rms_deg, "rate_peak": pf.peak_rate_deg_s,
+                            "rate_rms": pf.rms_rate_deg_s})
+        if r.status != "completed":
+            notes.append(f"{controller_label(c)} {r.status} at t = {r.simulated_time:.3g} s;"
                          f" its metrics cover the simulated part only.")
     noise = fval(params.get("noise_power", 0.0))
     D = np.asarray(params.get("output_uncertainty") or np.zeros((3, 3)), float)
@@ -207,12 +211,14 @@ def _range(rs: dict) -> dict:
 
 def simulation_context(run: RunData) -> dict:
     art = run[contract.SIMULATE.manifest]
-    s, z = art.summary, art.arrays
+    s, z = art.summary, read_record(art)
     params = scenario_params(art)
     fins = s["settings"]["fins"]
     dts = [fval(v) for v in (s["settings"].get("sample_times_s") or {}).values()]
     dt = min(dts) if dts else None
-    cases = [_case(name, results, params.get(name, {"references": {}}), z, fins, dt)
+    where = f"{art.path}: summary.cases"
+    cases = [_case(name, {c: RunMetrics.from_dict(m, f"{where}.{name}.{c}") for c, m in results.items()},
+                   params.get(name, {"references": {}}), z, fins, dt)
              for name, results in s["cases"].items() if results]
     st = s["settings"]
     return {

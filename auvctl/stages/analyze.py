@@ -22,15 +22,15 @@ For each controller on the linear attitude model G (from ``linearize``):
   1 deg bias on the rudder pair and to a steady 0.5 m/s beam current, and closed-loop poles
   left on plant poles (cancellations) or slow, visible in those responses.
 
-The per-loop numbers (poles, singular values, nominal performance, robust stability and
-performance, margins) come from :func:`auvctl.analysis.loop_robustness.loop_robustness`, which
-the gain schedule's design grid also uses (:mod:`auvctl.stages.schedule`), with the controllers
-of :func:`folder_controllers` and the weights of :func:`loop_weights`.
-
 Every frequency response is sampled on ``design_mu.analysis_frequency`` (rad/s, log-spaced;
 default 1e-4..1e4 rad/s, 400 points), a key of the design_mu section because design mu's
 final mu checks span it (:func:`auvctl.stages.design_mu.verification_range`); the classical
 margins are computed at the exact crossovers inside that band.
+
+The stage reads the artifacts, calls :func:`auvctl.analysis.controller_analysis.analyse_controller`
+per controller and writes what it returns: the arrays through
+:class:`auvctl.result_records.AnalyzeRecord`, each controller's summary through
+:class:`auvctl.result_summaries.AnalyzedControllerSummary`.
 """
 
 from __future__ import annotations
@@ -42,21 +42,21 @@ import control
 import numpy as np
 
 from .. import contract
-from ..records import LinearizeRecord, SmcLinearRecord, read_record
 from ..analysis import input_side as inside
-from ..analysis.loop_robustness import LoopRobustness, loop_robustness
+from ..analysis.controller_analysis import (CURRENT_NAMES, ControllerAnalysis, analyse_controller, attitude_plant, current_input_matrix,
+                                            smc_equivalent_controller)
 from ..artifacts import make_provenance, read_artifact, write_artifact
-from ..errors import ArtifactError, ModelError
-from ..linearize import reduce
+from ..errors import ModelError
+from ..freqresp import magnitude
+from ..records import LinearizeRecord, read_record
+from ..result_records import AnalyzeRecord, AnalyzedControllerRecord
+from ..result_summaries import (AnalyzedControllerSummary, LoopMarginSummary, LoopPeaks, MultivariableDiskMargin,
+                                NominalPerformance, RobustPerformance, RobustStability)
 from ..spec import Study
-from . import design_lqr as lqr_stage
-from . import design_mu as mu_stage
-from . import design_smc as smc_stage
-from . import linearize as linearize_stage
 from . import mu_weights
 
 __all__ = ["KIND", "MANIFEST", "run", "smc_equivalent_controller", "current_input_matrix", "folder_controllers",
-           "loop_weights", "LoopWeights", "loop_summary",
+           "loop_weights", "LoopWeights", "controller_summary",
            "FIN_BIAS_GROUP", "FIN_BIAS_DEG", "CURRENT_NAMES", "CURRENT_M_S"]
 
 KIND = contract.ANALYZE.kind
@@ -70,54 +70,9 @@ FIN_BIAS_DEG = 1.0
 #: The steady current: body-frame components and value [m/s]. A beam current (vc) of
 #: 0.5 m/s, the campaign's largest current speed, from the side that excites yaw; switched
 #: on at t = 0 with zero derivative input (as the simulator applies a constant current).
-CURRENT_NAMES = ("uc", "vc", "wc")
-CURRENT_M_S = (0.0, 0.5, 0.0)
-
-
-def current_input_matrix(lin: LinearizeRecord | dict, path="linearize.npz"):
-    """Columns of the current components of the attitude model, from the stored 12-state Jacobians.
-
-    The linearize artifact stores the full B_full (12 x (n_fins + 12)) but reduces only the fin
-    columns; the current columns are reduced here the same way (``auvctl.linearize.reduce``:
-    the rows of the kept states; exact because no kept state depends on a dropped one, which
-    linearize records as ``dropped_state_coupling``). ``lin``: the artifact's record, or its
-    arrays (read through :class:`LinearizeRecord`, which names ``path`` and a missing array).
-    """
-    z = lin if isinstance(lin, LinearizeRecord) else LinearizeRecord.from_npz(lin, path)
-    inputs = list(z.full_inputs)
-    absent = [c for c in CURRENT_NAMES if c not in inputs]
-    if absent:
-        raise ArtifactError(f"{path}: full_inputs: expected the current components {', '.join(CURRENT_NAMES)}, "
-                            f"got {', '.join(inputs)}")
-    red = reduce(z.A_full, z.B_full, list(z.full_states), inputs, list(z.states), list(CURRENT_NAMES),
-                 list(z.outputs))
-    return red.B
-
-
-def smc_equivalent_controller(z: SmcLinearRecord | dict) -> control.StateSpace:
-    """Small-signal LTI equivalent of the SMC + continuous Kalman estimator (u = K(s)(r - y)).
-
-    Inside the boundary layer the law is u = K_a [x_I; x_hat] with
-    K_a = T_alloc (L + (rho/delta) N) (regulation, x_ref = 0). Without integral action
-    (``n_integrators`` = 0) the controller state is z = -x_hat:
-    z' = (A + B K_x - L_k C) z + L_k e, u = -K_x z. With integral action the
-    integrators x_I' = r - y = e of the design join it, state [z; x_I]:
-    z' = (A + B K_x - L_k C) z - B K_i x_I + L_k e, x_I' = e, u = -K_x z + K_i x_I,
-    so the controller has p poles at s = 0 and the loop's S_o(0) = 0.
-    """
-    r = z if isinstance(z, SmcLinearRecord) else SmcLinearRecord.from_npz(z)
-    A, B, C = r.A, r.B, r.C
-    delta, rho = r.delta, r.rho
-    gain = r.L + (rho / delta) * r.N if delta > 0 else r.L
-    Ka = r.T_alloc @ gain
-    ni = r.n_integrators
-    Ki, Kx = Ka[:, :ni], Ka[:, ni:]
-    Lk = r.est_L
-    n, p = A.shape[0], C.shape[0]
-    Ak = np.block([[A + B @ Kx - Lk @ C, -B @ Ki], [np.zeros((ni, n)), np.zeros((ni, ni))]])
-    Bk = np.vstack([Lk, np.eye(ni, p)])
-    Ck = np.hstack([-Kx, Ki])
-    return control.ss(Ak, Bk, Ck, np.zeros((Kx.shape[0], p)), name="K_smc")
+CURRENT_M_S = (0.0, 0.5, 0.0)   # components CURRENT_NAMES (auvctl.analysis.controller_analysis)
+#: the spec section of the optional LQI baseline (auvctl.stages.design_lqr.SECTION)
+LQR_SECTION = "design_lqr"
 
 
 def folder_controllers(study: Study, out_dir) -> tuple[dict, list, object]:
@@ -130,19 +85,20 @@ def folder_controllers(study: Study, out_dir) -> tuple[dict, list, object]:
     """
     out_dir = Path(out_dir)
     controllers, parents, mu_art = {}, [], None
-    smc_path = out_dir / smc_stage.MANIFEST
+    smc_path = out_dir / contract.DESIGN_SMC.manifest
     if smc_path.exists():
-        controllers["smc"] = smc_equivalent_controller(read_record(read_artifact(smc_path, kind=smc_stage.KIND)))
+        controllers["smc"] = smc_equivalent_controller(read_record(read_artifact(smc_path,
+                                                                                 kind=contract.DESIGN_SMC.kind)))
         parents.append(smc_path)
-    mu_path = out_dir / mu_stage.MANIFEST
+    mu_path = out_dir / contract.DESIGN_MU.manifest
     if mu_path.exists():
-        mu_art = read_artifact(mu_path, kind=mu_stage.KIND)
+        mu_art = read_artifact(mu_path, kind=contract.DESIGN_MU.kind)
         r = read_record(mu_art)
         controllers["mu"] = control.ss(r.K_A, r.K_B, r.K_C, r.K_D, name="K_mu")
         parents.append(mu_path)
-    lqr_path = out_dir / lqr_stage.MANIFEST
-    if study.spec.get(lqr_stage.SECTION) is not None and lqr_path.exists():  # the optional baseline
-        r = read_record(read_artifact(lqr_path, kind=lqr_stage.KIND))
+    lqr_path = out_dir / contract.DESIGN_LQR.manifest
+    if study.spec.get(LQR_SECTION) is not None and lqr_path.exists():  # the optional baseline
+        r = read_record(read_artifact(lqr_path, kind=contract.DESIGN_LQR.kind))
         controllers["lqr"] = control.ss(r.Kc_A, r.Kc_B, r.Kc_C, r.Kc_D, name="K_lqr")
         parents.append(lqr_path)
     return controllers, parents, mu_art
@@ -167,46 +123,36 @@ def loop_weights(study: Study, G, mu_art, omega, progress=None) -> LoopWeights:
     robust-performance mu is the design's), or without a mu design the weights the spec asks for."""
     dw = (mu_weights.weights_from_summary(mu_art.summary["weights"]) if mu_art is not None
           else mu_weights.design_weights(study, G, progress=progress))
-    P = mu_stage.generalized_plant(G, dw.bound_S, dw.bound_M, None, dw.dist_level)
-
-    def mag(tf):
-        return np.abs(control.frequency_response(control.ss(tf), omega).complex).ravel()
-
-    return LoopWeights(dw, P, mag(dw.bound_S.bound()), mag(dw.bound_M.bound()))
+    P = mu_weights.generalized_plant(G, dw.bound_S, dw.bound_M, None, dw.dist_level)
+    return LoopWeights(dw, P, magnitude(dw.bound_S.bound(), omega), magnitude(dw.bound_M.bound(), omega))
 
 
-def loop_summary(res: LoopRobustness, ny: int, nu: int) -> dict:
-    """The analysis's record of one loop (analyze.yaml ``controllers.<name>``, without order and input side)."""
-    rp = res.robust_performance
-    mimo = res.multivariable
-    return {
-        "closed_loop_stable": res.stable,
-        "closed_loop_max_real_pole": res.max_real_pole,
-        "peaks": {"sigma_max_S": float(np.max(res.sigma_S[:, 0])), "sigma_max_T": float(np.max(res.sigma_T[:, 0])),
-                  "sigma_max_KS": float(np.max(res.sigma_KS[:, 0]))},
-        "nominal_performance": {"value": res.nominal_performance,
-                                "peak_frequency_rad_s": res.nominal_performance_frequency,
-                                "definition": "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"},
-        "robust_stability": {"value": res.robust_stability, "peak_frequency_rad_s": res.robust_stability_frequency,
-                             "uncertainty_block": [ny, nu],
-                             "definition": f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive "
-                                           f"uncertainty block Delta_A, which sees the {nu}x{ny} W_unc K S_o "
-                                           "(exact for one full block; < 1: robustly stable)"},
-        "robust_performance": None if rp is None else {
-            "mu_upper_bound_peak": rp.peak_upper, "mu_lower_bound_peak": rp.peak_lower,
-            "peak_frequency_rad_s": rp.peak_upper_omega,
-            "achieved": bool(rp.peak_upper < 1.0)},
-        "loop_margins": None if res.margins is None else [
-            {"output": m.output, "gain_margin": m.gain_margin, "gain_margin_db": float(20 * np.log10(m.gain_margin))
-             if np.isfinite(m.gain_margin) and m.gain_margin > 0 else None,
-             "phase_margin_deg": m.phase_margin, "crossover_rad_s": m.phase_margin_frequency,
-             "disk_margin": m.disk_margin, "disk_gain_range": list(m.disk_gain_range),
-             "disk_phase_margin_deg": m.disk_phase_margin} for m in res.margins],
-        "multivariable_disk_margin": None if mimo is None else {
-            "alpha_guaranteed_from_mu_upper_bound": mimo["alpha_guaranteed"],
-            "alpha_destabilising_from_mu_lower_bound": mimo["alpha_destabilising"],
-            "mu_upper_bound_peak": mimo["mu_upper_peak"], "mu_lower_bound_peak": mimo["mu_lower_peak"]},
-    }
+def controller_summary(a: ControllerAnalysis, ny: int, nu: int, input_side: dict | None = None
+                       ) -> AnalyzedControllerSummary:
+    """The analysis's record of one loop (analyze.yaml ``controllers.<name>``) from its analysis ``a``
+    (margins and the multivariable disk margin computed: a stable loop, or ``margins_if_unstable``)."""
+    rp, mimo = a.robust_performance, a.mimo
+    rs_definition = (f"sup sigma_max(W_unc K S_o) = mu for the full {ny}x{nu} additive uncertainty block "
+                     f"Delta_A, which sees the {nu}x{ny} W_unc K S_o (exact for one full block; < 1: robustly "
+                     "stable)")
+    return AnalyzedControllerSummary(
+        order=a.order, closed_loop_stable=a.stable, closed_loop_max_real_pole=a.max_real_pole,
+        peaks=LoopPeaks(float(np.max(a.sigma_S[:, 0])), float(np.max(a.sigma_T[:, 0])),
+                        float(np.max(a.sigma_KS[:, 0]))),
+        nominal_performance=NominalPerformance(a.nominal_performance.value, a.nominal_performance.frequency,
+                                               "sup sigma_max(W_perf S_o) (< 1: S_o inside its bound)"),
+        robust_stability=RobustStability(a.robust_stability.value, a.robust_stability.frequency, [ny, nu],
+                                         rs_definition),
+        robust_performance=None if rp is None else RobustPerformance(
+            rp.peak_upper, rp.peak_lower, rp.peak_upper_omega, bool(rp.peak_upper < 1.0)),
+        loop_margins=tuple(LoopMarginSummary(
+            m.output, m.gain_margin,
+            float(20 * np.log10(m.gain_margin)) if np.isfinite(m.gain_margin) and m.gain_margin > 0 else None,
+            m.phase_margin, m.phase_margin_frequency, m.disk_margin, list(m.disk_gain_range),
+            m.disk_phase_margin) for m in a.margins),
+        multivariable_disk_margin=MultivariableDiskMargin(
+            mimo["alpha_guaranteed"], mimo["alpha_destabilising"], mimo["mu_upper_peak"], mimo["mu_lower_peak"]),
+        input_side=input_side)
 
 
 def _response_summary(r) -> dict | None:
@@ -250,22 +196,23 @@ def _input_side_summary(ins, group) -> dict:
 def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=None) -> Path:
     say = progress or (lambda msg: None)
     out_dir = Path(out_dir)
-    lin_path = out_dir / linearize_stage.MANIFEST
-    lin = read_artifact(lin_path, kind=linearize_stage.KIND)
+    lin_path = out_dir / contract.LINEARIZE.manifest
+    lin = read_artifact(lin_path, kind=contract.LINEARIZE.kind)
     lr: LinearizeRecord = read_record(lin)
-    G = mu_stage.plant_from_artifact(lr)
-    omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s]
+    G = attitude_plant(lr)
+    omega = mu_weights.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s]
 
-    controllers, parents, mu_art = folder_controllers(study, out_dir)
-    parents = [lin_path] + parents
+    controllers, design_paths, mu_art = folder_controllers(study, out_dir)
+    parents = [lin_path, *design_paths]
     lw = loop_weights(study, G, mu_art, omega, say)
     dw, P, bS, bM = lw.weights, lw.P, lw.bound_S, lw.bound_KS
+    mu_path = out_dir / contract.DESIGN_MU.manifest
     summary = {"open_loop": {"poles": lin.summary["poles"], "source": str(lin_path.name)},
                "frequency_grid_rad_s": [float(omega[0]), float(omega[-1]), len(omega)],
-               "weights": {"option": dw.option, "source": mu_stage.MANIFEST if mu_art is not None else "spec",
+               "weights": {"option": dw.option, "source": mu_path.name if mu_art is not None else "spec",
                            "disturbance_weight": dw.dist_level},
                "controllers": {}}
-    arrays = {"omega": omega, "bound_S": bS, "bound_KS": bM}
+    records = {}
     outputs = list(lr.outputs)
     ny, nu = G.noutputs, G.ninputs
     try:
@@ -291,20 +238,19 @@ def run(study: Study, out_dir: Path, command: str = "auvctl analyze", progress=N
     }
     for name, K in controllers.items():
         say(f"analysing {name} (order {K.nstates})")
-        res = loop_robustness(G, K, P, omega, bS, bM, outputs)
-        summary["controllers"][name] = {"order": int(K.nstates), **loop_summary(res, ny, nu)}
-        ins = inside.input_side(G, K, omega, bias, B_current, np.asarray(CURRENT_M_S, float))
-        summary["controllers"][name]["input_side"] = _input_side_summary(ins, group)
-        arrays.update({f"{name}.sigma_Si": ins.sensitivity.sigma_Si, f"{name}.sigma_SoG": ins.sensitivity.sigma_SoG})
-        if ins.fin_bias is not None:
-            arrays.update({f"{name}.bias_t": ins.fin_bias.t, f"{name}.bias_y": ins.fin_bias.y,
-                           f"{name}.current_t": ins.current.t, f"{name}.current_y": ins.current.y})
-        arrays.update({f"{name}.sigma_S": res.sigma_S, f"{name}.sigma_T": res.sigma_T,
-                       f"{name}.sigma_KS": res.sigma_KS, f"{name}.poles": res.poles})
-        rp = res.robust_performance
-        if rp is not None:
-            arrays.update({f"{name}.rp_omega": rp.omega, f"{name}.rp_upper": rp.upper,
-                           f"{name}.rp_lower": rp.lower})
+        a = analyse_controller(G, K, omega, bS, bM, P, outputs, bias, B_current, CURRENT_M_S)
+        ins = a.input_side
+        summary["controllers"][name] = controller_summary(a, ny, nu, _input_side_summary(ins, group)).to_dict()
+        rp = a.robust_performance
+        fb, cur = ins.fin_bias, ins.current
+        records[name] = AnalyzedControllerRecord(
+            poles=a.poles, sigma_S=a.sigma_S, sigma_T=a.sigma_T, sigma_KS=a.sigma_KS,
+            sigma_Si=ins.sensitivity.sigma_Si, sigma_SoG=ins.sensitivity.sigma_SoG,
+            bias_t=None if fb is None else fb.t, bias_y=None if fb is None else fb.y,
+            current_t=None if fb is None else cur.t, current_y=None if fb is None else cur.y,
+            rp_omega=None if rp is None else rp.omega, rp_upper=None if rp is None else rp.upper,
+            rp_lower=None if rp is None else rp.lower)
+    arrays = AnalyzeRecord(omega=omega, bound_S=bS, bound_KS=bM, controllers=records).to_npz()
     prov = make_provenance(KIND, command, study, {"design_mu_bounds": {
         "performance_bound": study.spec["design_mu"]["performance_bound"],
         "control_bound": study.spec["design_mu"]["control_bound"],

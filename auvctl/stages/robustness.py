@@ -47,10 +47,13 @@ from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..analysis.parameter_sets import run_parameter_set, sample_scalings
 from ..errors import ArtifactError, ModelError, SpecError
 from ..records import read_record
+from ..result_records import (CampaignRecord, ParameterSetRunRecord, RobustMarginRecord, RobustnessRecord,
+                              WorstGainRecord)
+from ..simulation.metrics import channel_summary
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
 from ..vehicle.model import build_model
-from .analyze import smc_equivalent_controller
+from ..analysis.controller_analysis import smc_equivalent_controller
 from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
 
 __all__ = ["KIND", "MANIFEST", "SECTION", "run", "uncertain_parameters", "linear_controllers",
@@ -174,27 +177,24 @@ def _margin_summary(lft, K, r) -> dict:
 
 def _campaign_summary(camp_art, name, params, margin_lower, scenarios) -> dict | None:
     """The campaign's success rates of controller ``name`` beside the guaranteed margin, or None."""
-    s, z = camp_art.summary, camp_art.arrays
-    ctrls = [str(c) for c in z["controllers"]]
-    if name not in ctrls:
+    s, z = camp_art.summary, CampaignRecord.from_npz(camp_art.arrays, contract.CAMPAIGN.npz)
+    if name not in z.controllers:
         return None
-    j = ctrls.index(name)
-    scal = sample_scalings(params, s["parameters"], z["parameter_names"], z["values"])
-    mi = [str(m) for m in z["metric_names"]].index("passed")
+    scal = sample_scalings(params, s["parameters"], z.parameter_names, z.values)
     out = {}
-    for i, sc in enumerate(str(x) for x in z["scenarios"]):
+    for sc in z.scenarios:
         res = s["results"][sc][name]
         row = {"samples": res["samples"], "success_rate": res["success_rate"],
                "success_rate_ci95": res["success_rate_ci95"], "in_nonlinear_check": sc in scenarios}
         if scal is not None:
-            passed = z["metrics"][:, i, j, mi] > 0.5
+            passed = z.column(sc, name, "passed") > 0.5
             inside = scal < margin_lower
             row.update({"samples_inside_guaranteed_box": int(inside.sum()),
                         "passed_inside_guaranteed_box": int(passed[inside].sum()),
                         "smallest_failing_scaling": float(scal[~passed].min()) if (~passed).any() else None,
                         "largest_sample_scaling": float(scal.max()) if scal.size else None})
         out[sc] = row
-    return {"samples": int(z["values"].shape[0]), "scenarios": out,
+    return {"samples": int(z.values.shape[0]), "scenarios": out,
             "scaling_rule": None if scal is None else
             "A sample's scaling is max |delta_i| of its values of these parameters in the normalised ranges "
             "(a parameter the campaign does not sample counts as nominal); inside the guaranteed box the linear "
@@ -209,7 +209,7 @@ def _nominal_check(sim_art, scenario, name, metrics) -> dict | None:
     case = (sim_art.summary.get("cases") or {}).get(scenario, {}).get(name)
     if case is None:
         return None
-    iae = float(sum(c["iae"] for c in case["channels"].values()))
+    iae = channel_summary(case)["iae_sum"]   # the one definition of the summed IAE
     return {"iae_sum": iae, "agrees": bool(abs(iae - metrics["iae_sum"]) <= 1e-9 * max(abs(iae), 1e-12))}
 
 
@@ -279,7 +279,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                             "sets": dict(SET_LABELS)},
         "controllers": {},
     }
-    arrays = {}
+    margins, gains, runs = {}, {}, {}
     for name in names:
         K = Ks[name]
         t0 = time.perf_counter()
@@ -290,7 +290,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         say(f"robustness {name}: margin {LOWER_LABEL} {r.margin_lower:.4g}, {UPPER_LABEL} "
             f"{r.margin_upper:.4g} (crossing at {m['crossing_frequency_rad_s'] if m['crossing_frequency_rad_s'] is None else format(m['crossing_frequency_rad_s'], '.3g')} rad/s) "
             f"in {time.perf_counter() - t0:.1f} s")
-        arrays.update({f"{name}.omega": r.omega, f"{name}.mu_upper": r.mu_upper, f"{name}.mu_lower": r.mu_lower})
+        margins[name] = RobustMarginRecord(omega=r.omega, mu_upper=r.mu_upper, mu_lower=r.mu_lower)
         sets = {"nominal": np.zeros(len(params))}
         if np.all(np.isfinite(r.destabilising_delta)):
             dd = r.destabilising_delta
@@ -313,7 +313,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                                                                 "(loop stable there)",
                 "gain_lower_frequency_rad_s": g.gain_lower_omega, "nominal_gain": g.nominal_gain,
                 "worst_set": _set_rows(lft, g.worst_delta)}
-            arrays.update({f"{name}.{ch}.omega": g.omega, f"{name}.{ch}.gain_upper": g.upper})
+            gains.setdefault(name, {})[ch] = WorstGainRecord(omega=g.omega, gain_upper=g.upper)
             sets[f"worst_gain_{ch}"] = g.worst_delta
             say(f"robustness {name}: worst-case {ch} gain {g.gain_lower:.4g} (found) .. {g.gain_upper:.4g} "
                 f"(guaranteed) in {time.perf_counter() - t0:.1f} s")
@@ -331,9 +331,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                 row["cases"][sc.name] = {**sr.metrics, "status": sr.result.status}
                 if key == "nominal" and sim_art is not None:
                     row["cases"][sc.name]["simulate_stage"] = _nominal_check(sim_art, sc.name, name, sr.metrics)
-                prefix = f"{name}.{key}.{sc.name}."
-                arrays.update({prefix + "t": sr.result.t, prefix + "x": sr.result.x,
-                               prefix + "references": sr.result.references})
+                runs.setdefault(name, {}).setdefault(key, {})[sc.name] = ParameterSetRunRecord(
+                    t=sr.result.t, x=sr.result.x, references=sr.result.references)
                 say(f"robustness {name}: {key} set in case {sc.name}: {'passes' if sr.passed else 'FAILS'} "
                     f"({sr.result.status}; {time.perf_counter() - t0:.1f} s)")
             entry["nonlinear"].append(row)
@@ -343,6 +342,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
     prov = make_provenance(KIND, command, study, {
         "robustness": rob, "parameters": summary["parameters"], "omega_rad_s": [f["min"], f["max"], f["points"]],
         "worst_case_gain_scale_fraction": WCG_SCALE_FRACTION}, parents=[lin_path, *parents])
+    arrays = RobustnessRecord(margins=margins, gains=gains, runs=runs).to_npz()
     path = write_artifact(out_dir / MANIFEST, prov, summary, arrays)
     say(f"wrote {path}")
     return path

@@ -16,7 +16,7 @@ attitudes; :mod:`auvctl.schedule`). For each point this stage
 
 then it judges the controller designed at point i on the plant linearised at point j, for
 every controller and every pair (i, j) (the *design grid*), with the analysis's own function
-(:func:`auvctl.analysis.loop_robustness.loop_robustness`, the weights of plant j's analysis:
+(:func:`auvctl.analysis.controller_analysis.analyse_controller`, the weights of plant j's analysis:
 its mu design's recorded weights, :func:`auvctl.stages.analyze.loop_weights`), so the grid's
 diagonal is each point's analysis. Each controller is taken as the analysis takes it
 (:func:`auvctl.stages.analyze.folder_controllers`: the SMC through its small-signal equivalent,
@@ -36,14 +36,14 @@ import time
 from pathlib import Path
 
 from .. import contract
-from ..analysis.loop_robustness import loop_robustness
+from ..analysis.controller_analysis import analyse_controller, attitude_plant
 from ..artifacts import fval, make_provenance, read_artifact, write_artifact
 from ..errors import SpecError
 from ..records import read_record
 from ..schedule import SchedulePoint
 from ..spec import Study, point_studies
 from . import analyze as analyze_stage
-from . import design_mu as mu_stage
+from . import mu_weights
 from . import linearize as linearize_stage
 from .derived import run_derived
 from .variant_numbers import CONTROLLERS, DESIGN_MANIFESTS
@@ -65,7 +65,8 @@ def point_folder(out_dir, name: str) -> Path:
 
 
 def grid_entry(summary: dict) -> dict:
-    """A grid cell from the analysis record of its loop (:func:`auvctl.stages.analyze.loop_summary`).
+    """A grid cell from the analysis record of its loop (:func:`auvctl.stages.analyze.controller_summary`, as a dict;
+    an unstable loop's record needs only ``closed_loop_stable`` and ``closed_loop_max_real_pole``).
 
     The same numbers, without the definitions (in :data:`DEFINITIONS`), plus the smallest
     loop-at-a-time margins over the outputs and robust stability's mu as both bounds (exact for
@@ -117,13 +118,13 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
         points.append(_point_record(p, pdir, out_dir, done.stages, time.perf_counter() - t0))
         lin_path = pdir / linearize_stage.MANIFEST
         lr = read_record(read_artifact(lin_path, kind=linearize_stage.KIND))
-        G = mu_stage.plant_from_artifact(lr)
+        G = attitude_plant(lr)
         outputs.append(list(lr.outputs))
         controllers, design_paths, mu_art = analyze_stage.folder_controllers(pstudy, pdir)
         parents += [lin_path, *design_paths, pdir / analyze_stage.MANIFEST]
         plants.append(G)
         loops.append((controllers, mu_art, pstudy))
-    omega = mu_stage.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s], every point's
+    omega = mu_weights.analysis_grid(study.spec["design_mu"])   # design_mu.analysis_frequency [rad/s], every point's
     t_grid, cpu_grid = time.perf_counter(), time.process_time()
     weights = [analyze_stage.loop_weights(pstudy, G, mu_art, omega, say)
                for G, (_, mu_art, pstudy) in zip(plants, loops)]
@@ -138,8 +139,9 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
             K = ctrls[c]
             row = []
             for G, lw, names_j in zip(plants, weights, outputs):
-                res = loop_robustness(G, K, lw.P, omega, lw.bound_S, lw.bound_KS, names_j, margins_if_unstable=False)
-                row.append(grid_entry(analyze_stage.loop_summary(res, G.noutputs, G.ninputs)))
+                a = analyse_controller(G, K, omega, lw.bound_S, lw.bound_KS, lw.P, names_j, margins_if_unstable=False)
+                row.append(grid_entry(analyze_stage.controller_summary(a, G.noutputs, G.ninputs).to_dict() if a.stable
+                                      else {"closed_loop_stable": False, "closed_loop_max_real_pole": a.max_real_pole}))
             rows.append(row)
         grid[c] = {"orders": [int(ctrls[c].nstates) for ctrls, _, _ in loops], "entries": rows}
     seconds_grid, cpu_grid = time.perf_counter() - t_grid, time.process_time() - cpu_grid

@@ -3,7 +3,8 @@
 Reads ``linearize`` (trim, linear model) and the design artifacts of the
 controllers listed in ``simulate.controllers``; writes ``simulate.yaml``
 (metrics per scenario, controller and channel; the range search) and
-``simulate.npz`` (time series, keys ``<scenario>.<controller>.<signal>``).
+``simulate.npz`` (time series, keys ``<scenario>.<controller>.<signal>``:
+:class:`auvctl.result_records.SimulateRecord`).
 
 Every case also runs as its linear prediction: the same controller, noise and
 output uncertainty on the linear attitude model of ``linearize`` with no fin
@@ -17,16 +18,18 @@ comparison under ``cases.<case>.<controller>.nonlinearity``
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from .. import contract
 from ..records import read_record
+from ..result_records import SimulateRecord, SimulationRunRecord
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, SpecError
 from ..simulation.controllers import LtiController, SmcController
-from ..simulation.metrics import LIMIT_TOLERANCE, nonlinearity, run_metrics
+from ..simulation.metrics import LIMIT_TOLERANCE, nonlinearity, run_metrics_record
 from ..simulation.range_search import working_range
 from ..simulation.runner import SimulationSettings, attitude_model, linear_prediction, simulate
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
@@ -126,7 +129,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
                                                   "fin_limits": False,
                                                   "actuator_time_constant_s": lin_settings.actuator_time_constant}},
                "cases": {}, "range_search": None}
-    arrays = {}
+    runs = {}
     packed = pack(model)
     if simulator_needs_compiling():
         say(COMPILING_MESSAGE)
@@ -136,22 +139,16 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
             t0 = time.perf_counter()
             res = simulate(model, x_trim, u_trim, c, sc, settings, packed=packed)
             wall = time.perf_counter() - t0
-            m = run_metrics(res, sc, sim["settling_band"], sim["final_window"])
-            m["wall_time_s"] = wall
+            m = replace(run_metrics_record(res, sc, sim["settling_band"], sim["final_window"]), wall_time_s=wall)
             t0 = time.perf_counter()
             lres = simulate(model, x_trim, u_trim, c, sc, lin_settings, linear=linear, packed=packed)
-            lm = run_metrics(lres, sc, sim["settling_band"], sim["final_window"])
-            lm["wall_time_s"] = time.perf_counter() - t0
-            m["linear"] = lm
-            m["nonlinearity"] = nonlinearity(m, lm)
-            summary["cases"][sc.name][c.name] = m
+            lm = replace(run_metrics_record(lres, sc, sim["settling_band"], sim["final_window"]),
+                         wall_time_s=time.perf_counter() - t0)
+            m = replace(m, linear=lm, nonlinearity=nonlinearity(m.to_dict(), lm.to_dict()))
+            summary["cases"][sc.name][c.name] = m.to_dict()
             say(f"case {sc.name}, {c.name}: {res.status} ({res.t[-1]:.1f} s simulated in {wall:.2f} s;"
                 f" linear prediction {lres.status})")
-            key = f"{sc.name}.{c.name}."
-            arrays.update({key + "t": res.t, key + "x": res.x, key + "fins": res.fins,
-                           key + "commands": res.commands, key + "measurements": res.measurements,
-                           key + "references": res.references, key + "controller_state": res.controller_state,
-                           key + "linear.t": lres.t, key + "linear.x": lres.x, key + "linear.fins": lres.fins})
+            runs.setdefault(sc.name, {})[c.name] = SimulationRunRecord.of(res, lres)
     rs = sim["range_search"]
     if rs is not None:
         base = next(sc for sc in scenarios if sc.name == rs["scenario"])
@@ -162,6 +159,6 @@ def run(study: Study, out_dir: Path, command: str = "auvctl simulate", progress=
                 "largest_passing_amplitude_rad": rr.largest_passing,
                 "smallest_failing_amplitude_rad": rr.smallest_failing, "probes": rr.probes}
     prov = make_provenance(KIND, command, study, {"simulate": sim}, parents=[lin_path, *parents])
-    path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, arrays)
+    path = write_artifact(Path(out_dir) / MANIFEST, prov, summary, SimulateRecord(cases=runs).to_npz())
     say(f"wrote {path}")
     return path
