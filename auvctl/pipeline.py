@@ -118,10 +118,13 @@ def _mu_weight_sections(study: Study) -> tuple:
 
 def _robustness_sections(study: Study) -> tuple:
     """Spec sections the robustness stage reads besides its own and simulate: ``campaign`` when it takes
-    the campaign's parameters or pass criteria (auvctl.stages.robustness)."""
+    the campaign's parameters or pass criteria, ``design_mu`` when it designs the mixed-mu controller (its
+    integrator shift and sample time; auvctl.stages.robustness)."""
     rob = study.spec.get("robustness") or {}
     takes = rob.get("from_campaign") or not (rob.get("nonlinear") or {}).get("pass_criteria")
-    return ("campaign",) if takes and study.spec.get("campaign") is not None else ()
+    out = ("campaign",) if takes and study.spec.get("campaign") is not None else ()
+    syn = rob.get("synthesis")
+    return out + (("design_mu",) if syn and syn.get("enabled") else ())
 
 
 STAGES = (

@@ -515,6 +515,30 @@ _ROBUST_PARAMETER = s.Record({
                                     "low < nominal < high"), None),
 })
 
+#: defaults of robustness.synthesis (auvctl.design.mixed_mu): the parameter ranges scaled by range_scale, a
+#: D-K iteration on the complex cover, the iterate with the lowest mixed-mu upper bound kept
+ROBUST_SYNTHESIS_FREQUENCY = {"min": 1e-3, "max": 1e3, "points": 30}
+_ROBUST_SYNTHESIS = s.Record({
+    "enabled": s.Optional(s.Boolean(doc="design the mixed-mu controller (mu_mixed) and analyse it beside the others"),
+                          True),
+    "range_scale": s.Optional(s.positive("-", "the parametric channels of the synthesis cover range_scale x the "
+                                              "ranges (below 1 when the full ranges make robust performance "
+                                              "infeasible)", maximum=10.0), 0.3),
+    "max_iterations": s.Optional(s.Integer(minimum=1, maximum=20, doc="D-K iterations (K steps) at most"), 4),
+    "d_order": s.Optional(s.Choice((0, 1, 2, 3, 4), doc="order of the D-scale fits (each block of the complex "
+                                                        "cover)"), 2),
+    "frequency": s.Optional(s.Record({
+        "min": s.Optional(s.positive("rad/s", "lowest frequency of the design grid", maximum=1e4),
+                          ROBUST_SYNTHESIS_FREQUENCY["min"]),
+        "max": s.Optional(s.positive("rad/s", "highest frequency of the design grid", maximum=1e6),
+                          ROBUST_SYNTHESIS_FREQUENCY["max"]),
+        "points": s.Optional(s.Integer(minimum=8, maximum=200, doc="log-spaced points of the D-K design grid"),
+                             ROBUST_SYNTHESIS_FREQUENCY["points"]),
+    }), dict(ROBUST_SYNTHESIS_FREQUENCY)),
+    "reduction": s.Optional(s.Boolean(doc="balanced reduction of the kept controller (smallest order within 2 % of "
+                                          "its complex-cover mu upper bound, its mixed bound re-checked)"), True),
+})
+
 _ROBUSTNESS = s.Record({
     "parameters": s.Optional(s.ListOf(_ROBUST_PARAMETER, min_length=1, max_length=MAX_ROBUST_PARAMETERS,
                                       doc="uncertain real parameters with their ranges (campaign vocabulary)"),
@@ -540,6 +564,8 @@ _ROBUSTNESS = s.Record({
         # null: the campaign section's pass_criteria
         "pass_criteria": s.Optional(_PASS_CRITERIA, None),
     }), {"scenarios": ["A", "C"], "pass_criteria": None}),
+    # null: no mixed-mu synthesis
+    "synthesis": s.Optional(_ROBUST_SYNTHESIS, None),
 })
 
 #: study sections that are filled with their defaults when absent (the other optional sections
@@ -1016,6 +1042,10 @@ def _check_robustness(spec: dict, vehicle: dict, path, errors: list):
     f = rob["frequency"]
     if f["max"] <= f["min"]:
         E("robustness.frequency.max", f"> robustness.frequency.min = {f['min']:g} rad/s", f["max"])
+    syn = rob["synthesis"]
+    if syn is not None and syn["frequency"]["max"] <= syn["frequency"]["min"]:
+        E("robustness.synthesis.frequency.max",
+          f"> robustness.synthesis.frequency.min = {syn['frequency']['min']:g} rad/s", syn["frequency"]["max"])
     for i, name in enumerate(rob["controllers"] or ()):
         if name == "lqr" and spec.get("design_lqr") is None:
             E(f"robustness.controllers[{i}]", "smc or mu (lqr needs a design_lqr section)", s._show(name))

@@ -390,7 +390,7 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
                  patience=1, fit_weight_power=2.0, progress=None, step_progress=None, reduce_order=None,
                  final_omega=None, time_limit=None, gamma_margin=GAMMA_MARGIN,
                  d_extrapolation=DEFAULT_EXTRAPOLATION,
-                 line_search_below=DEFAULT_LINE_SEARCH_BELOW) -> DkResult:
+                 line_search_below=DEFAULT_LINE_SEARCH_BELOW, on_iterate=None) -> DkResult:
     """D-K iteration (mu synthesis) for ``P`` with the given block structure.
 
     Parameters
@@ -445,6 +445,10 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
         The other candidates are evaluated only when the first lowers the mu
         peak by less than this fraction of it (default 5e-3; ``0``: only when it
         does not lower it, ``inf``: always).
+    on_iterate : callable, optional
+        Called with ``(record, K)`` for every iteration's controller (before any
+        reduction), e.g. to select among the iterates by another criterion
+        (:mod:`auvctl.design.mixed_mu` selects by the mixed-mu upper bound).
 
     Returns
     -------
@@ -507,6 +511,8 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
         raise DesignError("progress must be callable")
     if step_progress is not None and not callable(step_progress):
         raise DesignError("step_progress must be callable")
+    if on_iterate is not None and not callable(on_iterate):
+        raise DesignError("on_iterate must be callable")
     try:
         d_extrapolation = tuple(float(b) for b in d_extrapolation)
     except (TypeError, ValueError) as exc:
@@ -575,6 +581,8 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
         records.append(rec)
         if progress is not None:
             progress(rec)
+        if on_iterate is not None:
+            on_iterate(rec, cur["K"])
         improved = best is None or rec.mu_upper_peak < best[0] * (1.0 - tol)
         if best is None or rec.mu_upper_peak < best[0]:
             best = (rec.mu_upper_peak, it, cur["K"])

@@ -33,7 +33,7 @@ __all__ = ["SECTION", "analysis_context", "CONTROLLER_LABEL", "controller_label"
            "edge_note"]
 
 #: How each controller is named in the report.
-CONTROLLER_LABEL = {"smc": "SMC", "mu": "mu", "lqr": "LQI baseline"}
+CONTROLLER_LABEL = {"smc": "SMC", "mu": "mu", "lqr": "LQI baseline", "mu_mixed": "mixed-mu design"}
 _ANALYSIS_LABEL = {"smc": "SMC (small-signal equivalent)", "mu": "mu controller", "lqr": "LQI baseline"}
 #: slowest closed-loop poles listed per controller
 _SLOWEST = 6

@@ -426,7 +426,8 @@ def mu_bounds(curves: Sequence[Mapping], *, title: str, mark_peak: bool = True) 
         return _to_svg(fig)
 
 
-def robust_stability_mu(curves: Sequence[Mapping], *, title: str) -> str:
+def robust_stability_mu(curves: Sequence[Mapping], *, title: str,
+                        limit_label: str = "mu = 1 (stability limit at the ranges)") -> str:
     """Mixed-mu upper and lower bounds of the robust stability problem over real parameter ranges.
 
     Parameters
@@ -437,6 +438,8 @@ def robust_stability_mu(curves: Sequence[Mapping], *, title: str) -> str:
         w = 0, drawn as markers at the left edge: real mu is evaluated there on the
         real matrix M(0), not approached along the grid).
     title : str
+    limit_label : str
+        Legend of the line mu = 1 (the robust-performance figure draws the same curves of its problem).
 
     Returns
     -------
@@ -466,7 +469,7 @@ def robust_stability_mu(curves: Sequence[Mapping], *, title: str) -> str:
             ax.plot([edge], [max(z_lo, 1e-300)], marker=".", markersize=4, color=colour, linestyle="none")
             values += [v for v in (*up, *lo, z_up, z_lo) if np.isfinite(v) and v > 0]
         ax.axhline(1.0, color="#222222", linewidth=1.0, linestyle=(0, (1, 1.5)),
-                   label="mu = 1 (stability limit at the ranges)")
+                   label=limit_label)
         ax.axvline(lo_w / 1.25, color="#888888", linewidth=0.6)
         ax.annotate("w = 0", xy=(edge, 1.0), xytext=(0, 4), textcoords="offset points", fontsize=7.5,
                     ha="center", color="#222222")

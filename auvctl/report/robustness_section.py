@@ -7,7 +7,10 @@ parameter set, the worst-case gains with their bounds and worst set, the nonline
 runs of those sets with the campaign's verdict, and the campaign's Monte Carlo
 success rates beside the guaranteed margin when a campaign was run. The figure shows
 the mixed-mu upper and lower bounds of the robust stability problem over frequency
-(:func:`auvctl.report.figures.robust_stability_mu`). Nothing is computed here.
+(:func:`auvctl.report.figures.robust_stability_mu`), a second one those of the robust
+performance problem (parametric blocks and the study's performance weight), and, when
+the stage designed it, the mixed-mu controller's D-K iterations and bounds beside the
+complex-block mu design's on the same problem. Nothing is computed here.
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ def _verdict(case) -> str | None:
 def robustness_context(run: RunData) -> dict:
     art = run[MANIFEST]
     s, z = art.summary, art.arrays
-    curves, controllers, key_numbers = [], [], []
+    curves, controllers, key_numbers, rp_curves = [], [], [], []
     scenarios = s["nonlinear_check"]["scenarios"]
     for name, c in s["controllers"].items():
         m = c["margin"]
@@ -90,9 +93,28 @@ def robustness_context(run: RunData) -> dict:
             "gains": gains, "runs": runs, "campaign": camp_rows,
             "campaign_rule": (camp or {}).get("scaling_rule"),
             "campaign_other": (camp or {}).get("other_campaign_parameters") or []})
+        rp = c.get("robust_performance")
+        if rp is not None:
+            rp_curves.append({"label": label, "omega": z[f"{name}.rp.omega"], "upper": z[f"{name}.rp.mu_upper"],
+                              "lower": z[f"{name}.rp.mu_lower"],
+                              "at_zero": (fval(rp["at_zero_frequency"]["upper_bound"]),
+                                          fval(rp["at_zero_frequency"]["lower_bound"]))})
+        controllers[-1]["rp"] = None if rp is None else {
+            "upper": _g(rp["upper_peak"]), "upper_at": _g(rp["upper_peak_frequency_rad_s"], ".3g"),
+            "lower": _g(rp["lower_peak"]), "lower_at": _g(rp["lower_peak_frequency_rad_s"], ".3g"),
+            "nominal": _g(rp["nominal_weighted_S_o_peak"]), "achieved": rp["achieved"],
+            "upper_label": rp["upper_label"], "lower_label": rp["lower_label"]}
         key_numbers.append((f"robust stability margin, {label}",
                             f"{_g(m['lower'], '.3g')} (guaranteed) .. {_g(m['upper'], '.3g')} (destabilising set)"))
     fig = figures.robust_stability_mu(curves, title="robust stability over the parameter ranges: mixed mu bounds")
+    rp_fig = (figures.robust_stability_mu(rp_curves, title="robust performance over the parameter ranges: mixed mu "
+                                          "bounds", limit_label="mu = 1 (robust performance at the ranges)")
+              if rp_curves else None)
+    syn = _synthesis_context(s.get("synthesis"))
+    if syn is not None:
+        key_numbers.append(("mixed-mu design (order " + str(syn["order"]) + ")",
+                            f"mixed mu {syn['upper']} (upper) .. {syn['lower']} (lower) over "
+                            f"{syn['range_scale']} x the ranges"))
     nl = s["nonlinear_check"]
     return {
         "parameters": [{**p, "nominal": _g(p["nominal"], ".6g"), "low": _g(p["low"], ".6g"),
@@ -101,8 +123,27 @@ def robustness_context(run: RunData) -> dict:
         "lft": s["lft"], "grid": s["frequency_grid_rad_s"], "scale_rule": s["worst_case_gain_scale_rule"],
         "scenarios": scenarios, "criteria": nl["pass_criteria"], "criteria_source": nl["pass_criteria_source"],
         "perturbation": nl["perturbation"], "controllers": controllers, "figure": fig,
-        "key_numbers": key_numbers,
+        "key_numbers": key_numbers, "rp_figure": rp_fig, "rp_rule": s.get("robust_performance_rule"),
+        "weights_source": s.get("performance_weight_source"), "synthesis": syn,
     }
+
+
+def _synthesis_context(syn) -> dict | None:
+    """The mixed-mu design's rows (the artifact's ``synthesis`` entry), or None."""
+    if not syn:
+        return None
+    m, c = syn["mixed_mu"], syn.get("complex_design_on_same_problem")
+    return {"range_scale": _g(syn["range_scale"], ".3g"), "order": syn["order"], "full_order": syn["full_order"],
+            "method": syn["method"], "structure": syn["structure"], "guarantee": syn["guarantee"],
+            "upper": _g(m["mu_upper_bound_peak"]), "upper_at": _g(m["mu_upper_bound_peak_frequency_rad_s"], ".3g"),
+            "lower": _g(m["mu_lower_bound_peak"]), "lower_at": _g(m["mu_lower_bound_peak_frequency_rad_s"], ".3g"),
+            "cover": _g(syn["cover_mu_upper_bound_peak"]), "time": _g(syn["synthesis_time_s"], ".3g"),
+            "simulated_as": syn["simulated_as"], "selected": syn["selected_iteration"],
+            "iterations": [{"iteration": r["iteration"], "cover": _g(r["cover_mu_upper_bound_peak"]),
+                            "mixed": _g(r["mixed_mu_upper_bound_peak"]), "order": r["controller_order"]}
+                           for r in syn["iterations"]],
+            "complex": None if c is None else {"upper": _g(c["mu_upper_bound_peak"]),
+                                               "lower": _g(c["mu_lower_bound_peak"]), "order": c["order"]}}
 
 
 SECTION = Section(key="robustness", title="Robustness to real parameter uncertainty", stage="robustness",

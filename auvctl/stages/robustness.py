@@ -51,6 +51,7 @@ from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
 from ..vehicle.model import build_model
 from .analyze import smc_equivalent_controller
+from .robustness_synthesis import MIXED, design_mixed, rp_entry, study_weights
 from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
 
 __all__ = ["KIND", "MANIFEST", "SECTION", "run", "uncertain_parameters", "linear_controllers",
@@ -236,6 +237,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         raise ArtifactError(f"{out_dir}: no design artifact to analyse: run `auvctl design smc` or `auvctl design mu` "
                             "first (or `auvctl run`)")
     Ks, parents = linear_controllers(out_dir, names)
+    W_perf, W_unc, weights_source, w_parents = study_weights(study, out_dir, len(lft.outputs), len(lft.inputs))
+    parents += [p for p in w_parents if p not in parents]
     f = rob["frequency"]
     omega = np.logspace(np.log10(f["min"]), np.log10(f["max"]), f["points"])
     say(f"robustness: {len(params)} real parameters (blocks {list(lft.repeats)}), {len(names)} controller(s), "
@@ -246,6 +249,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
     scenarios = [sc for sc in scenarios_from_spec(sim) if sc.name in nl["scenarios"]] if sim and nl["scenarios"] else []
     criteria = nl["pass_criteria"] or (study.spec.get("campaign") or {}).get("pass_criteria")
     sim_ctrls = dict(zip(names, load_controllers(out_dir, names)[0])) if scenarios else {}
+    syn = rob["synthesis"]
+    synthesis, syn_arrays = None, {}
+    if syn is not None and syn["enabled"]:
+        Kc = Ks.get("mu")
+        if Kc is None and (out_dir / contract.DESIGN_MU.manifest).exists():
+            Kc = linear_controllers(out_dir, ["mu"])[0]["mu"]
+        Ks[MIXED], sim_mixed, synthesis, syn_arrays = design_mixed(study, lft, W_perf, W_unc, Kc, say)
+        sim_ctrls[MIXED] = sim_mixed
+        names = [*names, MIXED]
     settings = settings_from_spec(sim) if scenarios else None
     camp_path = out_dir / CAMPAIGN_MANIFEST
     camp_art = read_artifact(camp_path, kind=CAMPAIGN_KIND) if study.spec.get("campaign") is not None \
@@ -277,9 +289,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                             "perturbation": "the campaign's (auvctl.campaign.worker.perturb); nominal trim "
                                             "inputs, the controllers' nominal design",
                             "sets": dict(SET_LABELS)},
+        "performance_weight_source": weights_source,
+        "robust_performance_rule": "mixed mu of [w_par; v] -> [z_par; W_perf e] (the ranges, scale 1): parametric "
+                                   "blocks (real) and a full complex performance block (auvctl.analysis."
+                                   "robust_performance); every number labelled upper or lower bound",
+        "synthesis": synthesis,
         "controllers": {},
     }
-    arrays = {}
+    arrays = dict(syn_arrays)
     for name in names:
         K = Ks[name]
         t0 = time.perf_counter()
@@ -291,6 +308,12 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
             f"{r.margin_upper:.4g} (crossing at {m['crossing_frequency_rad_s'] if m['crossing_frequency_rad_s'] is None else format(m['crossing_frequency_rad_s'], '.3g')} rad/s) "
             f"in {time.perf_counter() - t0:.1f} s")
         arrays.update({f"{name}.omega": r.omega, f"{name}.mu_upper": r.mu_upper, f"{name}.mu_lower": r.mu_lower})
+        t0 = time.perf_counter()
+        entry["robust_performance"], rp_arrays = rp_entry(lft, K, W_perf, omega)
+        arrays.update({f"{name}.rp.{k}": v for k, v in rp_arrays.items()})
+        rp = entry["robust_performance"]
+        say(f"robustness {name}: robust performance over the ranges: mu upper bound peak {rp['upper_peak']:.4g}, "
+            f"lower bound peak {rp['lower_peak']:.4g} in {time.perf_counter() - t0:.1f} s")
         sets = {"nominal": np.zeros(len(params))}
         if np.all(np.isfinite(r.destabilising_delta)):
             dd = r.destabilising_delta
