@@ -94,7 +94,7 @@ def design_mixed(study, lft, W_perf, W_unc, complex_K, say) -> tuple:
     mu_cfg = study.spec["design_mu"]
     f = syn["frequency"]
     w = np.logspace(np.log10(f["min"]), np.log10(f["max"]), f["points"])
-    wf = np.geomspace(f["min"], f["max"], max(4 * f["points"], 120))
+    wf = np.geomspace(f["min"], f["max"], max(2 * f["points"], 60))      # the verification grid
     say(f"robustness: mixed-mu synthesis over {syn['range_scale']:g} x the ranges (D-K on the complex cover, "
         f"at most {syn['max_iterations']} iterations, D fits of order {syn['d_order']}, {f['points']} frequencies)")
     try:

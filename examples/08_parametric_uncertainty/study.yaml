@@ -145,3 +145,14 @@ robustness:
   nonlinear:
     scenarios: [A, C]          # the destabilising and worst-gain sets simulated in cases A and C
     # pass_criteria: null      # the campaign's (steady-state error <= 0.05 rad, peak error <= 0.12 rad)
+  # mixed-mu synthesis with the parametric blocks: the controller mu_mixed, analysed and simulated beside the
+  # others. The problem is the mu design's (same weights: additive uncertainty on M_o, performance on S_o)
+  # with the nine parameter blocks over range_scale x the ranges; over the full ranges robust performance is
+  # far out of reach (complex-cover mu upper bound 12.6 after three D-K iterations at range_scale 1, measured);
+  # at 0.3 the design keeps a mixed mu of about 4 (the performance weight alone leaves the study's mu design at
+  # 2.55) and its robust stability margin over the full ranges is measured in the README.
+  synthesis:
+    range_scale: 0.3
+    max_iterations: 3
+    d_order: 2
+    frequency: {min: 1.0e-3, max: 1.0e+3, points: 30}
