@@ -26,10 +26,21 @@ placed beside the linear results). For each controller, in the continuous forms
   campaign sample (:mod:`auvctl.analysis.parameter_sets`; the pass criteria of
   ``robustness.nonlinear.pass_criteria``, else of the campaign section).
 
+- the robust-performance mu over the ranges (parametric blocks and a full complex
+  performance block on ``W_perf S_o``, the mu design's weight; upper and lower bounds over
+  frequency, :mod:`auvctl.analysis.robust_performance`);
+- with ``robustness.synthesis``: the mixed-mu controller ``mu_mixed``
+  (:mod:`auvctl.design.mixed_mu` through :mod:`auvctl.stages.robustness_synthesis`),
+  designed over ``range_scale`` x the ranges with the mu design's weights, its mixed-mu
+  bounds beside the complex-block mu design's on the same problem (``summary.synthesis``),
+  then analysed and simulated like the other controllers.
+
 Writes ``robustness.yaml`` (every number above, every mu number labelled as a bound)
 and ``robustness.npz`` (``<controller>.omega|mu_upper|mu_lower``, the worst-case gain's
-per-frequency upper bound ``<controller>.<channel>.omega|gain_upper``, the time series of
-the nonlinear runs ``<controller>.<set>.<scenario>.t|x|references``).
+per-frequency upper bound ``<controller>.<channel>.omega|gain_upper``, the RP bounds
+``<controller>.rp.omega|mu_upper|mu_lower``, the time series of the nonlinear runs
+``<controller>.<set>.<scenario>.t|x|references``; with a synthesis ``mu_mixed.K_A..K_D`` and
+``synthesis[.complex].omega|mu_upper|mu_lower``).
 """
 
 from __future__ import annotations
