@@ -180,15 +180,14 @@ def test_rp_bounds_bracket_parameter_grid(problem):
         ks = np.argsort(-rp.mu_upper)[:3]            # the three frequencies with the largest upper bound
         Mw = closed_loop_matrix(M, rp.omega[ks])
         g = np.linspace(-4, 4, 161)
-        best = np.zeros(ks.size)
-        for a in g:
-            for b in g:
-                d = np.array([a, b])
-                Dl = lft.delta_matrix(d)
-                X = np.linalg.solve(np.eye(nw) - Mw[:, :nw, :nw] @ Dl, Mw[:, :nw, nw:])
-                F = Mw[:, nw:, nw:] + Mw[:, nw:, :nw] @ Dl @ X
-                val = np.minimum(1.0 / max(np.abs(d).max(), 1e-12), np.linalg.norm(F, ord=2, axis=(1, 2)))
-                best = np.maximum(best, val)
+        d = np.array([(a, b) for a in g for b in g])                     # (n, 2), two 1x1 blocks
+        Dl = np.zeros((d.shape[0], 1, nw, nw))
+        Dl[:, 0, 0, 0], Dl[:, 0, 1, 1] = d[:, 0], d[:, 1]
+        X = np.linalg.solve(np.eye(nw) - Mw[None, :, :nw, :nw] @ Dl, np.broadcast_to(
+            Mw[None, :, :nw, nw:], (d.shape[0],) + Mw[:, :nw, nw:].shape))
+        F = Mw[None, :, nw:, nw:] + Mw[None, :, nw:, :nw] @ Dl @ X       # F_u(M(jw), delta): (n, nf, 3, 3)
+        cap = 1.0 / np.maximum(np.abs(d).max(axis=1), 1e-12)
+        best = np.minimum(cap[:, None], np.linalg.norm(F, ord=2, axis=(2, 3))).max(axis=0)
         # the upper bound lies above every such value; the verified lower bound is within the grid's
         # resolution of the best one (two real scalars: the bounds are tight)
         assert np.all(best <= rp.mu_upper[ks] * (1 + 1e-6))
@@ -219,3 +218,20 @@ def test_bad_input_and_failed_synthesis(problem, monkeypatch):
     monkeypatch.setattr(mixed_mu, "dk_iteration", fake_dk)
     with pytest.raises(SynthesisError, match="no D-K iterate stabilises the true plant"):
         mixed_mu_synthesis(lft, Wp, Wu, W_DESIGN)
+
+
+def test_reduction_checked_with_mixed_mu(problem):
+    # the reduction rule (auvctl.design.mixed_mu._reduce) on the fixture's full-order design: the reduced
+    # loop is stable (eigenvalues of the hand-assembled loop) and its mixed-mu upper bound, recomputed with
+    # mu_frequency_response (another code path than the rule's grid evaluation), stays within the tolerance
+    lft, Wp, Wu, K = problem["lft"], problem["Wp"], problem["Wu"], problem["Km"]
+    gp = parametric_plant(lft, Wp, Wu, range_scale=1.0)
+    A, B, C, D = lft.evaluate(np.zeros(2))
+    G = control.ss(A, B, C, D)
+    full = problem["md"].iterate_mixed_upper_peak[problem["md"].selected_iteration]
+    Kr, summary = mixed_mu._reduce(gp, K, G, mixed_mu.cover_structure(lft), mixed_mu.mixed_structure(lft),
+                                   W_DESIGN, float(full), 0.02, lambda m: None)
+    assert summary["reduced"] and Kr.nstates == summary["order"] < K.nstates
+    assert np.linalg.eigvals(_closed_loop_A(lft, Kr, np.zeros(2))).real.max() < 0
+    b = mixed_mu.mixed_bounds(gp.closed_loop(Kr), mixed_mu.mixed_structure(lft), W_DESIGN, refine=False)
+    assert b.upper_peak <= 1.02 * full * (1 + 1e-6)

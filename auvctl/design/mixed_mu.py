@@ -27,7 +27,8 @@ replaced by a full complex ``r_i x r_i`` block, a larger set of perturbations, s
 cover's mu upper bound bounds the mixed mu from above (conservative, never optimistic).
 Every D-K iterate's controller is then verified with the **mixed**-mu upper bound (D,G
 scalings, the real blocks as real) and the one with the lowest mixed upper-bound peak is
-kept (:func:`mixed_mu_synthesis`): G scalings enter the selection, not the K step. The
+kept (:func:`mixed_mu_synthesis`): G scalings enter the selection, not the K step; its
+balanced reduction is accepted on the mixed bound too (:func:`_reduce`). The
 result carries both bounds of the final loop (mixed upper, verified lower), its
 closed-loop stability on the true plant (the yaw integrator not shifted) and the mu
 peaks of the cover. What is guaranteed: robust performance over ``k`` x the ranges when
@@ -245,6 +246,48 @@ def _grid_mixed_peak(N, bs, omega):
     ub = mu_upper_bound(np.concatenate([Mw, D0.astype(complex)[None]]), bs, tol=1e-4)
     return float(np.max(ub.upper))
 
+#: orders tried above the complex-cover reduction's before the full order is kept
+REDUCTION_EXTRA_ORDERS = 6
+
+
+def _reduce(gp, K_full, G, cover, mixed, w, full_peak, tol, say):
+    """Balanced reduction checked with mixed mu: ``(controller, summary)``.
+
+    The complex-cover search (:func:`auvctl.design.reduction.reduce_controller`, fast: complex
+    blocks only) gives the smallest order ``r_c`` whose cover peak on ``w`` stays within ``tol``;
+    orders ``r_c, r_c + 1, ...`` (at most :data:`REDUCTION_EXTRA_ORDERS` more) are then accepted
+    when their loop is stable and the mixed upper-bound peak on ``w`` and at w = 0 stays within
+    ``tol`` of the full controller's ``full_peak``; else the full order is kept.
+    """
+    from auvctl.design.reduction import reduce_controller
+
+    red = reduce_controller(gp, K_full, cover, w, G=G, tolerance=tol)
+    n = int(K_full.nstates)
+    out = {"full_order": n, "tolerance": float(tol), "cover_order": int(red.order),
+           "full_order_mixed_mu_upper_peak_design_grid": full_peak,
+           "rule": "smallest order from the complex-cover reduction's on whose loop is stable and keeps the mixed "
+                   "mu upper-bound peak (design grid and w = 0) within the tolerance of the full controller's"}
+    for r in range(int(red.order), min(int(red.order) + REDUCTION_EXTRA_ORDERS, n - 1) + 1):
+        try:
+            Kr = control.balred(K_full, r, method="truncate")
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+            continue
+        Kr = control.ss(Kr.A, Kr.B, Kr.C, Kr.D)
+        N, max_re = _loop(gp, Kr, G)
+        if not max_re < 0:
+            continue
+        peak = _grid_mixed_peak(N, mixed, w)
+        say(f"mixed-mu synthesis: reduction to order {Kr.nstates}: mixed mu upper bound peak {peak:.4g} "
+            f"(full order {full_peak:.4g})")
+        if peak <= (1 + tol) * full_peak:
+            out.update(reduced=True, order=int(Kr.nstates), mixed_mu_upper_peak_design_grid=peak,
+                       reason=f"order {Kr.nstates} keeps the mixed mu upper-bound peak within {tol:.3g} "
+                              f"({peak:.6g} vs {full_peak:.6g})")
+            return Kr, out
+    out.update(reduced=False, order=n, reason=f"no order from {red.order} to {red.order + REDUCTION_EXTRA_ORDERS} "
+                                              f"keeps the mixed mu upper-bound peak within {tol:.3g}: full order kept")
+    return K_full, out
+
 
 def mixed_mu_synthesis(lft, W_perf, W_unc, omega, *, range_scale: float = 1.0, shift: float = 1e-4,
                        max_iter: int = 4, d_order: int = 2, final_omega=None, reduce: bool = True,
@@ -260,9 +303,7 @@ def mixed_mu_synthesis(lft, W_perf, W_unc, omega, *, range_scale: float = 1.0, s
     shift : float  [1/s] the plant's imaginary-axis poles are moved to ``-shift`` for the K steps
     max_iter, d_order : int  of the D-K iteration (:func:`auvctl.design.dk_iteration.dk_iteration`)
     final_omega : array_like, optional  verification grid (default 4x denser than ``omega``, >= 120 points)
-    reduce : bool  balanced reduction of the kept controller: the smallest order whose loop keeps the
-        mixed-mu upper-bound peak on the design grid within ``reduction_tolerance`` of the full one's
-        (:func:`auvctl.design.reduction.reduce_controller`), then checked with w = 0 included
+    reduce : bool  balanced reduction of the kept controller, checked with mixed mu (:func:`_reduce`)
     progress : callable, optional  called with a text line per step
 
     Raises
@@ -273,7 +314,6 @@ def mixed_mu_synthesis(lft, W_perf, W_unc, omega, *, range_scale: float = 1.0, s
         No iterate stabilises the true plant, or the final bounds are not finite or inconsistent.
     """
     from auvctl.analysis.mu import mu_frequency_response
-    from auvctl.design.reduction import reduce_controller
 
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
@@ -310,26 +350,10 @@ def mixed_mu_synthesis(lft, W_perf, W_unc, omega, *, range_scale: float = 1.0, s
     K, red_summary = K_full, {"reduced": False, "order": int(K_full.nstates), "full_order": int(K_full.nstates),
                               "reason": "reduction off"}
     if reduce and K_full.nstates > 1:
-        red = reduce_controller(gp_true, K_full, mixed, w, G=G, tolerance=reduction_tolerance)
-        K = control.ss(red.controller.A, red.controller.B, red.controller.C, red.controller.D)
-        red_summary = {"reduced": bool(red.reduced), "order": int(red.order), "full_order": int(red.full_order),
-                       "reason": red.reason, "tolerance": float(reduction_tolerance),
-                       "structure": "mixed (real parametric blocks), on the design grid; w = 0 checked after"}
-        say(f"mixed-mu synthesis: reduction {red.full_order} -> {red.order} ({red.reason})")
+        K, red_summary = _reduce(gp_true, K_full, G, cover, mixed, w, float(peaks[sel]), reduction_tolerance, say)
     N, max_re = _loop(gp_true, K, G)
     if not max_re < 0:
         raise SynthesisError(f"the mixed-mu design does not stabilise the true plant (max Re(pole) {max_re:.3g})")
-    if red_summary["reduced"]:
-        # like with like: the reduced loop's mixed peak on the design grid against the kept iterate's
-        red_peak = _grid_mixed_peak(N, mixed, w)
-        red_summary.update(full_order_mixed_mu_upper_peak_design_grid=float(peaks[sel]),
-                           mixed_mu_upper_peak_design_grid=red_peak)
-        if red_peak > (1 + reduction_tolerance) * peaks[sel]:
-            say("mixed-mu synthesis: the reduced controller's mixed bound rose beyond the tolerance: full order kept")
-            K = K_full
-            N, max_re = _loop(gp_true, K, G)
-            red_summary.update(reduced=False, order=int(K.nstates),
-                               reason="the reduced controller's mixed-mu upper bound exceeded the tolerance")
     bounds = mixed_bounds(N, mixed, wf)
     cover_peak = float(mu_frequency_response(N, wf, cover, refine=True, compute_lower=False).peak_upper)
     K = control.ss(K.A, K.B, K.C, K.D, inputs=list(gp_true.controller_inputs),
