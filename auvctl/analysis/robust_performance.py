@@ -127,11 +127,16 @@ def robust_performance(lft, K, W_perf, omega=None, *, scale: float = 1.0, zoom: 
     if w.size == 0 or not np.all(np.isfinite(w) & (w > 0)):
         raise MuError(f"omega must hold finite frequencies > 0 rad/s, got {w[:5]}")
 
+    def lower(Mw, ub):
+        # the power iteration of a candidate can overflow on badly scaled data (the weight's low-frequency
+        # gain); such a candidate fails the singularity certificate and is dropped, so the warning says nothing
+        with np.errstate(over="ignore", invalid="ignore"):
+            return mu_lower_bound(Mw, bs, upper=ub, seed=seed)
+
     def bounds(wv):
         Mw = closed_loop_matrix(M, wv)
         ub = mu_upper_bound(Mw, bs, tol=tol)
-        lb = mu_lower_bound(Mw, bs, upper=ub, seed=seed)
-        return ub.upper, lb.lower
+        return ub.upper, lower(Mw, ub).lower
 
     w = np.unique(w)
     up, low = bounds(w)
@@ -147,7 +152,7 @@ def robust_performance(lft, K, W_perf, omega=None, *, scale: float = 1.0, zoom: 
         w, up, low = w[o], up[o], low[o]
     ends = closed_loop_matrix(M, [0.0, np.inf]).real.astype(complex)
     ub_e = mu_upper_bound(ends, bs, tol=tol)
-    lb_e = mu_lower_bound(ends, bs, upper=ub_e, seed=seed)
+    lb_e = lower(ends, ub_e)
     ups, lows = np.concatenate([up, ub_e.upper]), np.concatenate([low, lb_e.lower])
     ws = np.concatenate([w, [0.0, np.inf]])
     if not (np.all(np.isfinite(ups)) and np.all(np.isfinite(lows))):
