@@ -124,3 +124,17 @@ def test_report_and_rerun(syn_run, tmp_path):
     edited = load_study(_write_spec(tmp_path, study.path, section))
     assert why_stale(stage("robustness"), edited, out) == ("spec section 'robustness' changed: "
                                                            "robustness.synthesis.range_scale 1 -> 0.5")
+
+
+def test_cli_summary_lines(syn_run, capsys):
+    # the lines `auvctl robustness` prints, from the artifact's numbers (each labelled as a bound)
+    from auvctl.cli import _print_robustness_summary
+    _, _, art = syn_run
+    _print_robustness_summary(art.summary)
+    text = capsys.readouterr().out
+    mm = art.summary["synthesis"]["mixed_mu"]
+    assert (f"mixed-mu design over 1 x the ranges: order {art.summary['synthesis']['order']}, mixed mu "
+            f"{mm['mu_upper_bound_peak']:.4g} (upper bound) .. {mm['mu_lower_bound_peak']:.4g} (lower bound)") in text
+    rp = art.summary["controllers"][MIXED]["robust_performance"]
+    assert (f"  robust performance over the ranges: mu {rp['upper_peak']:.4g} (upper bound) .. "
+            f"{rp['lower_peak']:.4g} (lower bound)") in text
