@@ -152,7 +152,7 @@ class MixedMuBounds:
     upper, lower : (nf,) ndarray  mixed-mu upper bound (D,G scalings) and verified lower bound
     upper_peak, lower_peak : float  over ``omega`` and w = 0
     upper_peak_omega, lower_peak_omega : float  [rad/s] (0.0 for w = 0)
-    at_zero : tuple (upper, lower)  on the real matrix ``M(0)``
+    at_zero, at_infinity : tuple (upper, lower)  on the real matrices ``M(0)`` and ``M(inf) = D``
     """
 
     omega: np.ndarray
@@ -163,14 +163,15 @@ class MixedMuBounds:
     upper_peak_omega: float
     lower_peak_omega: float
     at_zero: tuple
+    at_infinity: tuple
 
 
 def mixed_bounds(N, blocks, omega, *, refine: bool = True, seed: int = 0) -> MixedMuBounds:
-    """Mixed-mu bounds of the stable loop ``N`` (StateSpace seen by Delta) on ``omega`` and at w = 0.
+    """Mixed-mu bounds of the stable loop ``N`` (StateSpace seen by Delta) on ``omega``, at w = 0 and w = inf.
 
-    Real mu is discontinuous where ``M`` is real (w = 0 for a real rational M): the
-    bound at w = 0 is computed on the real matrix ``M(0)`` itself, not approached
-    along the grid (as :func:`auvctl.analysis.robust_margin.robust_stability_margin` does).
+    Real mu is discontinuous where ``M`` is real (w = 0 and w = inf for a real rational M):
+    the bounds there are computed on the real matrices ``M(0)`` and ``M(inf)`` themselves, not
+    approached along the grid (as :func:`auvctl.analysis.robust_margin.robust_stability_margin` does).
     """
     from auvctl.analysis.mu import mu_frequency_response
     from auvctl.analysis.mu_lower import mu_lower_bound
@@ -180,20 +181,22 @@ def mixed_bounds(N, blocks, omega, *, refine: bool = True, seed: int = 0) -> Mix
     resp = mu_frequency_response(N, np.asarray(omega, float), blocks, refine=refine, seed=seed)
     D0 = np.asarray(N.D, float) - np.asarray(N.C, float) @ np.linalg.solve(np.asarray(N.A, float),
                                                                           np.asarray(N.B, float))
-    M0 = D0.astype(complex)[None]
-    ub0 = mu_upper_bound(M0, blocks)
-    lb0 = mu_lower_bound(M0, blocks, upper=ub0, seed=seed)
+    ends = np.stack([D0, np.asarray(N.D, float)]).astype(complex)
+    ub_e = mu_upper_bound(ends, blocks)
+    lb_e = mu_lower_bound(ends, blocks, upper=ub_e, seed=seed)
     up, lo = np.asarray(resp.upper, float), np.asarray(resp.lower, float)
-    u0, l0 = float(ub0.upper[0]), float(lb0.lower[0])
-    if not (np.all(np.isfinite(up)) and np.all(np.isfinite(lo)) and np.isfinite(u0) and np.isfinite(l0)):
+    ups, los = np.concatenate([up, ub_e.upper]), np.concatenate([lo, lb_e.lower])
+    if not (np.all(np.isfinite(ups)) and np.all(np.isfinite(los))):
         raise SynthesisError("the mixed-mu bounds are not finite")
-    ku, kl = int(np.argmax(up)), int(np.argmax(lo))
-    up_peak, up_w = (float(up[ku]), float(resp.omega[ku])) if up[ku] >= u0 else (u0, 0.0)
-    lo_peak, lo_w = (float(lo[kl]), float(resp.omega[kl])) if lo[kl] >= l0 else (l0, 0.0)
+    ws = np.concatenate([np.asarray(resp.omega, float), [0.0, np.inf]])
+    ku, kl = int(np.argmax(ups)), int(np.argmax(los))
+    up_peak, up_w = float(ups[ku]), float(ws[ku])
+    lo_peak, lo_w = float(los[kl]), float(ws[kl])
     if lo_peak > up_peak * (1 + 1e-9):
         raise SynthesisError(f"the mixed-mu lower bound {lo_peak:.6g} exceeds the upper bound {up_peak:.6g} "
                              "(unreliable bounds)")
-    return MixedMuBounds(np.asarray(resp.omega, float), up, lo, up_peak, lo_peak, up_w, lo_w, (u0, l0))
+    return MixedMuBounds(np.asarray(resp.omega, float), up, lo, up_peak, lo_peak, up_w, lo_w,
+                         (float(ub_e.upper[0]), float(lb_e.lower[0])), (float(ub_e.upper[1]), float(lb_e.lower[1])))
 
 
 @dataclass(frozen=True)
@@ -206,7 +209,7 @@ class MixedMuDesign:
     full_order, order : int  before and after reduction
     range_scale : float  ``k``: the problem covers ``k`` x the parameter ranges
     iterations : tuple of DkIterationRecord  the D-K iteration on the complex cover
-    iterate_mixed_upper_peak : (n_it,) ndarray  mixed-mu upper-bound peak of each iterate (design grid and w = 0)
+    iterate_mixed_upper_peak : (n_it,) ndarray  mixed-mu upper-bound peak of each iterate (design grid, w = 0 and w = inf)
     selected_iteration : int  the iterate kept (lowest mixed upper-bound peak)
     cover_upper_peak : float  complex-cover mu upper-bound peak of the kept controller (dense grid)
     bounds : MixedMuBounds  mixed-mu bounds of the final loop (true plant, dense grid)
@@ -238,12 +241,13 @@ def _loop(gp, K, G):
 
 
 def _grid_mixed_peak(N, bs, omega):
-    """Mixed-mu upper-bound peak on the grid and at w = 0 (no refinement, no lower bound)."""
+    """Mixed-mu upper-bound peak on the grid, at w = 0 and w = inf (no refinement, no lower bound)."""
     from auvctl.analysis.mu_upper import mu_upper_bound
     Mw = frequency_response(N, omega)
     D0 = np.asarray(N.D, float) - np.asarray(N.C, float) @ np.linalg.solve(np.asarray(N.A, float),
                                                                           np.asarray(N.B, float))
-    ub = mu_upper_bound(np.concatenate([Mw, D0.astype(complex)[None]]), bs, tol=1e-4)
+    ends = np.stack([D0, np.asarray(N.D, float)]).astype(complex)
+    ub = mu_upper_bound(np.concatenate([Mw, ends]), bs, tol=1e-4)
     return float(np.max(ub.upper))
 
 #: orders tried above the complex-cover reduction's before the full order is kept
@@ -266,7 +270,7 @@ def _reduce(gp, K_full, G, cover, mixed, w, full_peak, tol, say):
     out = {"full_order": n, "tolerance": float(tol), "cover_order": int(red.order),
            "full_order_mixed_mu_upper_peak_design_grid": full_peak,
            "rule": "smallest order from the complex-cover reduction's on whose loop is stable and keeps the mixed "
-                   "mu upper-bound peak (design grid and w = 0) within the tolerance of the full controller's"}
+                   "mu upper-bound peak (design grid, w = 0 and w = inf) within the tolerance of the full controller's"}
     for r in range(int(red.order), min(int(red.order) + REDUCTION_EXTRA_ORDERS, n - 1) + 1):
         try:
             Kr = control.balred(K_full, r, method="truncate")
@@ -341,7 +345,7 @@ def mixed_mu_synthesis(lft, W_perf, W_unc, omega, *, range_scale: float = 1.0, s
         N, max_re = _loop(gp_true, K, G)
         peaks.append(_grid_mixed_peak(N, mixed, w) if max_re < 0 else np.inf)
         say(f"mixed-mu synthesis: iterate {rec.iteration}: mixed mu upper bound peak {peaks[-1]:.4g} "
-            f"(true plant, design grid and w = 0)")
+            f"(true plant, design grid, w = 0 and w = inf)")
     peaks = np.array(peaks)
     if not np.isfinite(peaks).any():
         raise SynthesisError("no D-K iterate stabilises the true plant (the yaw integrator not shifted)")

@@ -76,7 +76,8 @@ def rp_entry(lft, K, W_perf, omega) -> tuple[dict, dict]:
 def _bounds_entry(b) -> dict:
     return {"mu_upper_bound_peak": b.upper_peak, "mu_upper_bound_peak_frequency_rad_s": b.upper_peak_omega,
             "mu_lower_bound_peak": b.lower_peak, "mu_lower_bound_peak_frequency_rad_s": b.lower_peak_omega,
-            "at_zero_frequency": {"upper_bound": b.at_zero[0], "lower_bound": b.at_zero[1]}}
+            "at_zero_frequency": {"upper_bound": b.at_zero[0], "lower_bound": b.at_zero[1]},
+            "at_infinite_frequency": {"upper_bound": b.at_infinity[0], "lower_bound": b.at_infinity[1]}}
 
 
 def design_mixed(study, lft, W_perf, W_unc, complex_K, say) -> tuple:
