@@ -148,10 +148,10 @@ class MixedMuBounds:
 
     Fields
     ------
-    omega : (nf,) ndarray  [rad/s], the grid with the refined peaks (w = 0 is separate)
+    omega : (nf,) ndarray  [rad/s], the grid with the refined peaks (w = 0 and w = inf are separate)
     upper, lower : (nf,) ndarray  mixed-mu upper bound (D,G scalings) and verified lower bound
-    upper_peak, lower_peak : float  over ``omega`` and w = 0
-    upper_peak_omega, lower_peak_omega : float  [rad/s] (0.0 for w = 0)
+    upper_peak, lower_peak : float  over ``omega``, w = 0 and w = inf
+    upper_peak_omega, lower_peak_omega : float  [rad/s] (0.0 or inf for the real matrices)
     at_zero, at_infinity : tuple (upper, lower)  on the real matrices ``M(0)`` and ``M(inf) = D``
     """
 
