@@ -12,7 +12,9 @@ record of its own, stored under a key prefix (:func:`auvctl.record_base.prefixed
   ``worst.<scenario>.<controller>.<field>`` of a :class:`WorstSampleRecord`;
 - ``robustness.npz``: per controller ``<controller>.<field>`` (:class:`RobustMarginRecord`),
   ``<controller>.<channel>.<field>`` (:class:`WorstGainRecord`) and
-  ``<controller>.<set>.<case>.<field>`` (:class:`ParameterSetRunRecord`).
+  ``<controller>.<set>.<case>.<field>`` (:class:`ParameterSetRunRecord`), ``<controller>.rp.<field>``
+  (robust performance, :class:`RobustMarginRecord`), and with a mixed-mu synthesis ``mu_mixed.K_A`` ..
+  (:class:`MixedControllerRecord`), ``synthesis.<field>`` and ``synthesis.complex.<field>``.
 
 Case names may contain dots (:data:`auvctl.spec.SLUG_PATTERN`), controller names do not
 (``smc``, ``mu``, ``lqr``), so a group's prefix splits at its last dot. The key strings are
@@ -33,7 +35,7 @@ from .record_base import _INT, _NAMES, NpzRecord, _f, from_prefixed, group_names
 
 __all__ = ["AnalyzedControllerRecord", "AnalyzeRecord", "SimulationRunRecord", "SimulateRecord",
            "WorstSampleRecord", "CampaignRecord", "RobustMarginRecord", "WorstGainRecord", "ParameterSetRunRecord",
-           "RobustnessRecord"]
+           "RobustnessRecord", "MixedControllerRecord", "MIXED_NAME", "SYNTHESIS_GROUP"]
 
 
 # --- analyze --------------------------------------------------------------------------------------------
@@ -247,6 +249,22 @@ class RobustMarginRecord(NpzRecord):
     mu_lower: np.ndarray = _f("1", "mixed mu lower bound")
 
 
+#: the mixed-mu controller's name in a robustness artifact (auvctl.stages.robustness_synthesis.MIXED)
+MIXED_NAME = "mu_mixed"
+#: the prefix of the mixed-mu synthesis problem's bounds in a robustness artifact
+SYNTHESIS_GROUP = "synthesis"
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class MixedControllerRecord(NpzRecord):
+    """The mixed-mu controller u = K(s) e of a robustness artifact (NPZ keys ``mu_mixed.<field>``), continuous."""
+
+    K_A: np.ndarray = _f("1/s", "state matrix")
+    K_B: np.ndarray = _f("1/s per rad", "input matrix (attitude error [rad])")
+    K_C: np.ndarray = _f("rad of fin", "output matrix (fin angles [rad])")
+    K_D: np.ndarray = _f("rad of fin per rad", "feed-through")
+
+
 @dataclass(frozen=True, eq=False, kw_only=True)
 class WorstGainRecord(NpzRecord):
     """One controller's worst-case gain of one channel (NPZ keys ``<controller>.<channel>.<field>``)."""
@@ -276,11 +294,27 @@ class RobustnessRecord(NpzRecord):
     margins: dict = field(default_factory=dict)
     gains: dict = field(default_factory=dict)
     runs: dict = field(default_factory=dict)
+    #: {controller: RobustMarginRecord of its robust-performance mu over the ranges} (``<controller>.rp.<field>``)
+    robust_performance: dict = field(default_factory=dict)
+    #: the mixed-mu synthesis (robustness.synthesis): the mixed mu of ``mu_mixed`` on the synthesis problem
+    #: (``synthesis.<field>``) and, when computed, of the complex-block mu design (``synthesis.complex.<field>``)
+    synthesis: RobustMarginRecord | None = None
+    synthesis_complex: RobustMarginRecord | None = None
+    #: the mixed-mu controller's continuous state-space matrices (``mu_mixed.K_A`` .. ``K_D``), None without one
+    mixed_controller: MixedControllerRecord | None = None
 
     def to_npz(self) -> dict:
         out = super().to_npz()
+        if self.mixed_controller is not None:
+            out.update(prefixed(f"{MIXED_NAME}.", self.mixed_controller))
+        if self.synthesis is not None:
+            out.update(prefixed(f"{SYNTHESIS_GROUP}.", self.synthesis))
+        if self.synthesis_complex is not None:
+            out.update(prefixed(f"{SYNTHESIS_GROUP}.complex.", self.synthesis_complex))
         for name, m in self.margins.items():
             out.update(prefixed(f"{name}.", m))
+            if name in self.robust_performance:
+                out.update(prefixed(f"{name}.rp.", self.robust_performance[name]))
             for ch, g in self.gains.get(name, {}).items():
                 out.update(prefixed(f"{name}.{ch}.", g))
             for key, per in self.runs.get(name, {}).items():
@@ -292,7 +326,16 @@ class RobustnessRecord(NpzRecord):
     def _extra_from_npz(cls, arrays, keys, path=None) -> dict:
         order = list(getattr(arrays, "files", None) or arrays.keys())
         margins = {p: from_prefixed(RobustMarginRecord, arrays, keys, p + ".", path)
-                   for p in group_names(order, "mu_lower") if "." not in p}
+                   for p in group_names(order, "mu_lower") if "." not in p and p != SYNTHESIS_GROUP}
+        rp = {p[:-len(".rp")]: from_prefixed(RobustMarginRecord, arrays, keys, p + ".", path)
+              for p in group_names(order, "mu_lower") if p.endswith(".rp") and p.count(".") == 1}
+        syn = (from_prefixed(RobustMarginRecord, arrays, keys, f"{SYNTHESIS_GROUP}.", path)
+               if f"{SYNTHESIS_GROUP}.mu_lower" in keys else None)
+        syn_c = (from_prefixed(RobustMarginRecord, arrays, keys, f"{SYNTHESIS_GROUP}.complex.", path)
+                 if f"{SYNTHESIS_GROUP}.complex.mu_lower" in keys else None)
+        mixed = (from_prefixed(MixedControllerRecord, arrays, keys, f"{MIXED_NAME}.", path)
+                 if f"{MIXED_NAME}.K_A" in keys else None)
+        extra = {"robust_performance": rp, "synthesis": syn, "synthesis_complex": syn_c, "mixed_controller": mixed}
         gains: dict = {}
         for p in group_names(order, "gain_upper"):
             name, ch = p.split(".", 1)
@@ -305,4 +348,4 @@ class RobustnessRecord(NpzRecord):
             name, key, case = parts
             runs.setdefault(name, {}).setdefault(key, {})[case] = from_prefixed(ParameterSetRunRecord, arrays, keys,
                                                                                 p + ".", path)
-        return {"margins": margins, "gains": gains, "runs": runs}
+        return {"margins": margins, "gains": gains, "runs": runs, **extra}

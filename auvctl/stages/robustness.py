@@ -26,10 +26,21 @@ placed beside the linear results). For each controller, in the continuous forms
   campaign sample (:mod:`auvctl.analysis.parameter_sets`; the pass criteria of
   ``robustness.nonlinear.pass_criteria``, else of the campaign section).
 
+- the robust-performance mu over the ranges (parametric blocks and a full complex
+  performance block on ``W_perf S_o``, the mu design's weight; upper and lower bounds over
+  frequency, :mod:`auvctl.analysis.robust_performance`);
+- with ``robustness.synthesis``: the mixed-mu controller ``mu_mixed``
+  (:mod:`auvctl.design.mixed_mu` through :mod:`auvctl.stages.robustness_synthesis`),
+  designed over ``range_scale`` x the ranges with the mu design's weights, its mixed-mu
+  bounds beside the complex-block mu design's on the same problem (``summary.synthesis``),
+  then analysed and simulated like the other controllers.
+
 Writes ``robustness.yaml`` (every number above, every mu number labelled as a bound)
 and ``robustness.npz`` (``<controller>.omega|mu_upper|mu_lower``, the worst-case gain's
-per-frequency upper bound ``<controller>.<channel>.omega|gain_upper``, the time series of
-the nonlinear runs ``<controller>.<set>.<scenario>.t|x|references``).
+per-frequency upper bound ``<controller>.<channel>.omega|gain_upper``, the RP bounds
+``<controller>.rp.omega|mu_upper|mu_lower``, the time series of the nonlinear runs
+``<controller>.<set>.<scenario>.t|x|references``; with a synthesis ``mu_mixed.K_A..K_D`` and
+``synthesis[.complex].omega|mu_upper|mu_lower``).
 """
 
 from __future__ import annotations
@@ -54,6 +65,7 @@ from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
 from ..vehicle.model import build_model
 from ..analysis.controller_analysis import smc_equivalent_controller
+from .robustness_synthesis import MIXED, design_mixed, rp_entry, study_weights
 from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
 
 __all__ = ["KIND", "MANIFEST", "SECTION", "run", "uncertain_parameters", "linear_controllers",
@@ -236,6 +248,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         raise ArtifactError(f"{out_dir}: no design artifact to analyse: run `auvctl design smc` or `auvctl design mu` "
                             "first (or `auvctl run`)")
     Ks, parents = linear_controllers(out_dir, names)
+    W_perf, W_unc, weights_source, w_parents = study_weights(study, out_dir, len(lft.outputs), len(lft.inputs))
+    parents += [p for p in w_parents if p not in parents]
     f = rob["frequency"]
     omega = np.logspace(np.log10(f["min"]), np.log10(f["max"]), f["points"])
     say(f"robustness: {len(params)} real parameters (blocks {list(lft.repeats)}), {len(names)} controller(s), "
@@ -246,6 +260,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
     scenarios = [sc for sc in scenarios_from_spec(sim) if sc.name in nl["scenarios"]] if sim and nl["scenarios"] else []
     criteria = nl["pass_criteria"] or (study.spec.get("campaign") or {}).get("pass_criteria")
     sim_ctrls = dict(zip(names, load_controllers(out_dir, names)[0])) if scenarios else {}
+    syn = rob["synthesis"]
+    synthesis, syn_arrays = None, {}
+    if syn is not None and syn["enabled"]:
+        Kc = Ks.get("mu")
+        if Kc is None and (out_dir / contract.DESIGN_MU.manifest).exists():
+            Kc = linear_controllers(out_dir, ["mu"])[0]["mu"]
+        Ks[MIXED], sim_mixed, synthesis, syn_arrays = design_mixed(study, lft, W_perf, W_unc, Kc, say)
+        sim_ctrls[MIXED] = sim_mixed
+        names = [*names, MIXED]
     settings = settings_from_spec(sim) if scenarios else None
     camp_path = out_dir / CAMPAIGN_MANIFEST
     camp_art = read_artifact(camp_path, kind=CAMPAIGN_KIND) if study.spec.get("campaign") is not None \
@@ -277,9 +300,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                             "perturbation": "the campaign's (auvctl.campaign.worker.perturb); nominal trim "
                                             "inputs, the controllers' nominal design",
                             "sets": dict(SET_LABELS)},
+        "performance_weight_source": weights_source,
+        "robust_performance_rule": "mixed mu of [w_par; v] -> [z_par; W_perf e] (the ranges, scale 1): parametric "
+                                   "blocks (real) and a full complex performance block (auvctl.analysis."
+                                   "robust_performance); every number labelled upper or lower bound",
+        "synthesis": synthesis,
         "controllers": {},
     }
-    margins, gains, runs = {}, {}, {}
+    margins, gains, runs, rps = {}, {}, {}, {}
     for name in names:
         K = Ks[name]
         t0 = time.perf_counter()
@@ -291,6 +319,11 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
             f"{r.margin_upper:.4g} (crossing at {m['crossing_frequency_rad_s'] if m['crossing_frequency_rad_s'] is None else format(m['crossing_frequency_rad_s'], '.3g')} rad/s) "
             f"in {time.perf_counter() - t0:.1f} s")
         margins[name] = RobustMarginRecord(omega=r.omega, mu_upper=r.mu_upper, mu_lower=r.mu_lower)
+        t0 = time.perf_counter()
+        entry["robust_performance"], rps[name] = rp_entry(lft, K, W_perf, omega)
+        rp = entry["robust_performance"]
+        say(f"robustness {name}: robust performance over the ranges: mu upper bound peak {rp['upper_peak']:.4g}, "
+            f"lower bound peak {rp['lower_peak']:.4g} in {time.perf_counter() - t0:.1f} s")
         sets = {"nominal": np.zeros(len(params))}
         if np.all(np.isfinite(r.destabilising_delta)):
             dd = r.destabilising_delta
@@ -342,7 +375,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
     prov = make_provenance(KIND, command, study, {
         "robustness": rob, "parameters": summary["parameters"], "omega_rad_s": [f["min"], f["max"], f["points"]],
         "worst_case_gain_scale_fraction": WCG_SCALE_FRACTION}, parents=[lin_path, *parents])
-    arrays = RobustnessRecord(margins=margins, gains=gains, runs=runs).to_npz()
+    arrays = RobustnessRecord(margins=margins, gains=gains, runs=runs, robust_performance=rps, **syn_arrays).to_npz()
     path = write_artifact(out_dir / MANIFEST, prov, summary, arrays)
     say(f"wrote {path}")
     return path
