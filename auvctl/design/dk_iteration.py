@@ -572,8 +572,6 @@ def _check_parameters(max_iter, d_order, tol, patience, reduce_order, time_limit
         raise DesignError("progress must be callable")
     if step_progress is not None and not callable(step_progress):
         raise DesignError("step_progress must be callable")
-    if on_iterate is not None and not callable(on_iterate):
-        raise DesignError("on_iterate must be callable")
     try:
         d_extrapolation = tuple(float(b) for b in d_extrapolation)
     except (TypeError, ValueError) as exc:
