@@ -294,3 +294,23 @@ def test_record_round_trip_through_the_artifact(rob_run, tmp_path):
         assert set(rec.runs[name]) == {r["set"] for r in c["nonlinear"]}
     path = write_artifact(tmp_path / rob_stage.MANIFEST, art.provenance | {"parents": []}, art.summary, arrays)
     assert read_record(read_artifact(path, kind=rob_stage.KIND)) == rec
+
+
+def test_single_real_parameter_margin_is_not_above_its_destabilising_set(rob_run):
+    # regression (found 2026-12-20): hull.Kp alone, one real scalar, so real mu peaks in a spike of zero
+    # width at the crossing frequency. The bisection along a ray started from t_max = 1 / (mu lower bound
+    # ~1e-15) stopped 1e-3 short of the crossing after 50 halvings, the refinement then sampled mu beside
+    # the spike and the "guaranteed" margin came out at 10.7 above the destabilising set at 8.65. Reference:
+    # the closed-loop eigenvalues by hand (_closed_loop_A): unstable just above margin_upper, stable just
+    # below, and the guarantee (1 / mu upper bound) never above it.
+    out, study = rob_run
+    model = build_model(study.vehicle)
+    lft = study_lft(study, parse_parameters([{"name": "hull.Kp", "relative": 0.3}], model))
+    Ks, _ = linear_controllers(out, ["smc"])
+    r = robust_stability_margin(lft, Ks["smc"], np.logspace(-3, 2, 12))
+    assert np.isfinite(r.margin_upper)
+    assert not r.grid_missed_peak
+    assert r.margin_lower <= r.margin_upper * (1 + 1e-9)
+    d = r.destabilising_delta / r.margin_upper
+    assert np.linalg.eigvals(_closed_loop_A(lft, Ks["smc"], d * r.margin_upper * (1 + 1e-6))).real.max() > 0
+    assert np.linalg.eigvals(_closed_loop_A(lft, Ks["smc"], d * r.margin_upper * (1 - 1e-6))).real.max() < 0

@@ -62,7 +62,7 @@ __all__ = ["CHANNELS", "closed_loop", "RobustStabilityMargin", "robust_stability
 CHANNELS = ("S_o", "T_o", "KS_o")
 VERTEX_MAX = 12            # vertex directions searched up to this many parameters
 _RAY_POINTS = 64
-_BISECT = 50
+_BISECT = 200           # bisection steps at most (each direction stops at its relative tolerance)
 
 
 def _check_controller(K, lft):
@@ -191,6 +191,10 @@ class RobustStabilityMargin:
         (``1 / mu_upper_peak``; inf if the upper bound is 0).
     margin_upper : float
         A parameter set at this scaling destabilises the loop (eigenvalue-verified).
+    grid_missed_peak : bool
+        ``margin_lower > margin_upper``: the destabilising set crosses at a frequency where the
+        evaluated upper bound is below ``1 / margin_upper``, so the grid missed a peak of mu and
+        ``margin_lower`` guarantees nothing (real mu of purely real structures peaks in spikes).
     mu_upper_peak, mu_upper_peak_omega : float
         Largest mu upper bound and its frequency [rad/s] (inf for w = inf).
     mu_lower_peak, mu_lower_peak_omega : float
@@ -213,6 +217,7 @@ class RobustStabilityMargin:
 
     margin_lower: float
     margin_upper: float
+    grid_missed_peak: bool
     mu_upper_peak: float
     mu_upper_peak_omega: float
     mu_lower_peak: float
@@ -338,7 +343,7 @@ def robust_stability_margin(lft, K, omega=None, *, vertex_search: bool | None = 
         lam = np.linalg.eigvals(_loop_matrices(Mss, nw, dd[None], np.array(lft.repeats))[0])
         wc = abs(lam[np.argmax(lam.real)].imag)
         if wc > 0 and np.isfinite(wc):
-            wn = wc * np.array([1 - 1e-3, 1.0, 1 + 1e-3])
+            wn = wc * np.array([1 - 1e-3, 1 - 1e-6, 1.0, 1 + 1e-6, 1 + 1e-3])
             un, ln, dn = bounds(wn)
             w, up, low = np.concatenate([w, wn]), np.concatenate([up, un]), np.concatenate([low, ln])
             o = np.argsort(w)
@@ -349,8 +354,11 @@ def robust_stability_margin(lft, K, omega=None, *, vertex_search: bool | None = 
             ku, kl = int(np.argmax(ups)), int(np.argmax(lows))
             mu_up, mu_lo = float(ups[ku]), float(lows[kl])
             margin_lower = 1.0 / mu_up if mu_up > 0 else np.inf
+    # the destabilising set proves mu >= 1 / t at its crossing frequency; an upper bound below that means
+    # the grid (and the refinement at the crossing) missed the peak: the grid's margin is then no guarantee
+    grid_missed_peak = bool(np.isfinite(t) and margin_lower > t * (1.0 + 1e-6))
     return RobustStabilityMargin(
-        margin_lower=margin_lower, margin_upper=t, mu_upper_peak=mu_up, mu_upper_peak_omega=float(ws[ku]),
+        margin_lower=margin_lower, margin_upper=t, grid_missed_peak=grid_missed_peak, mu_upper_peak=mu_up, mu_upper_peak_omega=float(ws[ku]),
         mu_lower_peak=mu_lo, mu_lower_peak_omega=float(ws[kl]), destabilising_delta=dd,
         destabilising_values=lft.values(dd) if np.all(np.isfinite(dd)) else {},
         destabilising_source=source, stable_delta=ds, omega=w, mu_upper=up,

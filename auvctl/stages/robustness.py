@@ -84,6 +84,9 @@ _DESIGNS = {"smc": (contract.DESIGN_SMC, "design smc"), "mu": (contract.DESIGN_M
 #: what each bound on the robust stability margin is (stored beside the numbers)
 LOWER_LABEL = "guaranteed (from mu upper bound)"
 UPPER_LABEL = "destabilising set found (upper bound on the margin)"
+#: the lower label when the destabilising set contradicts the grid's bound (RobustStabilityMargin.grid_missed_peak)
+MISSED_PEAK_LABEL = ("NOT guaranteed: a destabilising set lies below it (the frequency grid missed a peak of mu); "
+                     "refine robustness.frequency")
 #: the worst-case gain is bounded over this fraction of the guaranteed margin when that is <= 1
 #: (over the full ranges the loop may be unstable and the gain unbounded)
 WCG_SCALE_FRACTION = 0.9
@@ -167,11 +170,12 @@ def _margin_summary(lft, K, r) -> dict:
     found = bool(np.all(np.isfinite(dd)))
     crossing = _poles_summary(lft, K, dd)["linear_rightmost_pole_imag"] if found else None
     return {
-        "lower": r.margin_lower, "lower_label": LOWER_LABEL,
+        "lower": r.margin_lower, "lower_label": LOWER_LABEL if not r.grid_missed_peak else MISSED_PEAK_LABEL,
+        "guaranteed": not r.grid_missed_peak,
         "upper": r.margin_upper if found else None, "upper_label": UPPER_LABEL,
         "definition": "largest scaling k of every range (about the nominal) for which the linear loop is stable "
                       "for every parameter set in k x the ranges (MATLAB robstab's stability margin)",
-        "robustly_stable_over_ranges": bool(r.margin_lower > 1.0),
+        "robustly_stable_over_ranges": bool(r.margin_lower > 1.0 and not r.grid_missed_peak),
         "destabilising_set_within_ranges": bool(found and r.margin_upper <= 1.0),
         "mu_upper_bound_peak": r.mu_upper_peak, "mu_upper_bound_peak_frequency_rad_s": r.mu_upper_peak_omega,
         "mu_lower_bound_peak": r.mu_lower_peak, "mu_lower_bound_peak_frequency_rad_s": r.mu_lower_peak_omega,
