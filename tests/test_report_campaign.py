@@ -88,9 +88,9 @@ def _svgs(text):
 def test_chapter_renders_after_the_simulation(run_dir, html, chapter):
     # registry order (auvctl.report.SECTIONS) and the report's own record of what it rendered
     ids = re.findall(r'<section id="([a-z0-9-]+)" class="chapter', html)
-    # this spec has no variants, sweep, robustness or schedule section (optional stages; the robustness chapter is
-    # tested in test_robustness.py, the schedule's in test_schedule.py)
-    assert ids == [s.key for s in SECTIONS if s.key not in ("variants", "robustness", "sweep", "schedule")] \
+    # this spec has no variants, sweep, robustness, schedule or mission section (optional stages; the robustness
+    # chapter is tested in test_robustness.py, the schedule's in test_schedule.py, the mission's in test_mission.py)
+    assert ids == [s.key for s in SECTIONS if s.key not in ("variants", "robustness", "sweep", "schedule", "mission")] \
         + ["provenance"]
     assert ids.index("campaign") == ids.index("comparison") + 1 == ids.index("simulation") + 2
     doc = read_artifact(run_dir / report.MANIFEST, kind=report.KIND)
