@@ -56,7 +56,7 @@ import math
 
 import numpy as np
 
-from ..vehicle.compiled import njit, vehicle_rhs
+from ..vehicle.compiled import RHS_WORK_SIZE, njit, vehicle_rhs_into
 
 __all__ = ["fin_angle", "closed_loop", "STATUS"]
 
@@ -85,31 +85,66 @@ def fin_angle(d0, dc, t, tau, rate):
     return dc - e0 * math.exp(-t / tau)
 
 
-@njit
-def _matvec(A, x):
-    """A @ x by loops (cheaper than a BLAS call for these small sizes)."""
+@njit(inline="always")
+def _fin_angle_decay(d0, dc, t, tau, rate, decay):
+    """:func:`fin_angle` with ``decay = exp(-t / tau)`` given (the same for every fin and sub-step):
+    the same operations, so the same result, without one exp() per call in the linear range."""
+    e0 = dc - d0
+    s = 1.0 if e0 >= 0.0 else -1.0
+    a = abs(e0)
+    if tau <= 0.0:
+        return d0 + s * min(rate * t, a)
+    knee = rate * tau
+    if a > knee:
+        t1 = (a - knee) / rate
+        if t <= t1:
+            return d0 + s * rate * t
+        return dc - s * knee * math.exp(-(t - t1) / tau)
+    return dc - e0 * decay
+
+
+@njit(inline="always")
+def _matvec_into(A, x, y):
+    """y = A @ x by loops (cheaper than a BLAS call for these small sizes; no allocation)."""
     n, m = A.shape
-    y = np.zeros(n)
     for i in range(n):
         acc = 0.0
         for j in range(m):
             acc += A[i, j] * x[j]
         y[i] = acc
-    return y
 
 
-@njit
+@njit(inline="always")
+def _matvec2_into(A, x, B, z, y):
+    """y = A @ x + B @ z, each product summed on its own and then added (as ``A @ x + B @ z``)."""
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for j in range(A.shape[1]):
+            acc += A[i, j] * x[j]
+        acc2 = 0.0
+        for j in range(B.shape[1]):
+            acc2 += B[i, j] * z[j]
+        y[i] = acc + acc2
+
+
+@njit(inline="always")
 def _earth_current_in_body(x, v_ned, v_ned_dot, cur, cdot):
     """Body-frame current R(Theta)' v_ned and its derivative R' v_ned' - omega x (R' v_ned)."""
     cph, sph = math.cos(x[3]), math.sin(x[3])
     cth, sth = math.cos(x[4]), math.sin(x[4])
     cps, sps = math.cos(x[5]), math.sin(x[5])
-    R = np.array([[cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth],
-                  [sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph],
-                  [-sth, cth * sph, cth * cph]])
-    for i in range(3):
-        cur[i] = R[0, i] * v_ned[0] + R[1, i] * v_ned[1] + R[2, i] * v_ned[2]
-        cdot[i] = R[0, i] * v_ned_dot[0] + R[1, i] * v_ned_dot[1] + R[2, i] * v_ned_dot[2]
+    # the columns of R (Fossen 1994 eq. 2.18): cur[i] = R[:, i] . v_ned
+    r00, r10, r20 = cps * cth, sps * cth, -sth
+    r01, r11, r21 = -sps * cph + cps * sth * sph, cps * cph + sph * sth * sps, cth * sph
+    r02, r12, r22 = sps * sph + cps * cph * sth, -cps * sph + sth * sps * cph, cth * cph
+    a, b, c = v_ned[0], v_ned[1], v_ned[2]
+    cur[0] = r00 * a + r10 * b + r20 * c
+    cur[1] = r01 * a + r11 * b + r21 * c
+    cur[2] = r02 * a + r12 * b + r22 * c
+    a, b, c = v_ned_dot[0], v_ned_dot[1], v_ned_dot[2]
+    cdot[0] = r00 * a + r10 * b + r20 * c
+    cdot[1] = r01 * a + r11 * b + r21 * c
+    cdot[2] = r02 * a + r12 * b + r22 * c
     p, q, r = x[9], x[10], x[11]
     c0, c1, c2 = cur[0], cur[1], cur[2]
     cdot[0] -= q * c2 - r * c1
@@ -117,22 +152,22 @@ def _earth_current_in_body(x, v_ned, v_ned_dot, cur, cdot):
     cdot[2] -= p * c1 - q * c0
 
 
-@njit
-def _plant_rhs(x, fins, tau_g, cur, cur_dot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, out):
+@njit(inline="always")
+def _plant_rhs(x, fins, tau_g, cur, cur_dot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, out, wk):
+    """x' of the plant into ``out``; ``wk`` a work array of at least max(RHS_WORK_SIZE, 9) entries."""
     if plant_linear == 0:
-        vehicle_rhs(x, fins, tau_g, cur, cur_dot, P, out)
+        vehicle_rhs_into(x, fins, tau_g, cur, cur_dot, P, out, wk)
         return
     # linear model on the attitude-model states [phi theta psi u v w p q r]
     n = A_lin.shape[0]
-    dx = np.empty(n)
     for i in range(n):
-        dx[i] = x[3 + i] - x_trim[3 + i]
+        wk[i] = x[3 + i] - x_trim[3 + i]
     for k in range(12):
         out[k] = 0.0
     for i in range(n):
         acc = 0.0
         for j in range(n):
-            acc += A_lin[i, j] * dx[j]
+            acc += A_lin[i, j] * wk[j]
         for j in range(B_lin.shape[1]):
             acc += B_lin[i, j] * (fins[j] - fin_trim[j])
         out[3 + i] = acc
@@ -159,17 +194,34 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
     xc = XC[0].copy()
     X[0] = x
     FIN[0] = fins
+    # every work array is allocated once, here (none inside the loop)
     k1 = np.empty(12); k2 = np.empty(12); k3 = np.empty(12); k4 = np.empty(12)
     xs = np.empty(12)
+    wk = np.empty(max(RHS_WORK_SIZE, A_lin.shape[0]))
     f_mid = np.empty(nf); f_end = np.empty(nf)
     y = np.empty(3)
     cmd = np.empty(nf)
+    nc = xc.shape[0]
     nx = Ad.shape[0]  # kind 0: estimator states
     ni = G.shape[1] - nx if kind == 0 else 0  # kind 0: integrators of r - y_m (0: the plain law)
     kappa = 1.0
     u = np.zeros(nf)
     dsat = np.empty(nf)
+    xf = np.empty(nc)
+    xc_next = np.empty(nc)
+    innov = np.empty(3)
+    e = np.empty(ni + nx if kind == 0 else 0)
+    yv = np.empty(G.shape[0] if kind == 0 else 0)
+    ff = np.empty(nf)
+    du = np.empty(nf)
+    xp = np.empty(nx)
+    e3 = np.empty(3)
+    awv = np.empty(nc)
+    cur = np.empty(3); cdot = np.empty(3)
     anti_windup = kind == 1 and Lk.shape[1] == nf
+    # the linear range of the servo decays by the same factor in every sub-step (fin_angle's exp)
+    decay_mid = math.exp(-(0.5 * h) / act_tau) if act_tau > 0.0 else 0.0
+    decay_end = math.exp(-h / act_tau) if act_tau > 0.0 else 0.0
     for k in range(N):
         # measurement
         for i in range(3):
@@ -179,11 +231,11 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             y[i] = acc + noise[k, i]
         YM[k] = y
         # controller
-        xf = xc.copy()
-        xc_next = xc.copy()
+        for i in range(nc):
+            xf[i] = xc[i]
+            xc_next[i] = xc[i]
         if kind == 0:
             # current-form Kalman: filtered estimate from the prediction xc[:nx]
-            innov = np.empty(3)
             for i in range(3):
                 acc = y[i]
                 for j in range(nx):
@@ -192,12 +244,11 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             for i in range(nx):
                 for j in range(3):
                     xf[i] += Mk[i, j] * innov[j]
-            e = np.empty(ni + nx)
             for i in range(ni):
                 e[i] = xc[nx + i]
             for i in range(nx):
                 e[ni + i] = xf[i] - x_ref[k, i]
-            yv = _matvec(G, e)
+            _matvec_into(G, e, yv)
             nm = 0.0
             for i in range(2 * nf, yv.shape[0]):
                 nm += yv[i] * yv[i]
@@ -209,15 +260,14 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
                     c += rho / den * yv[nf + i]
                 cmd[i] = c + fin_trim[i]
             if F_ff.shape[0] == nf:
-                ff = _matvec(F_ff, x_ref[k])
+                _matvec_into(F_ff, x_ref[k], ff)
                 for i in range(nf):
                     cmd[i] += ff[i]
         else:
-            e3 = np.empty(3)
             for i in range(3):
                 e3[i] = att_ref[k, i] - y[i]
-            u = _matvec(Ck, xc) + _matvec(Dk, e3)
-            xc_next = _matvec(Ak, xc) + _matvec(Bk, e3)
+            _matvec2_into(Ck, xc, Dk, e3, u)
+            _matvec2_into(Ak, xc, Bk, e3, xc_next)
             for i in range(nf):
                 cmd[i] = u[i] + fin_trim[i]
         for i in range(nf):
@@ -239,10 +289,13 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
                 if dsat[i] != 0.0:
                     active = True
             if active:
-                xc_next += _matvec(Lk, dsat)
+                _matvec_into(Lk, dsat, awv)
+                for i in range(nc):
+                    xc_next[i] += awv[i]
         if kind == 0:
-            du = cmd - fin_trim
-            xp = _matvec(Ad, xf) + _matvec(Bd, du)
+            for i in range(nf):
+                du[i] = cmd[i] - fin_trim[i]
+            _matvec2_into(Ad, xf, Bd, du, xp)
             for i in range(nx):
                 xc[i] = xp[i]
             clipped = False  # a command at its angle limit (clipped above)
@@ -253,27 +306,29 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
                 for i in range(ni):
                     xc[nx + i] += kappa * dt * (att_ref[k, i] - y[i])
         else:
-            xc = xc_next
+            for i in range(nc):
+                xc[i] = xc_next[i]
         XC[k + 1] = xc
-        cur = current[k].copy()
-        cdot = current_dot[k].copy()
+        for i in range(3):
+            cur[i] = current[k, i]
+            cdot[i] = current_dot[k, i]
         # plant: n_sub RK4 steps with the exact servo trajectory of each fin
         for s in range(n_sub):
             if current_earth:
                 _earth_current_in_body(x, current[k], current_dot[k], cur, cdot)
             for i in range(nf):
-                f_mid[i] = fin_angle(fins[i], cmd[i], 0.5 * h, act_tau, max_rate[i])
-                f_end[i] = fin_angle(fins[i], cmd[i], h, act_tau, max_rate[i])
-            _plant_rhs(x, fins, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k1)
+                f_mid[i] = _fin_angle_decay(fins[i], cmd[i], 0.5 * h, act_tau, max_rate[i], decay_mid)
+                f_end[i] = _fin_angle_decay(fins[i], cmd[i], h, act_tau, max_rate[i], decay_end)
+            _plant_rhs(x, fins, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k1, wk)
             for i in range(12):
                 xs[i] = x[i] + 0.5 * h * k1[i]
-            _plant_rhs(xs, f_mid, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k2)
+            _plant_rhs(xs, f_mid, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k2, wk)
             for i in range(12):
                 xs[i] = x[i] + 0.5 * h * k2[i]
-            _plant_rhs(xs, f_mid, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k3)
+            _plant_rhs(xs, f_mid, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k3, wk)
             for i in range(12):
                 xs[i] = x[i] + h * k3[i]
-            _plant_rhs(xs, f_end, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k4)
+            _plant_rhs(xs, f_end, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k4, wk)
             for i in range(12):
                 x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             for i in range(nf):

@@ -20,7 +20,8 @@ import numpy as np
 
 from .model import VehicleModel
 
-__all__ = ["HAVE_NUMBA", "njit", "pack", "vehicle_rhs", "PackedModel", "compilation_pending"]
+__all__ = ["HAVE_NUMBA", "njit", "pack", "vehicle_rhs", "vehicle_rhs_into", "RHS_WORK_SIZE", "PackedModel",
+           "compilation_pending"]
 
 # numba's on-disk cache goes to the user's cache folder, not into the installed package
 # (a cache written into site-packages survives 'pip uninstall' and then shadows a later
@@ -35,15 +36,21 @@ try:  # numba is optional at run time; the pure-Python path is the same code
 
     HAVE_NUMBA = True
 
-    def njit(fn):
-        return _numba_njit(cache=True, fastmath=False, nogil=True)(fn)
+    def njit(fn=None, *, inline: str = "never"):
+        """numba's njit with auvctl's options (on-disk cache, no fastmath, no GIL); ``inline='always'``
+        inlines the function into its callers at numba's IR level (for small hot helpers)."""
+        if fn is None:
+            return lambda f: _numba_njit(cache=True, fastmath=False, nogil=True, inline=inline)(f)
+        return _numba_njit(cache=True, fastmath=False, nogil=True, inline=inline)(fn)
 
 except ImportError:  # pragma: no cover - exercised with AUVCTL_PURE_PYTHON=1
     HAVE_NUMBA = False
 
-    def njit(fn):
-        fn.py_func = fn
-        return fn
+    def njit(fn=None, *, inline: str = "never"):
+        def plain(f):
+            f.py_func = f
+            return f
+        return plain if fn is None else plain(fn)
 
 
 def compilation_pending(*functions) -> bool:
@@ -94,12 +101,25 @@ def pack(model: VehicleModel):
 PackedModel = tuple
 
 
+#: length of the work array of :func:`vehicle_rhs_into` (hull velocities, their magnitudes, hull sums)
+RHS_WORK_SIZE = 18
+
+
 @njit
 def vehicle_rhs(x, delta, tau, current, current_dot, P, out):
     """x' of the 12-state model into ``out`` (same equations as ``model.rhs``).
 
     Raises ValueError (numba) near pitch = +/-90 degrees; the simulator treats
     that as divergence.
+    """
+    vehicle_rhs_into(x, delta, tau, current, current_dot, P, out, np.empty(RHS_WORK_SIZE))
+
+
+@njit(inline="always")
+def vehicle_rhs_into(x, delta, tau, current, current_dot, P, out, wk):
+    """:func:`vehicle_rhs` with a caller-owned work array ``wk`` (length :data:`RHS_WORK_SIZE`, contents
+    overwritten), for loops that call it many times: no allocation per call, inlined by numba.
+    The same operations in the same order as before the work array (identical results).
     """
     scal, M_inv, M_A, r_g, r_b, I, C, hidx, fins, cf = P
     m, W, B, rho = scal[0], scal[1], scal[2], scal[3]
@@ -153,31 +173,15 @@ def vehicle_rhs(x, delta, tau, current, current_dot, P, out):
     F4 -= -(h2 * p - h0 * r)
     F5 -= -(h0 * q - h1 * p)
 
-    # hull polynomial (sparse: each entry adds value * f1 * f2 to one equation)
-    nrt = (ur, vr, wr, pr, qr, rr)
-    H0 = 0.0; H1 = 0.0; H2 = 0.0; H3 = 0.0; H4 = 0.0; H5 = 0.0
+    # hull polynomial (sparse: each entry adds value * f1 * f2 to one equation, in entry order as
+    # before). wk[0:6] relative velocities, wk[6:12] their magnitudes, wk[12:18] the six sums.
+    wk[0] = ur; wk[1] = vr; wk[2] = wr; wk[3] = pr; wk[4] = qr; wk[5] = rr
+    for i in range(6):
+        wk[6 + i] = abs(wk[i])
+        wk[12 + i] = 0.0
     for k in range(C.shape[0]):
-        f1 = nrt[hidx[0, k]]
-        f2 = nrt[hidx[1, k]]
-        if hidx[2, k]:
-            f1 = abs(f1)
-        if hidx[3, k]:
-            f2 = abs(f2)
-        val = C[k] * f1 * f2
-        row = hidx[4, k]
-        if row == 0:
-            H0 += val
-        elif row == 1:
-            H1 += val
-        elif row == 2:
-            H2 += val
-        elif row == 3:
-            H3 += val
-        elif row == 4:
-            H4 += val
-        else:
-            H5 += val
-    F0 += H0; F1 += H1; F2 += H2; F3 += H3; F4 += H4; F5 += H5
+        wk[12 + hidx[4, k]] += C[k] * wk[hidx[0, k] + 6 * hidx[2, k]] * wk[hidx[1, k] + 6 * hidx[3, k]]
+    F0 += wk[12]; F1 += wk[13]; F2 += wk[14]; F3 += wk[15]; F4 += wk[16]; F5 += wk[17]
 
     # fins
     for j in range(fins.shape[1]):
@@ -212,7 +216,7 @@ def vehicle_rhs(x, delta, tau, current, current_dot, P, out):
     F5 -= -(xg * W - xb * B) * cth * sph - (yg * W - yb * B) * sth
 
     if explicit_ca != 0.0:
-        a = np.empty(6)
+        a = wk[12:18]  # the hull sums are added above: reuse their slots
         for i in range(6):
             a[i] = (M_A[i, 0] * ur + M_A[i, 1] * vr + M_A[i, 2] * wr
                     + M_A[i, 3] * pr + M_A[i, 4] * qr + M_A[i, 5] * rr)
