@@ -32,6 +32,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, NullLocator
 
+from .figure_pool import figure
+
 __all__ = ["pole_map", "mode_shapes", "singular_values", "design_bounds", "mu_bounds", "robust_stability_mu",
            "dscale_fits",
            "loop_gains", "attitude_responses", "fin_angles", "range_probes", "envelope", "PALETTE"]
@@ -125,6 +127,7 @@ def _to_svg(fig: Figure) -> str:
     return buf.getvalue()
 
 
+@figure
 def pole_map(series: Sequence[tuple[str, Sequence[complex]]], *, title: str,
              symlog: bool = False, linthresh: float = 0.01) -> str:
     """Poles in the complex plane, one marker style per series.
@@ -182,6 +185,7 @@ def pole_map(series: Sequence[tuple[str, Sequence[complex]]], *, title: str,
         return _to_svg(fig)
 
 
+@figure
 def mode_shapes(shapes, states: Sequence[str], titles: Sequence[str]) -> str:
     """Bar charts of eigenvector magnitudes, one panel per mode.
 
@@ -227,6 +231,7 @@ def mode_shapes(shapes, states: Sequence[str], titles: Sequence[str]) -> str:
         return _to_svg(fig)
 
 
+@figure
 def singular_values(omega, sigma, channel_gain, outputs: Sequence[str], *,
                     reference: Mapping | None = None) -> str:
     """Singular values and per-output channel gains of the fin-to-attitude transfer.
@@ -336,6 +341,7 @@ def envelope(t, y, bins: int = 300):
     return t[idx], y[idx]
 
 
+@figure
 def design_bounds(omega, bounds: Sequence[tuple[str, Sequence[float], Sequence[float]]]) -> str:
     """The bounds of the mu design (inverse weights): rational bound and straight-line asymptotes.
 
@@ -371,6 +377,7 @@ def design_bounds(omega, bounds: Sequence[tuple[str, Sequence[float], Sequence[f
         return _to_svg(fig)
 
 
+@figure
 def mu_bounds(curves: Sequence[Mapping], *, title: str, mark_peak: bool = True) -> str:
     """mu upper and lower bounds over frequency, with the mu = 1 line.
 
@@ -426,6 +433,7 @@ def mu_bounds(curves: Sequence[Mapping], *, title: str, mark_peak: bool = True) 
         return _to_svg(fig)
 
 
+@figure
 def robust_stability_mu(curves: Sequence[Mapping], *, title: str) -> str:
     """Mixed-mu upper and lower bounds of the robust stability problem over real parameter ranges.
 
@@ -481,6 +489,7 @@ def robust_stability_mu(curves: Sequence[Mapping], *, title: str) -> str:
         return _to_svg(fig)
 
 
+@figure
 def dscale_fits(panels: Sequence[tuple[str, Sequence[float], Sequence, Sequence]]) -> str:
     """D-scale samples (from the mu upper bound) and their rational fits, one panel per iteration.
 
@@ -528,6 +537,7 @@ def dscale_fits(panels: Sequence[tuple[str, Sequence[float], Sequence, Sequence]
         return _to_svg(fig)
 
 
+@figure
 def loop_gains(omega, series: Sequence[tuple[str, Mapping]], bound_S, bound_KS) -> str:
     """Largest and smallest singular values of S_o, T_o and K S_o against the bounds (dB).
 
@@ -578,6 +588,7 @@ def loop_gains(omega, series: Sequence[tuple[str, Mapping]], bound_S, bound_KS) 
 __all__ += ["input_sensitivities", "disturbance_responses"]
 
 
+@figure
 def input_sensitivities(omega, series: Sequence[tuple[str, Mapping]]) -> str:
     """Largest and smallest singular values of S_i = (I + K G)^-1 and of S_o G, per controller (dB).
 
@@ -617,6 +628,7 @@ def input_sensitivities(omega, series: Sequence[tuple[str, Mapping]]) -> str:
         return _to_svg(fig)
 
 
+@figure
 def disturbance_responses(channels: Sequence[str], series: Sequence[tuple[str, Sequence, Sequence]], *,
                           title: str, band: float | None = None, ylabel_unit: str = "rad") -> str:
     """Attitude error after a constant disturbance, one panel per channel, on a logarithmic time axis.
@@ -667,6 +679,7 @@ def disturbance_responses(channels: Sequence[str], series: Sequence[tuple[str, S
         return _to_svg(fig)
 
 
+@figure
 def attitude_responses(channels: Sequence[str], t_ref, ref, series: Sequence[tuple[str, Sequence, Sequence]], *,
                        title: str) -> str:
     """Attitude against its reference, one panel per channel, every controller on the same axes.
@@ -706,6 +719,7 @@ def attitude_responses(channels: Sequence[str], t_ref, ref, series: Sequence[tup
         return _to_svg(fig)
 
 
+@figure
 def fin_angles(series: Sequence[tuple[str, Sequence, Sequence]], fin_names: Sequence[str], limit_deg, *,
                title: str) -> str:
     """Fin angles over time, one panel per controller (shared axes), with the angle limit.
@@ -747,6 +761,7 @@ def fin_angles(series: Sequence[tuple[str, Sequence, Sequence]], fin_names: Sequ
         return _to_svg(fig)
 
 
+@figure
 def range_probes(series: Sequence[Mapping], *, title: str) -> str:
     """Working-range search: each probed amplitude, pass or fail, per controller.
 
@@ -810,6 +825,7 @@ def _spread_log(values) -> bool:
     return v.size > 1 and float(np.min(v)) > 0 and float(np.max(v)) / float(np.min(v)) > 100.0
 
 
+@figure
 def sample_histograms(panels: Sequence[tuple[str, Sequence[tuple[str, Sequence[float]]]]], *, xlabel: str,
                       title: str, bins: int = 30) -> str:
     """Histograms of a per-sample metric, one panel per group, the series of a panel overlaid.
@@ -866,6 +882,7 @@ def sample_histograms(panels: Sequence[tuple[str, Sequence[tuple[str, Sequence[f
         return _to_svg(fig)
 
 
+@figure
 def parameter_scatter(panels: Sequence[Mapping], *, ylabel: str, title: str) -> str:
     """A per-sample metric against one sampled parameter, one panel per group, the series overlaid.
 
@@ -918,6 +935,7 @@ def parameter_scatter(panels: Sequence[Mapping], *, ylabel: str, title: str) -> 
         return buf.getvalue()
 
 
+@figure
 def worst_case_responses(channels: Sequence[str], columns: Sequence[Mapping], *, title: str,
                          bins: int = 100) -> str:
     """Attitude of single runs against their references: one row per channel, one column per run.
@@ -969,6 +987,7 @@ def worst_case_responses(channels: Sequence[str], columns: Sequence[Mapping], *,
 __all__ += ["fin_rates", "linear_predictions"]
 
 
+@figure
 def fin_rates(series: Sequence[tuple[str, Sequence, Sequence]], fin_names: Sequence[str], limit_deg_s, *,
               title: str) -> str:
     """Fin rates over time, one panel per controller (shared axes), with the rate limit.
@@ -1013,6 +1032,7 @@ def fin_rates(series: Sequence[tuple[str, Sequence, Sequence]], fin_names: Seque
         return _to_svg(fig)
 
 
+@figure
 def linear_predictions(channels: Sequence[str], t_ref, ref, series: Sequence[Mapping], *, title: str) -> str:
     """Attitude of each controller on the nonlinear vehicle beside its linear prediction.
 

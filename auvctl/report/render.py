@@ -27,6 +27,7 @@ from jinja2.loaders import split_template_path
 from markupsafe import Markup
 
 from ..package_data import data_folder
+from .figure_pool import PendingFigure
 from .section import RunData, Section, pole_text, poles_text
 
 __all__ = ["ResourceLoader", "environment", "render_chapter", "render_page", "stage_status", "num", "vec", "data_uri",
@@ -84,7 +85,10 @@ def vec(values: Iterable, spec: str = ".4g") -> str:
 
 
 def data_uri(svg: str) -> str:
-    """An SVG document as a ``data:image/svg+xml;base64,...`` URI."""
+    """An SVG document as a ``data:image/svg+xml;base64,...`` URI (a figure still being drawn,
+    :class:`~auvctl.report.figure_pool.PendingFigure`: its token, replaced when it is done)."""
+    if isinstance(svg, PendingFigure):
+        return "data:image/svg+xml;base64," + str(svg)
     return "data:image/svg+xml;base64," + base64.b64encode(svg.encode("utf-8")).decode("ascii")
 
 

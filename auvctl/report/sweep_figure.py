@@ -18,6 +18,7 @@ from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .figure_pool import figure
 from .figures import PALETTE
 
 __all__ = ["pareto_scatter"]
@@ -34,6 +35,7 @@ def _xy(points, names):
     return [xs[i] for i in keep], [ys[i] for i in keep]
 
 
+@figure
 def pareto_scatter(panels: Sequence[dict], names: Sequence[str], labels: Sequence[str]) -> str:
     """Scatter of objective ``names[1]`` against ``names[0]``, one panel per controller.
 

@@ -17,6 +17,7 @@ from matplotlib import rc_context
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from .figure_pool import figure
 from .figures import PALETTE
 
 __all__ = ["case_bars"]
@@ -27,6 +28,7 @@ _STYLE = {"font.size": 8.5, "axes.titlesize": 9.0, "legend.fontsize": 8.0, "axes
 _HATCHES = ("", "///", "...")
 
 
+@figure
 def case_bars(labels: Sequence[str], cases: Sequence[str], iae: Mapping, rate: Mapping) -> str:
     """Grouped horizontal bars: per row and case, the IAE sum [rad s] and the time at the fin rate limit [%].
 

@@ -4,7 +4,7 @@ Reads every artifact a report section needs that exists in the run folder,
 verifying each (data-file hashes and parents, recursively) with
 :func:`auvctl.artifacts.read_artifact`, and checks that each was made from the
 study given (same vehicle); renders the chapters whose artifacts are all
-present (``auvctl.report.SECTIONS``; the chapter of an optional stage, ``variants``,
+present (their figures drawn in worker processes, :mod:`auvctl.report.figure_pool`) (``auvctl.report.SECTIONS``; the chapter of an optional stage, ``variants``,
 only when the spec asks for that stage); writes ``report.html`` and its manifest
 ``report.yaml`` (parents: the artifacts used) as one artifact.
 
@@ -28,6 +28,7 @@ from .. import __version__
 from ..artifacts import make_provenance, provenance_chain, read_artifact, write_artifact
 from ..errors import ArtifactError, StaleArtifactError
 from ..report import PIPELINE, SECTIONS, RunData, required_artifacts
+from ..report.figure_pool import parallel_figures
 from ..report.render import render_page, stage_status
 from ..spec import Study
 
@@ -127,9 +128,12 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
     renderer = renderer_versions()
     registered = [s.stage for s in asked]
     pipeline = [p for p in PIPELINE if p in registered or p not in {s.stage for s in SECTIONS}]
-    html = render_page(RunData(study, out_dir, artifacts), sections, pipeline=pipeline, registered=registered,
-                       created=created, version=__version__,
-                       provenance=provenance_rows([a.path for a in used], out_dir), renderer=renderer)
+    with parallel_figures() as pool:  # the figures draw in worker processes while the chapters assemble
+        html = render_page(RunData(study, out_dir, artifacts), sections, pipeline=pipeline, registered=registered,
+                           created=created, version=__version__,
+                           provenance=provenance_rows([a.path for a in used], out_dir), renderer=renderer)
+        if pool is not None:
+            html = pool.resolve(html)
     data = html.encode("utf-8")
     html_path = out_dir / HTML
     status = {row["name"]: row["status"] for row in stage_status(pipeline, registered, [s.stage for s in sections])}
