@@ -4,6 +4,8 @@ Expected values: the second implementation is the report's own in-process drawin
 figure functions called outside ``parallel_figures``), compared byte for byte.
 """
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -33,6 +35,10 @@ def _calls():
     ]
 
 
+needs_fork = pytest.mark.skipif(threading.active_count() > 1, reason="other threads run: figures draw in-process")
+
+
+@needs_fork
 def test_page_equals_the_one_drawn_in_process():
     # reference: the same figure calls drawn in this process (no pool active)
     serial = [data_uri(c()) for c in _calls()]
@@ -45,6 +51,7 @@ def test_page_equals_the_one_drawn_in_process():
     assert resolved == "\n".join(f'<img src="{s}">' for s in serial)
 
 
+@needs_fork
 def test_a_figure_not_in_the_page_is_an_error():
     with parallel_figures(2) as pool:
         token = figures.pole_map([("model", [-1.0])], title="t")

@@ -13,9 +13,13 @@ process (the figures are deterministic: fixed SVG id salt, no date; a test compa
 Outside :func:`parallel_figures` (tests, library callers) a figure function draws in the
 calling process as before. The number of worker processes is ``AUVCTL_REPORT_PROCESSES``
 (default: 2, at most the number of cores; ``0`` or ``1``: draw in the report's own process).
-Workers start from a fork server that has imported matplotlib and the figure modules
-(``multiprocessing`` context ``forkserver``: no fork of a process that may hold library
-threads, no import per worker).
+Workers are forked from the report's process (``multiprocessing`` context ``fork``, as the
+campaign's process pool): they start at once with matplotlib and the figure modules already
+imported, and they do not import the caller's main script again, which ``forkserver`` and
+``spawn`` do (a library caller's script without an ``if __name__ == "__main__"`` guard would
+start the report again in every worker). A process with other threads running is not forked
+(a lock held by one of them would stay locked in the child): its figures draw in-process, as
+on a platform without ``fork``.
 """
 
 from __future__ import annotations
@@ -29,10 +33,7 @@ import re
 import secrets
 from concurrent.futures import Future, ProcessPoolExecutor
 
-__all__ = ["figure", "PendingFigure", "FigurePool", "parallel_figures", "report_processes", "FIGURE_MODULES"]
-
-#: modules whose figure functions the workers import before the first figure (fork server preload)
-FIGURE_MODULES = ("auvctl.report.figures", "auvctl.report.sweep_figure", "auvctl.report.variants_figure")
+__all__ = ["figure", "PendingFigure", "FigurePool", "parallel_figures", "report_processes"]
 
 _ACTIVE: list = []  # the FigurePool of the innermost parallel_figures() block of this process
 
@@ -91,8 +92,9 @@ def report_processes() -> int:
 class FigurePool:
     """Figures submitted to a process pool; tokens replaced by their SVG in the finished page."""
 
-    def __init__(self, executor: ProcessPoolExecutor):
+    def __init__(self, executor: ProcessPoolExecutor, processes: int):
         self._executor = executor
+        self.processes = processes
         self._nonce = secrets.token_hex(8)
         self._futures: dict[str, Future] = {}
 
@@ -100,6 +102,11 @@ class FigurePool:
         token = PendingFigure(f"auvctl-pending-figure-{self._nonce}-{len(self._futures)}")
         self._futures[str(token)] = self._executor.submit(_draw, module, name, _plain(args), _plain(kwargs))
         return token
+
+    @property
+    def count(self) -> int:
+        """Figures submitted so far."""
+        return len(self._futures)
 
     def svg(self, token: str) -> str:
         """The SVG document of ``token`` (waits for it; a worker's exception is raised here)."""
@@ -131,20 +138,18 @@ class FigurePool:
 def parallel_figures(processes: int | None = None):
     """Within the block, decorated figure functions draw in ``processes`` workers (default
     :func:`report_processes`); yields the :class:`FigurePool`, or None when drawing in-process
-    (fewer than 2 processes, or the pool cannot start)."""
+    (fewer than 2 processes, no ``fork`` on this platform, or other threads running)."""
     n = report_processes() if processes is None else processes
     if n < 2:
         yield None
         return
     import multiprocessing
-    try:
-        ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(list(FIGURE_MODULES))
-        executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
-    except (OSError, ValueError):  # pragma: no cover - no forkserver on this platform: draw in-process
-        yield None
+    import threading
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+        yield None  # no fork, or not safely: draw in-process
         return
-    pool = FigurePool(executor)
+    executor = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("fork"))
+    pool = FigurePool(executor, n)
     _ACTIVE.append(pool)
     try:
         yield pool

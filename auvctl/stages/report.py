@@ -134,6 +134,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
                            provenance=provenance_rows([a.path for a in used], out_dir), renderer=renderer)
         if pool is not None:
             html = pool.resolve(html)
+            say(f"{pool.count} figures drawn in {pool.processes} worker processes")
     data = html.encode("utf-8")
     html_path = out_dir / HTML
     status = {row["name"]: row["status"] for row in stage_status(pipeline, registered, [s.stage for s in sections])}
