@@ -302,7 +302,7 @@ def run_chunks(job: CampaignJob, samples: int, chunk_size: int, folder: Path, *,
                 client.close()
         return done
     n = workers or os.cpu_count() or 1
-    if n == 1:
+    if n == 1 or len(pending) == 1:  # one chunk runs in one process anyway: no pool, no warm-up run
         for idx in pending:
             res = check_chunk_result(run_chunk(job, idx), idx, job)
             _save(folder, res)
