@@ -3,7 +3,9 @@
 Each function takes plain arrays and labels, draws one matplotlib figure on an
 Agg canvas (never pyplot, so no GUI backend and no global figure state) and
 returns the SVG document as text. The report embeds it as a ``data:`` URI, so
-the HTML stays one self-contained file.
+the HTML stays one self-contained file. Each is decorated with
+:func:`auvctl.report.figure_pool.figure`: inside the report stage it is drawn in a
+worker process (called anywhere else, it draws at once, as before).
 
 Print readability: every series differs by marker or line style as well as by
 colour (Okabe & Ito colour-blind safe palette), so the figures read in grey
