@@ -4,7 +4,10 @@ Expected values: the second implementation is the report's own in-process drawin
 figure functions called outside ``parallel_figures``), compared byte for byte.
 """
 
+import subprocess
+import sys
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,11 +38,7 @@ def _calls():
     ]
 
 
-needs_fork = pytest.mark.skipif(threading.active_count() > 1, reason="other threads run: figures draw in-process")
-
-
-@needs_fork
-def test_page_equals_the_one_drawn_in_process():
+def _check_page_equals_the_one_drawn_in_process():
     # reference: the same figure calls drawn in this process (no pool active)
     serial = [data_uri(c()) for c in _calls()]
     with parallel_figures(2) as pool:
@@ -51,13 +50,32 @@ def test_page_equals_the_one_drawn_in_process():
     assert resolved == "\n".join(f'<img src="{s}">' for s in serial)
 
 
-@needs_fork
-def test_a_figure_not_in_the_page_is_an_error():
+def _check_a_figure_not_in_the_page_is_an_error():
     with parallel_figures(2) as pool:
         token = figures.pole_map([("model", [-1.0])], title="t")
         with pytest.raises(RuntimeError, match="appear"):
             pool.resolve("<p>no figure</p>")
         assert pool.resolve(data_uri(token)) == data_uri(pool.svg(token))
+
+
+def _in_a_fresh_process(check):
+    """Run ``check`` here, or in a fresh interpreter when other threads run in this one (a test
+    before may leave some, e.g. a Dask cluster's), where the pool draws in-process instead."""
+    if threading.active_count() == 1:
+        check()
+        return
+    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+            f"import test_figure_pool as t; t.{check.__name__}()")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+
+
+def test_page_equals_the_one_drawn_in_process():
+    _in_a_fresh_process(_check_page_equals_the_one_drawn_in_process)
+
+
+def test_a_figure_not_in_the_page_is_an_error():
+    _in_a_fresh_process(_check_a_figure_not_in_the_page_is_an_error)
 
 
 def test_outside_the_block_figures_draw_in_process():
