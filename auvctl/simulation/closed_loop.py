@@ -195,7 +195,7 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
     X[0] = x
     FIN[0] = fins
     # every work array is allocated once, here (none inside the loop)
-    k1 = np.empty(12); k2 = np.empty(12); k3 = np.empty(12); k4 = np.empty(12)
+    kst = np.empty((4, 12))  # the RK4 stage derivatives k1..k4
     xs = np.empty(12)
     wk = np.empty(max(RHS_WORK_SIZE, A_lin.shape[0]))
     f_mid = np.empty(nf); f_end = np.empty(nf)
@@ -319,18 +319,19 @@ def closed_loop(P, plant_linear, A_lin, B_lin, x0, fin_trim, tau_g, max_angle, m
             for i in range(nf):
                 f_mid[i] = _fin_angle_decay(fins[i], cmd[i], 0.5 * h, act_tau, max_rate[i], decay_mid)
                 f_end[i] = _fin_angle_decay(fins[i], cmd[i], h, act_tau, max_rate[i], decay_end)
-            _plant_rhs(x, fins, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k1, wk)
+            # the four RK4 stages as one loop: one inlined copy of the right-hand side (compile time)
+            for st in range(4):
+                if st == 0:
+                    _plant_rhs(x, fins, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim,
+                               kst[0], wk)
+                else:
+                    c = h if st == 3 else 0.5 * h
+                    for i in range(12):
+                        xs[i] = x[i] + c * kst[st - 1, i]
+                    _plant_rhs(xs, f_end if st == 3 else f_mid, tau_g, cur, cdot, P, plant_linear, A_lin,
+                               B_lin, x_trim, fin_trim, kst[st], wk)
             for i in range(12):
-                xs[i] = x[i] + 0.5 * h * k1[i]
-            _plant_rhs(xs, f_mid, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k2, wk)
-            for i in range(12):
-                xs[i] = x[i] + 0.5 * h * k2[i]
-            _plant_rhs(xs, f_mid, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k3, wk)
-            for i in range(12):
-                xs[i] = x[i] + h * k3[i]
-            _plant_rhs(xs, f_end, tau_g, cur, cdot, P, plant_linear, A_lin, B_lin, x_trim, fin_trim, k4, wk)
-            for i in range(12):
-                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+                x[i] += h / 6.0 * (kst[0, i] + 2.0 * kst[1, i] + 2.0 * kst[2, i] + kst[3, i])
             for i in range(nf):
                 fins[i] = f_end[i]
             ok = True
