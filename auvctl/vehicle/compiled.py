@@ -9,6 +9,11 @@ the same functions run as plain Python: slower, identical results.
 
 The model is packed into a flat tuple of arrays (:func:`pack`), because numba
 functions take arrays, not dataclasses.
+
+numba's on-disk cache of a caller (``auvctl.simulation.closed_loop``, which inlines
+:func:`vehicle_rhs_into`) is keyed on the caller's source file only: after editing this
+file alone, clear the cache folder (``NUMBA_CACHE_DIR``) or the cached loop keeps the old
+right-hand side.
 """
 
 from __future__ import annotations
