@@ -50,12 +50,15 @@ def _check_page_equals_the_one_drawn_in_process():
     assert resolved == "\n".join(f'<img src="{s}">' for s in serial)
 
 
-def _check_a_figure_not_in_the_page_is_an_error():
+def _check_a_figure_not_in_the_page_is_only_skipped():
+    # a figure the page does not show is dropped (as in-process); one shown twice is replaced twice
     with parallel_figures(2) as pool:
+        unused = figures.pole_map([("model", [-2.0])], title="unused")
         token = figures.pole_map([("model", [-1.0])], title="t")
-        with pytest.raises(RuntimeError, match="appear"):
-            pool.resolve("<p>no figure</p>")
-        assert pool.resolve(data_uri(token)) == data_uri(pool.svg(token))
+        assert pool.resolve("<p>no figure</p>") == "<p>no figure</p>"
+        twice = pool.resolve(data_uri(token) + " " + data_uri(token))
+        assert twice == data_uri(pool.svg(token)) + " " + data_uri(pool.svg(token))
+        assert str(unused) not in twice and "auvctl-pending-figure" not in twice
 
 
 def _in_a_fresh_process(check):
@@ -74,8 +77,8 @@ def test_page_equals_the_one_drawn_in_process():
     _in_a_fresh_process(_check_page_equals_the_one_drawn_in_process)
 
 
-def test_a_figure_not_in_the_page_is_an_error():
-    _in_a_fresh_process(_check_a_figure_not_in_the_page_is_an_error)
+def test_a_figure_not_in_the_page_is_only_skipped():
+    _in_a_fresh_process(_check_a_figure_not_in_the_page_is_only_skipped)
 
 
 def test_outside_the_block_figures_draw_in_process():

@@ -9,6 +9,8 @@ that the templates embed through :func:`auvctl.report.render.data_uri` like an S
 document; :meth:`FigurePool.resolve` then puts each finished SVG (base64, as
 ``data_uri`` does) in place of its token. The page is byte-for-byte the one drawn in one
 process (the figures are deterministic: fixed SVG id salt, no date; a test compares).
+A template must embed a figure through ``data_uri`` only (every template does, through the
+``figure`` macro); the figure's text itself is not available before the page is done.
 
 Outside :func:`parallel_figures` (tests, library callers) a figure function draws in the
 calling process as before. The number of worker processes is ``AUVCTL_REPORT_PROCESSES``
@@ -113,25 +115,13 @@ class FigurePool:
         return self._futures[str(token)].result()
 
     def resolve(self, html: str) -> str:
-        """``html`` with every token replaced by the base64 text of its SVG (as in ``data_uri``).
+        """``html`` with every token replaced by the base64 text of its SVG (as ``data_uri`` writes it).
 
-        Raises RuntimeError when a submitted figure's token is not in ``html`` exactly once (a
-        template that used a figure other than through ``data_uri``).
+        A figure whose token is not in the page (a chapter that computed a figure its template
+        does not show) is only wasted work, as in-process; every token in the page is replaced.
         """
         pattern = re.compile(f"auvctl-pending-figure-{self._nonce}-[0-9]+")
-        counts: dict[str, int] = {}
-
-        def put(match):
-            key = match.group(0)
-            counts[key] = counts.get(key, 0) + 1
-            return base64.b64encode(self.svg(key).encode("utf-8")).decode("ascii")
-
-        out = pattern.sub(put, html)
-        wrong = [k for k in self._futures if counts.get(k) != 1]
-        if wrong:
-            raise RuntimeError(f"report figures {wrong} appear {[counts.get(k, 0) for k in wrong]} times in the page "
-                               f"(expected once each, through the data_uri filter)")
-        return out
+        return pattern.sub(lambda m: base64.b64encode(self.svg(m.group(0)).encode("utf-8")).decode("ascii"), html)
 
 
 @contextlib.contextmanager
