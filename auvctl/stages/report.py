@@ -4,8 +4,9 @@ Reads every artifact a report section needs that exists in the run folder,
 verifying each (data-file hashes and parents, recursively) with
 :func:`auvctl.artifacts.read_artifact`, and checks that each was made from the
 study given (same vehicle); renders the chapters whose artifacts are all
-present (their figures drawn in worker processes, :mod:`auvctl.report.figure_pool`) (``auvctl.report.SECTIONS``; the chapter of an optional stage, ``variants``,
-only when the spec asks for that stage); writes ``report.html`` and its manifest
+present (``auvctl.report.SECTIONS``; the chapter of an optional stage, ``variants``,
+only when the spec asks for that stage), their figures drawn in worker processes
+(:mod:`auvctl.report.figure_pool`); writes ``report.html`` and its manifest
 ``report.yaml`` (parents: the artifacts used) as one artifact.
 
 The page is a data file of the artifact: its sha256 is in ``report.yaml``'s
