@@ -17,7 +17,7 @@ from auvctl.artifacts import read_artifact
 from auvctl.linearize import reduce
 from auvctl.pipeline import run_pipeline
 from auvctl.simulation.controllers import LtiController
-from auvctl.simulation.metrics import (LIMIT_TOLERANCE, at_angle_limit, channel_summary, fin_metrics,
+from auvctl.simulation.metrics import (LIMIT_TOLERANCE, at_angle_limit, campaign_metrics, channel_summary, fin_metrics,
                                        nonlinearity, overshoot_pct, reversals_per_s, run_metrics,
                                        saturation_rows, tracking_metrics)
 from auvctl.simulation.runner import (ATTITUDE_STATES, SimulationResult, SimulationSettings, attitude_model,
@@ -191,6 +191,26 @@ def test_limit_occupancy_of_a_saturating_run(nps, nps_trim, plant):
         assert n2_angle == 0 and f["per_fin"][2]["angle_limit_fraction"] == 0.0
         assert f["per_fin"][2]["rate_limit_fraction"] == pytest.approx(n2_rate / N, abs=1e-12)
         assert f["per_fin"][3]["rate_limit_fraction"] == 0.0 and f["per_fin"][3]["peak_deg"] == 0.0
+
+
+def test_campaign_metrics_equal_run_metrics(nps, nps_trim):
+    # second implementation: run_metrics (the report's metrics); the campaign's subset must be the
+    # same floats, exactly, on a run that saturates fins and tracks a noisy step with a current
+    nf = nps.n_fins
+    D = np.zeros((nf, 3))
+    D[0, 0], D[1, 0], D[2, 1] = 3.0, -3.0, 1.5
+    sc = Scenario("sat", 3.0, {"phi": {"kind": "step", "time": 0.5, "value": 0.4},
+                               "theta": {"kind": "ramp", "start": 1.0, "rate": 0.1, "amplitude": 0.05}},
+                  noise_power=1e-6, seed=3, current=(0.2, 0.1, 0.0), current_frame="earth")
+    res = simulate(nps, nps_trim.x, nps_trim.u, _static(D), sc)
+    assert res.status == "completed"
+    for window in (2.0, 0.5):
+        full, lean = run_metrics(res, sc, 0.05, window), campaign_metrics(res, window)
+        for ch, m in full["channels"].items():
+            for key in ("iae", "peak_error", "steady_state_error"):
+                assert lean[key][ch] == m[key], (ch, key)
+        assert lean["angle_limit_fraction"] == full["fins"]["angle_limit_fraction"] > 0.0
+        assert lean["rate_rms_deg_s"] == full["fins"]["rate_rms_deg_s"] > 0.0
 
 
 def test_range_search_uses_the_same_occupancy(nps, nps_trim):

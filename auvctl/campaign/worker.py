@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..artifacts import canonical_hash
-from ..simulation.metrics import run_metrics
+from ..simulation.metrics import campaign_metrics
 from ..simulation.runner import SimulationSettings, perturbed_model, simulate
 from ..simulation.scenario import CHANNELS
 from ..vehicle.compiled import pack
@@ -140,17 +140,16 @@ def perturb(vehicle: dict, x_trim, modes: dict, values: dict):
 def evaluate_run(res, sc, criteria, settling_band, final_window):
     """The campaign's metrics of one run, in the order of METRIC_NAMES; ``passed`` is the
     campaign's criterion: not diverged, and the largest steady-state and peak tracking
-    errors over the channels within ``criteria`` (``campaign.pass_criteria``)."""
-    m = run_metrics(res, sc, settling_band, final_window)
-    ch = m["channels"]
-    iae = sum(ch[c]["iae"] for c in CHANNELS)
-    peak = max(ch[c]["peak_error"] for c in CHANNELS)
-    ss = max(ch[c]["steady_state_error"] for c in CHANNELS)
+    errors over the channels within ``criteria`` (``campaign.pass_criteria``). ``sc`` and
+    ``settling_band`` are not used by the metrics kept (kept in the signature for the callers)."""
+    m = campaign_metrics(res, final_window)  # run_metrics' values, without what is not kept here
+    iae = sum(m["iae"][c] for c in CHANNELS)
+    peak = max(m["peak_error"][c] for c in CHANNELS)
+    ss = max(m["steady_state_error"][c] for c in CHANNELS)
     diverged = res.diverged
     passed = (not diverged and ss <= criteria["steady_state_error_max"]
               and peak <= criteria["peak_error_max"])
-    return (float(passed), float(diverged), iae, peak, ss, m["fins"]["angle_limit_fraction"],
-            m["fins"]["rate_rms_deg_s"])
+    return (float(passed), float(diverged), iae, peak, ss, m["angle_limit_fraction"], m["rate_rms_deg_s"])
 
 
 _apply, _evaluate = apply_sample, evaluate_run   # earlier private names (tests import _apply)

@@ -44,7 +44,7 @@ from .scenario import CHANNELS
 
 __all__ = ["LIMIT_TOLERANCE", "CHATTER_THRESHOLD", "overshoot_pct", "fin_rates", "at_angle_limit",
            "at_rate_limit", "reversals_per_s", "tracking_metrics", "fin_metrics", "run_metrics",
-           "channel_summary", "nonlinearity", "SaturationRow", "saturation_rows"]
+           "campaign_metrics", "channel_summary", "nonlinearity", "SaturationRow", "saturation_rows"]
 
 #: relative tolerance of the limit-occupancy tests: "at the limit" = within 1 % of the limit
 LIMIT_TOLERANCE = 0.01
@@ -218,6 +218,29 @@ def run_metrics(result, scenario, settling_band=0.05, final_window=2.0):
         "channels": tracking_metrics(result, scenario, settling_band, final_window),
         "fins": fin_metrics(result),
     }
+
+
+def campaign_metrics(result, final_window=2.0, tolerance: float = LIMIT_TOLERANCE) -> dict:
+    """The few metrics a campaign keeps, by the same expressions as :func:`run_metrics` (equal floats):
+    per channel ``iae``, ``peak_error``, ``steady_state_error`` (dicts by channel), and over the
+    fins ``angle_limit_fraction`` and ``rate_rms_deg_s``. Skips what a campaign does not keep
+    (settling, overshoot, per-fin rows, reversals): a tenth of :func:`run_metrics`' time."""
+    t = result.t
+    dt = t[1] - t[0] if len(t) > 1 else 1.0
+    e = result.attitude - result.references
+    final = t >= t[-1] - final_window
+    iae, peak, ss = {}, {}, {}
+    for i, ch in enumerate(CHANNELS):
+        ei = e[:, i]
+        iae[ch] = float(np.sum(np.abs(ei[:-1])) * dt)
+        peak[ch] = float(np.max(np.abs(ei)))
+        ss[ch] = float(np.mean(np.abs(ei[final])))
+    fins = np.asarray(result.fins, float)
+    rate = fin_rates(fins, dt)
+    rate_deg = np.degrees(rate)
+    return {"iae": iae, "peak_error": peak, "steady_state_error": ss,
+            "angle_limit_fraction": _fraction(np.any(at_angle_limit(fins, result.max_angle, tolerance), axis=1)),
+            "rate_rms_deg_s": float(np.sqrt(np.mean(rate_deg ** 2))) if rate.size else 0.0}
 
 
 def _nanmax(values) -> float:
