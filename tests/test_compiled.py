@@ -46,3 +46,20 @@ def test_compiled_rhs_pure_python_path_is_the_same_code():
     vehicle_rhs.py_func(x, u[:8], u[8:14], u[14:17], u[17:20], P, b)
     assert np.allclose(a, b, rtol=1e-13, atol=1e-15)
     assert np.allclose(a, rhs(0, x, u, model), rtol=1e-12, atol=1e-15)
+
+
+def test_numba_cache_folder_is_keyed_on_every_compiled_source():
+    # numba keys a cached function on its own file only; closed_loop inlines compiled.vehicle_rhs_into, so the
+    # cache folder carries a hash of every compiled module's source (reference: hashlib over the files here)
+    import hashlib
+    from pathlib import Path
+    from auvctl.vehicle import compiled
+    root = Path(compiled.__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for rel in compiled.COMPILED_SOURCES:
+        h.update(rel.encode())
+        h.update((root / rel).read_bytes())
+    assert compiled._sources_key() == h.hexdigest()[:16]
+    assert {"vehicle/compiled.py", "simulation/closed_loop.py"} <= set(compiled.COMPILED_SOURCES)
+    every = {str(p.relative_to(root)) for p in root.rglob("*.py") if "@njit" in p.read_text(encoding="utf-8")}
+    assert every <= set(compiled.COMPILED_SOURCES), every - set(compiled.COMPILED_SOURCES)

@@ -11,13 +11,16 @@ The model is packed into a flat tuple of arrays (:func:`pack`), because numba
 functions take arrays, not dataclasses.
 
 numba's on-disk cache of a caller (``auvctl.simulation.closed_loop``, which inlines
-:func:`vehicle_rhs_into`) is keyed on the caller's source file only: after editing this
-file alone, clear the cache folder (``NUMBA_CACHE_DIR``) or the cached loop keeps the old
-right-hand side.
+:func:`vehicle_rhs_into`) is keyed on the caller's source file only, so a cached loop would
+keep an old right-hand side after this file alone changed. The cache folder is therefore
+one per version of the compiled sources: ``<cache>/auvctl/numba/<hash>``, the hash of every
+auvctl module with compiled functions (:data:`COMPILED_SOURCES`); an edit of any of them,
+or an upgrade, compiles afresh.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 
@@ -25,14 +28,33 @@ import numpy as np
 
 from .model import VehicleModel
 
-__all__ = ["HAVE_NUMBA", "njit", "pack", "vehicle_rhs", "vehicle_rhs_into", "RHS_WORK_SIZE", "PackedModel",
+__all__ = ["HAVE_NUMBA", "COMPILED_SOURCES", "njit", "pack", "vehicle_rhs", "vehicle_rhs_into", "RHS_WORK_SIZE", "PackedModel",
            "compilation_pending"]
 
 # numba's on-disk cache goes to the user's cache folder, not into the installed package
 # (a cache written into site-packages survives 'pip uninstall' and then shadows a later
 # editable install as a namespace package).
+#: the auvctl modules with compiled functions (relative to the package): their sources key the cache folder
+COMPILED_SOURCES = ("vehicle/compiled.py", "simulation/closed_loop.py", "simulation/mission.py")
+
+
+def _sources_key() -> str:
+    """A short hash of the compiled modules' sources (a missing file counts as empty)."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    h = hashlib.sha256()
+    for rel in COMPILED_SOURCES:
+        h.update(rel.encode())
+        try:
+            with open(os.path.join(root, rel), "rb") as f:
+                h.update(f.read())
+        except OSError:
+            pass
+    return h.hexdigest()[:16]
+
+
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(
-    os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "auvctl", "numba"))
+    os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "auvctl", "numba",
+    _sources_key()))
 
 try:  # numba is optional at run time; the pure-Python path is the same code
     if os.environ.get("AUVCTL_PURE_PYTHON"):
