@@ -23,6 +23,7 @@ import numpy as np
 from . import contract
 from .errors import ArtifactError
 from .record_base import _FLOAT, _INT, _NAMES, _TEXT, NpzRecord, _f
+from .mission_records import MissionRecord
 from .result_records import AnalyzeRecord, CampaignRecord, RobustnessRecord, SimulateRecord
 
 __all__ = ["NpzRecord", "LinearizeRecord", "SmcLawRecord", "SmcLinearRecord", "SmcDesignRecord", "MuControllerRecord", "MuDesignRecord", "DFitRecord", "LqrDesignRecord", "AnalyzeRecord",
@@ -273,7 +274,7 @@ class LqrDesignRecord(NpzRecord):
 #: the record of each artifact with a typed record, by contract name
 RECORDS = {contract.LINEARIZE: LinearizeRecord, contract.DESIGN_SMC: SmcDesignRecord, contract.DESIGN_MU: MuDesignRecord,
            contract.DESIGN_LQR: LqrDesignRecord, contract.ANALYZE: AnalyzeRecord, contract.SIMULATE: SimulateRecord,
-           contract.CAMPAIGN: CampaignRecord, contract.ROBUSTNESS: RobustnessRecord}
+           contract.CAMPAIGN: CampaignRecord, contract.ROBUSTNESS: RobustnessRecord, contract.MISSION: MissionRecord}
 
 
 def read_record(artifact):

@@ -307,3 +307,34 @@ def test_schedule_effect_is_the_difference_of_the_runs(two_speeds):
     assert e["heading_error_rms_rad"]["change"] == pytest.approx(sched["heading_error_rms_rad"]
                                                                  - fixed["heading_error_rms_rad"], abs=1e-15)
     assert e["rate_limit_fraction"]["scheduled"] == sched["fins"]["rate_limit_fraction"]
+
+
+def test_mission_artifact_round_trips_through_its_record(two_speeds, tmp_path):
+    # Expected: the mission stage's own NPZ file as numpy.load reads it (the second reader): the record read from
+    # it gives the same keys (every key the stage writes is a field of MissionRecord, and no more) and
+    # bit-identical arrays; written and read again through write_artifact/read_artifact, the same record
+    from auvctl.artifacts import read_artifact, write_artifact
+    from auvctl.errors import ArtifactError
+    from auvctl.mission_records import MissionRecord
+    from auvctl.pipeline import run_stage
+    from auvctl.records import read_record
+    study, run, _ = two_speeds
+    if not (run / contract.MISSION.manifest).exists():
+        run_stage("mission", study, run)
+    art = read_artifact(run / contract.MISSION.manifest, kind=contract.MISSION.kind)
+    rec = read_record(art)
+    assert type(rec) is MissionRecord and list(rec.runs) == list(art.summary["runs"])
+    with np.load(run / contract.MISSION.npz) as z:
+        raw = {k: z[k] for k in z.files if k != "_provenance"}
+    arrays = rec.to_npz()
+    assert list(arrays) == list(raw)  # same keys in the same order (the file's bytes unchanged)
+    for k, v in raw.items():
+        assert arrays[k].dtype == v.dtype and np.array_equal(arrays[k], v), k
+    path = write_artifact(tmp_path / contract.MISSION.manifest, art.provenance | {"parents": []}, art.summary, arrays)
+    assert read_record(read_artifact(path, kind=contract.MISSION.kind)) == rec
+    r = rec.run("smc_scheduled")
+    assert r.x.shape == (r.t.size, 12) and r.weights.shape[1] == 2
+    with pytest.raises(ArtifactError, match="no time series of the run 'mu'"):
+        rec.run("mu")
+    with pytest.raises(ArtifactError, match=r"expected the arrays weights.*\(key prefix 'smc.'\)"):
+        MissionRecord.from_npz({k: v for k, v in raw.items() if k != "smc.weights"}, "mission.npz")

@@ -1,6 +1,7 @@
 """Report chapter "Mission", from the ``mission`` artifact (nothing is computed here).
 
-Every number comes from ``mission.yaml`` and the time series from ``mission.npz``, written by the
+Every number comes from ``mission.yaml`` and the time series from ``mission.npz`` (through its record,
+:class:`auvctl.mission_records.MissionRecord`), written by the
 ``mission`` stage (:mod:`auvctl.stages.mission`; metrics defined in
 :mod:`auvctl.simulation.mission_metrics`). This module orders the runs (each controller
 fixed-point, then scheduled), formats the metrics table and draws the plan view and the depth,
@@ -13,6 +14,7 @@ import math
 
 from .. import contract
 from ..artifacts import fval
+from ..records import read_record
 from .analysis_section import controller_label
 from .mission_figure import mission_profiles, plan_view
 from .section import RunData, Section
@@ -79,24 +81,23 @@ def _effect(eff: dict) -> list[dict]:
 
 def mission_context(run: RunData) -> dict:
     art = run[contract.MISSION.manifest]
-    s, z = art.summary, art.arrays
+    s, z = art.summary, read_record(art)  # the time series through the artifact's typed record
     ms = s["mission"]
     n_wp = len(ms["waypoints_m"])
     labels = list(s["runs"])
     rows = [_row(k, s["runs"][k], n_wp) for k in labels]
     plan, profiles = [], []
     for k in labels:
-        x = z[f"{k}.x"]
+        r = z.run(k)
+        x = r.x
         name = run_label(k, s["runs"][k])
         plan.append({"label": name, "north": x[:, 0], "east": x[:, 1]})
-        profiles.append({"label": name, "t": z[f"{k}.t"], "depth": x[:, 2], "speed": x[:, 6],
-                         "cross_track": z[f"{k}.cross_track"]})
+        profiles.append({"label": name, "t": r.t, "depth": x[:, 2], "speed": x[:, 6], "cross_track": r.cross_track})
     svg_plan = svg_profiles = None
     if labels:
-        first = labels[0]
-        svg_plan = plan_view(z["waypoints"], z["start"], plan)
-        svg_profiles = mission_profiles(profiles, z[f"{first}.t"], z[f"{first}.depth_reference"],
-                                        z[f"{first}.speed_reference"])
+        first = z.run(labels[0])
+        svg_plan = plan_view(z.waypoints, z.start, plan)
+        svg_profiles = mission_profiles(profiles, first.t, first.depth_reference, first.speed_reference)
     sp = ms["speed_m_s"]
     first_run = next(iter(s["runs"].values()), {})
     line = {"text": _first_screen_text(s), "href": "#mission", "chapter": SECTION_TITLE}

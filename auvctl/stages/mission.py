@@ -13,7 +13,7 @@ controller's scheduled run out, with the reason in ``mission.yaml``.
 Writes ``mission.yaml`` (per run label ``smc``, ``mu``, ``lqr``, ``smc_scheduled``, ...: the
 metrics of :func:`auvctl.simulation.mission_metrics.mission_metrics`, the wall time; the mission as
 flown, the surge-force feed-forward table, the schedule's points; ``schedule_effect``: per
-controller, scheduled minus fixed-point, :func:`auvctl.simulation.mission_metrics.schedule_effect`) and ``mission.npz`` (time series
+controller, scheduled minus fixed-point, :func:`auvctl.simulation.mission_metrics.schedule_effect`) and ``mission.npz`` (a :class:`auvctl.mission_records.MissionRecord`: time series
 ``<label>.<signal>``, every ``stored_every_samples``-th controller sample (at most
 :data:`MAX_STORED_SAMPLES` per run), plus ``waypoints`` and ``start``),
 with provenance parents: linearize, the designs, schedule.yaml and each point's linearize and
@@ -35,6 +35,7 @@ from .. import contract
 from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..errors import ArtifactError, SpecError
 from ..linearize import trim
+from ..mission_records import MissionRecord, MissionSeriesRecord
 from ..records import read_record
 from ..simulation.mission import Mission, plant_sample, simulate_mission
 from ..simulation.mission_metrics import mission_metrics, schedule_effect
@@ -120,14 +121,6 @@ def schedule_asked(study: Study) -> bool:
     return st is None or st.active(study)
 
 
-def _stored(res, step: int) -> dict:
-    s = slice(None, None, step)
-    return {"t": res.t[s], "x": res.x[s], "fins": res.fins[s], "commands": res.commands[s],
-            "references": res.references[s], "heading_los": res.heading_los[s],
-            "depth_reference": res.depth_reference[s], "speed_reference": res.speed_reference[s],
-            "surge_force": res.surge_force[s], "cross_track": res.cross_track[s], "weights": res.weights[s]}
-
-
 def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=None) -> Path:
     say = progress or (lambda msg: None)
     t_stage = time.perf_counter()
@@ -178,7 +171,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
     if use_schedule:
         summary["schedule"] = {"manifest": contract.SCHEDULE.manifest, "points": [
             {"name": d.name, "speed_m_s": d.speed} for d in next((r[2] for r in runs if len(r[2]) > 1), [])]}
-    arrays = {"waypoints": np.asarray(mission.waypoints, float), "start": np.asarray(mission.start_position, float)}
+    series = {}  # {run label: MissionSeriesRecord}
     for label, cname, designs in runs:
         ctrl = ScheduledController(designs, model.fins.max_angle, model.fins.max_rate,
                                    settings.actuator_time_constant, settings.reference_rates, name=label)
@@ -197,12 +190,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
             f"{met['cross_track_rms_m']:.2f} m, waypoints reached {met['waypoints_reached']}/{len(mission.waypoints)})")
         step = max(1, -(-res.samples // MAX_STORED_SAMPLES))  # every step-th sample is stored
         met["stored_every_samples"] = step
-        arrays.update({f"{label}.{k}": v for k, v in _stored(res, step).items()})
+        series[label] = MissionSeriesRecord.of(res, step)
     summary["schedule_effect"] = {c: schedule_effect(summary["runs"][c], summary["runs"][f"{c}_scheduled"])
                                   for c in m["controllers"] if f"{c}_scheduled" in summary["runs"]}
     summary["stage_time_s"] = time.perf_counter() - t_stage
     prov = make_provenance(KIND, command, study, {"mission": m}, parents=parents)
-    path = write_artifact(out_dir / MANIFEST, prov, summary, arrays)
+    record = MissionRecord(waypoints=np.asarray(mission.waypoints, float),
+                           start=np.asarray(mission.start_position, float), runs=series)
+    path = write_artifact(out_dir / MANIFEST, prov, summary, record.to_npz())
     say(f"wrote {path}")
     return path
 
