@@ -268,8 +268,9 @@ def test_mission_chapter_renders_the_artifact(two_speeds):
     assert SECTION in SECTIONS
     art = read_artifact(run / contract.MISSION.manifest, kind=contract.MISSION.kind)
     html, ctx = render_chapter(environment(), SECTION, RunData(study, run, {contract.MISSION.manifest: art}))
+    from auvctl.simulation.mission_metrics_record import MissionRunMetrics
     for label, m in art.summary["runs"].items():
-        assert str(escape(run_label(label, m))) in html  # autoescaped
+        assert str(escape(run_label(label, MissionRunMetrics.from_dict(m, label)))) in html  # autoescaped
         assert format(float(m["cross_track_rms_m"]), ".3g") in html
         assert format(float(m["path_deviation_rms_m"]), ".3g") in html
     assert html.count("<img") == 2  # plan view and profiles
@@ -338,3 +339,28 @@ def test_mission_artifact_round_trips_through_its_record(two_speeds, tmp_path):
         rec.run("mu")
     with pytest.raises(ArtifactError, match=r"expected the arrays weights.*\(key prefix 'smc.'\)"):
         MissionRecord.from_npz({k: v for k, v in raw.items() if k != "smc.weights"}, "mission.npz")
+
+
+def test_mission_summary_round_trips_through_its_record(two_speeds):
+    # Expected: the mission stage's own manifest as yaml.safe_load reads it (the second reader): the summary read
+    # into MissionSummary and written back (non-finite numbers as to_plain's strings) is the same mapping, keys in
+    # the same order, so every key the stage writes is a field of a record, and no more
+    from auvctl.artifacts import read_artifact, to_plain
+    from auvctl.errors import ArtifactError
+    from auvctl.pipeline import run_stage
+    from auvctl.simulation.mission_metrics_record import MissionRunMetrics, MissionSummary
+    study, run, _ = two_speeds
+    if not (run / contract.MISSION.manifest).exists():
+        run_stage("mission", study, run)
+    s = yaml.safe_load((run / contract.MISSION.manifest).read_text())["summary"]
+    assert s == read_artifact(run / contract.MISSION.manifest).summary
+    rec = MissionSummary.from_dict(s)
+    assert list(rec.runs) == ["smc", "smc_scheduled", "lqr", "lqr_scheduled"] and set(rec.schedule_effect) == {"smc", "lqr"}
+    assert [p.name for p in rec.runs["lqr_scheduled"].design_points] == ["u2p0", "u3p0"]
+    assert rec.runs["smc"].stored_every_samples >= 1 and len(rec.runs["smc"].fins.per_fin) >= 4
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s) and list(back["runs"]["smc"]) == list(s["runs"]["smc"])
+    bad = dict(s["runs"]["smc"])
+    bad.pop("heading_error_rms_rad")
+    with pytest.raises(ArtifactError, match=r"runs.smc: expected the key 'heading_error_rms_rad'"):
+        MissionRunMetrics.from_dict(bad, "runs.smc")

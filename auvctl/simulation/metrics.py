@@ -176,6 +176,11 @@ def fin_metrics(result, tolerance: float = LIMIT_TOLERANCE) -> dict:
     return _fins(result, tolerance).to_dict()
 
 
+def fin_metrics_record(result, tolerance: float = LIMIT_TOLERANCE) -> FinMetrics:
+    """:func:`fin_metrics` as a :class:`~auvctl.simulation.metrics_record.FinMetrics` record."""
+    return _fins(result, tolerance)
+
+
 def _fins(result, tolerance: float = LIMIT_TOLERANCE) -> FinMetrics:
     fins = np.asarray(result.fins, float)
     t = result.t

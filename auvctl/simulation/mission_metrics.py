@@ -27,9 +27,11 @@ import math
 
 import numpy as np
 
-from .metrics import fin_metrics
+from .metrics import fin_metrics_record
+from .mission_metrics_record import EffectPair, MissionRunMetrics, ScheduleEffect
 
-__all__ = ["mission_metrics", "path_distance", "schedule_effect", "HEADLINE_KEYS", "EFFECT_KEYS"]
+__all__ = ["mission_metrics", "mission_metrics_record", "path_distance", "schedule_effect", "HEADLINE_KEYS",
+           "EFFECT_KEYS"]
 
 #: the metrics of the report's table and of the mission chapter's headline, in order
 HEADLINE_KEYS = ("cross_track_rms_m", "cross_track_max_on_legs_m", "path_deviation_max_m", "depth_capture_time_s",
@@ -52,18 +54,17 @@ EFFECT_KEYS = ("path_deviation_rms_m", "path_deviation_max_m", "depth_capture_ti
                "heading_error_max_rad", "pitch_error_max_rad", "speed_error_rms_m_s")
 
 
-def schedule_effect(fixed: dict, scheduled: dict) -> dict:
+def schedule_effect(fixed: MissionRunMetrics, scheduled: MissionRunMetrics) -> ScheduleEffect:
     """What the schedule changes: for each of :data:`EFFECT_KEYS` and the fin-limit occupancies
-    (``angle_limit_fraction``, ``rate_limit_fraction`` of the fins), ``{"fixed", "scheduled",
-    "change"}`` with change = scheduled - fixed (NaN when either is)."""
+    (``angle_limit_fraction``, ``rate_limit_fraction`` of the fins), the fixed-point and scheduled values
+    and change = scheduled - fixed (NaN when either is), and the two runs' status."""
     def pair(a, b):
         a, b = float(a), float(b)
-        return {"fixed": a, "scheduled": b, "change": b - a if math.isfinite(a) and math.isfinite(b) else math.nan}
-    out = {k: pair(fixed[k], scheduled[k]) for k in EFFECT_KEYS}
+        return EffectPair(fixed=a, scheduled=b, change=b - a if math.isfinite(a) and math.isfinite(b) else math.nan)
+    out = {k: pair(getattr(fixed, k), getattr(scheduled, k)) for k in EFFECT_KEYS}
     for k in ("angle_limit_fraction", "rate_limit_fraction"):
-        out[k] = pair(fixed["fins"][k], scheduled["fins"][k])
-    out["status"] = {"fixed": fixed["status"], "scheduled": scheduled["status"]}
-    return out
+        out[k] = pair(getattr(fixed.fins, k), getattr(scheduled.fins, k))
+    return ScheduleEffect(**out, status_fixed=fixed.status, status_scheduled=scheduled.status)
 
 
 def path_distance(points, north, east) -> np.ndarray:
@@ -79,7 +80,14 @@ def path_distance(points, north, east) -> np.ndarray:
 
 
 def mission_metrics(result, depth_band: float = 0.1, turn_window: float = 15.0) -> dict:
-    """Metrics of a :class:`~auvctl.simulation.mission.MissionResult` (module docstring); plain floats."""
+    """Metrics of a :class:`~auvctl.simulation.mission.MissionResult` (module docstring); plain floats:
+    :meth:`MissionRunMetrics.to_dict` of :func:`mission_metrics_record`."""
+    return mission_metrics_record(result, depth_band, turn_window).to_dict()
+
+
+def mission_metrics_record(result, depth_band: float = 0.1, turn_window: float = 15.0) -> MissionRunMetrics:
+    """Metrics of a :class:`~auvctl.simulation.mission.MissionResult` (module docstring) as a
+    :class:`~auvctl.simulation.mission_metrics_record.MissionRunMetrics`."""
     t = result.t
     m = result.mission
     e = result.cross_track
@@ -98,29 +106,29 @@ def mission_metrics(result, depth_band: float = 0.1, turn_window: float = 15.0) 
                         result.x[:, 0], result.x[:, 1])
     ramp_end = m.speed_ramp_start + m.speed_ramp_time
     times = [None if not math.isfinite(v) else float(v) for v in result.waypoint_times]
-    return {
-        "status": result.status,
-        "simulated_time_s": float(t[-1]),
-        "plant": result.plant,
-        "cross_track_rms_m": _rms(e),
-        "cross_track_max_m": _max(e),
-        "cross_track_max_on_legs_m": _max(e[on_legs]),
-        "path_deviation_rms_m": _rms(dev),
-        "path_deviation_max_m": _max(dev),
-        "depth_capture_time_s": capture,
-        "depth_error_rms_m": _rms(ez[after]),
-        "depth_error_max_m": _max(ez[after]),
-        "heading_error_rms_rad": _rms(att_err[:, 2]),
-        "heading_error_max_rad": _max(att_err[:, 2]),
-        "pitch_error_rms_rad": _rms(att_err[:, 1]),
-        "pitch_error_max_rad": _max(att_err[:, 1]),
-        "roll_max_rad": _max(result.x[:, 3]),
-        "speed_error_rms_m_s": _rms(eu),
-        "speed_error_max_after_ramp_m_s": _max(eu[t >= ramp_end]),
-        "surge_force_max_n": _max(result.surge_force),
-        "waypoint_times_s": times,
-        "waypoints_reached": int(sum(v is not None for v in times)),
-        "depth_band_m": float(depth_band),
-        "turn_window_s": float(turn_window),
-        "fins": fin_metrics(result),
-    }
+    return MissionRunMetrics(
+        status=result.status,
+        simulated_time_s=float(t[-1]),
+        plant=result.plant,
+        cross_track_rms_m=_rms(e),
+        cross_track_max_m=_max(e),
+        cross_track_max_on_legs_m=_max(e[on_legs]),
+        path_deviation_rms_m=_rms(dev),
+        path_deviation_max_m=_max(dev),
+        depth_capture_time_s=capture,
+        depth_error_rms_m=_rms(ez[after]),
+        depth_error_max_m=_max(ez[after]),
+        heading_error_rms_rad=_rms(att_err[:, 2]),
+        heading_error_max_rad=_max(att_err[:, 2]),
+        pitch_error_rms_rad=_rms(att_err[:, 1]),
+        pitch_error_max_rad=_max(att_err[:, 1]),
+        roll_max_rad=_max(result.x[:, 3]),
+        speed_error_rms_m_s=_rms(eu),
+        speed_error_max_after_ramp_m_s=_max(eu[t >= ramp_end]),
+        surge_force_max_n=_max(result.surge_force),
+        waypoint_times_s=tuple(times),
+        waypoints_reached=int(sum(v is not None for v in times)),
+        depth_band_m=float(depth_band),
+        turn_window_s=float(turn_window),
+        fins=fin_metrics_record(result),
+    )

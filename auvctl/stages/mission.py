@@ -26,6 +26,7 @@ interpolated linearly; the same table for every controller.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -38,7 +39,8 @@ from ..linearize import trim
 from ..mission_records import MissionRecord, MissionSeriesRecord
 from ..records import read_record
 from ..simulation.mission import Mission, plant_sample, simulate_mission
-from ..simulation.mission_metrics import mission_metrics, schedule_effect
+from ..simulation.mission_metrics import mission_metrics_record, schedule_effect
+from ..simulation.mission_metrics_record import DesignPoint, MissionSummary
 from ..simulation.runner import COMPILING_MESSAGE, SimulationSettings
 from ..simulation.scheduling import LocalDesign, ScheduledController
 from ..spec import Study
@@ -163,15 +165,10 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
                               else "not flown: the spec has no schedule section (schedule.yaml is from another spec)")
     if compilation_pending(plant_sample):
         say(COMPILING_MESSAGE)
-    summary = {"mission": _mission_record(mission, m), "feedforward": {"speeds_m_s": ff[0].tolist(),
-                                                                       "surge_force_n": ff[1].tolist()},
-               "settings": {"substeps": settings.substeps, "actuator_time_constant_s": settings.actuator_time_constant,
-                            "reference_rates": settings.reference_rates},
-               "runs": {}, "notes": notes, "schedule": None}
+    schedule_points = None
     if use_schedule:
-        summary["schedule"] = {"manifest": contract.SCHEDULE.manifest, "points": [
-            {"name": d.name, "speed_m_s": d.speed} for d in next((r[2] for r in runs if len(r[2]) > 1), [])]}
-    series = {}  # {run label: MissionSeriesRecord}
+        schedule_points = tuple(DesignPoint(d.name, d.speed) for d in next((r[2] for r in runs if len(r[2]) > 1), []))
+    series, run_metrics = {}, {}  # {run label: MissionSeriesRecord}, {run label: MissionRunMetrics}
     for label, cname, designs in runs:
         ctrl = ScheduledController(designs, model.fins.max_angle, model.fins.max_rate,
                                    settings.actuator_time_constant, settings.reference_rates, name=label)
@@ -179,25 +176,30 @@ def run(study: Study, out_dir: Path, command: str = "auvctl mission", progress=N
         res = simulate_mission(model, ctrl, mission, ff, packed=packed, substeps=settings.substeps,
                                actuator_time_constant=settings.actuator_time_constant, name=label)
         wall = time.perf_counter() - t0
-        met = mission_metrics(res, m["metrics"]["depth_band"], m["metrics"]["turn_window"])
-        met["wall_time_s"] = wall
-        met["controller"] = cname
-        met["scheduled"] = len(designs) > 1 or label.endswith("_scheduled")
-        met["design_points"] = [{"name": d.name, "speed_m_s": d.speed} for d in designs]
-        met["sample_time_s"] = ctrl.dt
-        summary["runs"][label] = met
-        say(f"mission, {label}: {res.status} ({res.t[-1]:.0f} s simulated in {wall:.1f} s; cross-track RMS "
-            f"{met['cross_track_rms_m']:.2f} m, waypoints reached {met['waypoints_reached']}/{len(mission.waypoints)})")
         step = max(1, -(-res.samples // MAX_STORED_SAMPLES))  # every step-th sample is stored
-        met["stored_every_samples"] = step
+        met = dataclasses.replace(
+            mission_metrics_record(res, m["metrics"]["depth_band"], m["metrics"]["turn_window"]), wall_time_s=wall,
+            controller=cname, scheduled=len(designs) > 1 or label.endswith("_scheduled"),
+            design_points=tuple(DesignPoint(d.name, d.speed) for d in designs), sample_time_s=ctrl.dt,
+            stored_every_samples=step)
+        run_metrics[label] = met
+        say(f"mission, {label}: {res.status} ({res.t[-1]:.0f} s simulated in {wall:.1f} s; cross-track RMS "
+            f"{met.cross_track_rms_m:.2f} m, waypoints reached {met.waypoints_reached}/{len(mission.waypoints)})")
         series[label] = MissionSeriesRecord.of(res, step)
-    summary["schedule_effect"] = {c: schedule_effect(summary["runs"][c], summary["runs"][f"{c}_scheduled"])
-                                  for c in m["controllers"] if f"{c}_scheduled" in summary["runs"]}
-    summary["stage_time_s"] = time.perf_counter() - t_stage
+    summary = MissionSummary(
+        mission=_mission_record(mission, m), feedforward_speeds_m_s=tuple(ff[0].tolist()),
+        feedforward_surge_force_n=tuple(ff[1].tolist()),
+        settings={"substeps": settings.substeps, "actuator_time_constant_s": settings.actuator_time_constant,
+                  "reference_rates": settings.reference_rates},
+        runs=run_metrics, notes=notes, schedule_manifest=contract.SCHEDULE.manifest if use_schedule else None,
+        schedule_points=schedule_points,
+        schedule_effect={c: schedule_effect(run_metrics[c], run_metrics[f"{c}_scheduled"])
+                         for c in m["controllers"] if f"{c}_scheduled" in run_metrics},
+        stage_time_s=time.perf_counter() - t_stage)
     prov = make_provenance(KIND, command, study, {"mission": m}, parents=parents)
     record = MissionRecord(waypoints=np.asarray(mission.waypoints, float),
                            start=np.asarray(mission.start_position, float), runs=series)
-    path = write_artifact(out_dir / MANIFEST, prov, summary, record.to_npz())
+    path = write_artifact(out_dir / MANIFEST, prov, summary.to_dict(), record.to_npz())
     say(f"wrote {path}")
     return path
 
