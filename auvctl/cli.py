@@ -851,24 +851,29 @@ def _print_schedule_summary(s):
     click.echo(f"{'point':<8}{'controller':<12}{'stable':>7}{'max Re':>10}{'GM dB':>7}{'PM deg':>8}{'disk':>6}"
                f"{'RS mu (up=low)':>15}{'RP mu upper':>12}{'RP mu lower':>12}")
     from .schedule import own_designs
-    for _, p, c, e, parts in own_designs(s):
-        m, rp, rs = parts["min_loop_margins"], parts["robust_performance"], parts["robust_stability"]
-        click.echo(f"{p['name']:<8}{c:<12}{'yes' if e['closed_loop_stable'] else 'NO':>7}"
-                   f"{_num(e['closed_loop_max_real_pole'], '.3g'):>10}{_num(m.get('gain_margin_db'), '.3g'):>7}"
-                   f"{_num(m.get('phase_margin_deg'), '.3g'):>8}{_num(m.get('disk_margin'), '.3g'):>6}"
-                   f"{_num(rs.get('mu_upper_bound_peak'), '.4g'):>15}{_num(rp.get('mu_upper_bound_peak'), '.4g'):>12}"
-                   f"{_num(rp.get('mu_lower_bound_peak'), '.4g'):>12}")
-    fixed = s.get("fixed_design")
+    from .schedule_records import ScheduleSummary
+    s = ScheduleSummary.from_dict(s, "schedule.yaml")
+
+    def at(record, name):
+        return None if record is None else getattr(record, name)
+    for _, p, c, e in own_designs(s):
+        m, rp, rs = e.min_loop_margins, e.robust_performance, e.robust_stability
+        click.echo(f"{p.name:<8}{c:<12}{'yes' if e.closed_loop_stable else 'NO':>7}"
+                   f"{_num(e.closed_loop_max_real_pole, '.3g'):>10}{_num(at(m, 'gain_margin_db'), '.3g'):>7}"
+                   f"{_num(at(m, 'phase_margin_deg'), '.3g'):>8}{_num(at(m, 'disk_margin'), '.3g'):>6}"
+                   f"{_num(at(rs, 'mu_upper_bound_peak'), '.4g'):>15}{_num(at(rp, 'mu_upper_bound_peak'), '.4g'):>12}"
+                   f"{_num(at(rp, 'mu_lower_bound_peak'), '.4g'):>12}")
+    fixed = s.fixed_design
     if fixed:
-        for c, f in fixed["controllers"].items():
-            cells = ", ".join(f"{r['plant_point']} " + (f"disk {_num(r['min_disk_margin'], '.3g')}" if r["stable"]
-                                                        else "UNSTABLE") for r in f["plants"])
-            click.echo(f"  {c} designed at {fixed['design_point']}: {cells}")
-    for c, w in (s.get("worst_transfer") or {}).items():
-        click.echo(f"  least margin away from its point, {c}: designed at {w['design_point']}, on {w['plant_point']}: "
-                   + (f"disk margin {_num(w['min_disk_margin'], '.3g')}, phase margin "
-                      f"{_num(w['min_phase_margin_deg'], '.3g')} deg" if w["stable"] else
-                      f"UNSTABLE (max Re {_num(w['max_real_pole'], '.3g')} 1/s)"))
+        for c, f in fixed.controllers.items():
+            cells = ", ".join(f"{r.plant_point} " + (f"disk {_num(r.min_disk_margin, '.3g')}" if r.stable
+                                                     else "UNSTABLE") for r in f.plants)
+            click.echo(f"  {c} designed at {fixed.design_point}: {cells}")
+    for c, w in s.worst_transfer.items():
+        click.echo(f"  least margin away from its point, {c}: designed at {w.design_point}, on {w.plant_point}: "
+                   + (f"disk margin {_num(w.min_disk_margin, '.3g')}, phase margin "
+                      f"{_num(w.min_phase_margin_deg, '.3g')} deg" if w.stable else
+                      f"UNSTABLE (max Re {_num(w.max_real_pole, '.3g')} 1/s)"))
     click.echo("(own design at each point: smallest loop-at-a-time margins, robust stability mu (exact for its one "
                "full block: upper bound = lower bound), robust performance mu upper and lower bounds; schedule.yaml "
                "has every design on every plant)")
@@ -931,13 +936,15 @@ def mission(spec, out_dir):
     path, s = _run_one("mission", spec, out_dir)
     click.echo(f"{'run':<16}{'status':<11}{'x-track RMS':>12}{'max':>8}{'depth RMS':>11}{'max':>8}"
                f"{'heading RMS':>13}{'rate lim':>10}{'path dev':>10}  waypoints [s]")
-    for label, m in s["runs"].items():
-        wps = ", ".join("-" if v is None else _num(v, ".0f") for v in m["waypoint_times_s"])
-        click.echo(f"{label:<16}{m['status']:<11}{_num(m['cross_track_rms_m'], '.2f'):>10} m"
-                   f"{_num(m['cross_track_max_m'], '.1f'):>6} m{_num(m['depth_error_rms_m'], '.2f'):>9} m"
-                   f"{_num(m['depth_error_max_m'], '.2f'):>6} m{_num(m['heading_error_rms_rad'], '.3f'):>9} rad"
-                   f"{_num(100 * float(m['fins']['rate_limit_fraction']), '.1f'):>9}%{_num(m['path_deviation_max_m'], '.1f'):>8} m  {wps}")
-    for k, v in (s.get("notes") or {}).items():
+    from .simulation.mission_metrics_record import MissionSummary
+    s = MissionSummary.from_dict(s, str(path))
+    for label, m in s.runs.items():
+        wps = ", ".join("-" if v is None else _num(v, ".0f") for v in m.waypoint_times_s)
+        click.echo(f"{label:<16}{m.status:<11}{_num(m.cross_track_rms_m, '.2f'):>10} m"
+                   f"{_num(m.cross_track_max_m, '.1f'):>6} m{_num(m.depth_error_rms_m, '.2f'):>9} m"
+                   f"{_num(m.depth_error_max_m, '.2f'):>6} m{_num(m.heading_error_rms_rad, '.3f'):>9} rad"
+                   f"{_num(100 * m.fins.rate_limit_fraction, '.1f'):>9}%{_num(m.path_deviation_max_m, '.1f'):>8} m  {wps}")
+    for k, v in s.notes.items():
         click.echo(f"{k}: {v}")
     click.echo(f"wrote {path}")
 

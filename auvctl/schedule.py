@@ -103,16 +103,13 @@ def check_schedule(spec: dict, path, errors: list) -> None:
           f"{len(pitch)} number{'s' if len(pitch) != 1 else ''}")
 
 
-def own_designs(summary: dict):
-    """Each point's own design in a ``schedule.yaml`` summary (the grid's diagonal), point by point.
+def own_designs(summary):
+    """Each point's own design in a schedule summary (a :class:`auvctl.schedule_records.ScheduleSummary`; the
+    grid's diagonal), point by point.
 
-    Yields ``(k, point, controller, entry, parts)``: the point's index and record, the controller
-    name, its grid entry at (k, k), and the entry's parts that may be null for an unstable loop
-    as mappings (``min_loop_margins``, ``multivariable_disk_margin``, ``robust_performance``,
-    ``robust_stability``; ``{}`` when null).
+    Yields ``(k, point, controller, entry)``: the point's index and record, the controller name and its
+    :class:`~auvctl.schedule_records.GridEntry` at (k, k) (whose parts are None for an unstable loop).
     """
-    keys = ("min_loop_margins", "multivariable_disk_margin", "robust_performance", "robust_stability")
-    for k, p in enumerate(summary["points"]):
-        for c, g in summary["grid"].items():
-            e = g["entries"][k][k]
-            yield k, p, c, e, {key: e.get(key) or {} for key in keys}
+    for k, p in enumerate(summary.points):
+        for c, g in summary.grid.items():
+            yield k, p, c, g.entry(k, k)

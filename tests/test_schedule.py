@@ -171,12 +171,16 @@ def test_the_point_at_the_study_speed_is_the_study_design(run):
 
 
 def test_grid_diagonal_is_each_point_s_analysis(run):
+    from auvctl.artifacts import to_plain
+    from auvctl.result_summaries import AnalyzedControllerSummary
     out = run["out"]
     s = read_artifact(out / "schedule.yaml").summary
     for k, p in enumerate(s["points"]):
         an = read_artifact(out / p["folder"] / "analyze.yaml").summary["controllers"]
         for c, g in s["grid"].items():
-            assert g["entries"][k][k] == schedule_stage.grid_entry(an[c]), (p["name"], c)
+            # the cell is the point's analysis record (read as the stage reads its own) through grid_entry
+            cell = schedule_stage.grid_entry(AnalyzedControllerSummary.from_dict(an[c], c))
+            assert g["entries"][k][k] == to_plain(cell.to_dict()), (p["name"], c)
             assert g["orders"][k] == an[c]["order"]
     assert sorted(s["grid"]) == ["lqr", "mu", "smc"]
     # the fixed-design rows read the study point's row of the grid, the own-design columns the diagonal
@@ -242,3 +246,26 @@ def test_schedule_command_prints_each_point_and_the_least_margin(run):
     assert f"least margin away from its point, mu: designed at {w['design_point']}, on {w['plant_point']}: " \
            f"disk margin {w['min_disk_margin']:.3g}" in res.output
     assert "[u2p5] [1/5] linearize: up to date, skipped (inputs unchanged)" in res.output
+
+
+def test_schedule_summary_round_trips_through_its_record(run):
+    # Expected: the schedule stage's own manifest as yaml.safe_load reads it (the second reader): the summary read
+    # into ScheduleSummary and written back (non-finite numbers as to_plain's strings) is the same mapping with the
+    # keys in the same order, so every key the stage writes is a field of a record, and no more
+    import yaml
+
+    from auvctl.artifacts import to_plain
+    from auvctl.errors import ArtifactError
+    from auvctl.schedule_records import ScheduleSummary, point_records
+    s = yaml.safe_load((run["out"] / "schedule.yaml").read_text())["summary"]
+    rec = ScheduleSummary.from_dict(s)
+    assert [p.name for p in rec.points] == ["u2p5", "u3p0"] and rec.study_point == "u3p0"
+    assert set(rec.grid) == {"smc", "mu", "lqr"} and rec.fixed_design.design_point == "u3p0"
+    assert rec.grid["mu"].entry(0, 1).robust_performance.mu_upper_bound_peak > 0
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s)
+    assert list(back["grid"]["mu"]["entries"][0][0]) == list(s["grid"]["mu"]["entries"][0][0])
+    assert point_records(s) == rec.points
+    bad = {**s, "grid": {"mu": {"orders": [1, 1], "entries": [[{"closed_loop_stable": True}]]}}}
+    with pytest.raises(ArtifactError, match=r"grid.mu.entries\[0\]\[0\].*expected the key 'closed_loop_max_real_pole'"):
+        ScheduleSummary.from_dict(bad, "schedule.yaml")

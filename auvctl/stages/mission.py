@@ -38,6 +38,7 @@ from ..errors import ArtifactError, SpecError
 from ..linearize import trim
 from ..mission_records import MissionRecord, MissionSeriesRecord
 from ..records import read_record
+from ..schedule_records import point_records
 from ..simulation.mission import Mission, plant_sample, simulate_mission
 from ..simulation.mission_metrics import mission_metrics_record, schedule_effect
 from ..simulation.mission_metrics_record import DesignPoint, MissionSummary
@@ -97,15 +98,15 @@ def local_design(folder: Path, name: str, controller: str, n_fins: int):
 def _schedule_points(out_dir: Path, controller: str, n_fins: int):
     """(local designs, artifact paths, None) of the schedule, or ([], [], reason) when it lacks the controller."""
     sched = read_artifact(Path(out_dir) / contract.SCHEDULE.manifest, kind=contract.SCHEDULE.kind)
-    points = sched.summary.get("points") or []
+    points = point_records(sched.summary, str(sched.path))
     designs, paths = [], []
     for p in points:
-        folder = Path(out_dir) / p["folder"]
+        folder = Path(out_dir) / p.folder
         if not (folder / _DESIGNS[controller].manifest).exists():
-            return [], [], f"point {p['name']} ({folder}) has no {_DESIGNS[controller].manifest}"
-        d, ps = local_design(folder, str(p["name"]), controller, n_fins)
-        if abs(d.speed - float(p["speed"])) > 1e-9:
-            raise ArtifactError(f"{sched.path}: point {p['name']} has speed {p['speed']} m/s but its linearize "
+            return [], [], f"point {p.name} ({folder}) has no {_DESIGNS[controller].manifest}"
+        d, ps = local_design(folder, p.name, controller, n_fins)
+        if abs(d.speed - p.speed) > 1e-9:
+            raise ArtifactError(f"{sched.path}: point {p.name} has speed {p.speed} m/s but its linearize "
                                 f"artifact is trimmed at {d.speed} m/s")
         designs.append(d)
         paths += ps

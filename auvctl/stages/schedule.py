@@ -23,7 +23,7 @@ diagonal is each point's analysis. Each controller is taken as the analysis take
 the mu controller as synthesised, the continuous LQI with its estimator); the loop is the
 linear deviation loop about plant j's trim, the controller's own trim not transferred.
 
-``schedule.yaml`` holds the points (name, speed, pitch, folder, manifests: what a reader of a
+``schedule.yaml`` (a :class:`auvctl.schedule_records.ScheduleSummary`) holds the points (name, speed, pitch, folder, manifests: what a reader of a
 point loads) and per controller the grid's entries (closed-loop stability, largest real part of
 the closed-loop poles, loop-at-a-time classical and disk margins, the multivariable disk margin,
 robust stability and robust performance mu with upper and lower bounds); its provenance parents
@@ -32,6 +32,7 @@ are every point's manifests.
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -40,6 +41,10 @@ from ..analysis.controller_analysis import analyse_controller, attitude_plant
 from ..artifacts import fval, make_provenance, read_artifact, write_artifact
 from ..errors import SpecError
 from ..records import read_record
+from ..result_summaries import AnalyzedControllerSummary
+from ..schedule_records import (ControllerGrid, FixedDesign, FixedPlantRow, FixedControllerDesign, GridEntry, GridLoopMargin,
+                                GridMu, MinLoopMargins, SchedulePointRecord, ScheduleSummary, ScheduleTiming,
+                                WorstTransfer)
 from ..schedule import SchedulePoint
 from ..spec import Study, point_studies
 from . import analyze as analyze_stage
@@ -64,43 +69,41 @@ def point_folder(out_dir, name: str) -> Path:
     return Path(out_dir) / FOLDER / name
 
 
-def grid_entry(summary: dict) -> dict:
-    """A grid cell from the analysis record of its loop (:func:`auvctl.stages.analyze.controller_summary`, as a dict;
-    an unstable loop's record needs only ``closed_loop_stable`` and ``closed_loop_max_real_pole``).
+def grid_entry(summary: AnalyzedControllerSummary) -> GridEntry:
+    """A grid cell from the analysis record of its stable loop (:func:`auvctl.stages.analyze.controller_summary`;
+    an unstable loop's cell is :meth:`GridEntry.unstable`, its poles only: its margins and mu mean nothing).
 
     The same numbers, without the definitions (in :data:`DEFINITIONS`), plus the smallest
     loop-at-a-time margins over the outputs and robust stability's mu as both bounds (exact for
-    one full block). An unstable loop keeps only its poles: its margins and mu mean nothing.
+    one full block).
     """
-    stable = summary["closed_loop_stable"]
-    entry = {"closed_loop_stable": stable, "closed_loop_max_real_pole": summary["closed_loop_max_real_pole"]}
-    if not stable:
-        return {**entry, "nominal_performance": None, "robust_stability": None, "robust_performance": None,
-                "loop_margins": None, "min_loop_margins": None, "multivariable_disk_margin": None}
-    rs = summary["robust_stability"]
-    margins = summary["loop_margins"]
-    gm = [m["gain_margin_db"] for m in margins if m["gain_margin_db"] is not None]
-    return {**entry,
-            "nominal_performance": summary["nominal_performance"]["value"],
-            "robust_stability": {"mu_upper_bound_peak": rs["value"], "mu_lower_bound_peak": rs["value"],
-                                 "peak_frequency_rad_s": rs["peak_frequency_rad_s"]},
-            "robust_performance": summary["robust_performance"],
-            "loop_margins": [{k: m[k] for k in ("output", "gain_margin_db", "phase_margin_deg", "crossover_rad_s",
-                                                "disk_margin")} for m in margins],
-            "min_loop_margins": {"gain_margin_db": min(gm) if gm else None,
-                                 "phase_margin_deg": min(m["phase_margin_deg"] for m in margins),
-                                 "disk_margin": min(m["disk_margin"] for m in margins)},
-            "multivariable_disk_margin": summary["multivariable_disk_margin"]}
+    if not summary.closed_loop_stable:
+        return GridEntry.unstable(summary.closed_loop_max_real_pole)
+    rs = summary.robust_stability
+    margins = summary.loop_margins
+    gm = [m.gain_margin_db for m in margins if m.gain_margin_db is not None]
+    return GridEntry(
+        closed_loop_stable=True, closed_loop_max_real_pole=summary.closed_loop_max_real_pole,
+        nominal_performance=summary.nominal_performance.value,
+        robust_stability=GridMu(mu_upper_bound_peak=rs.value, mu_lower_bound_peak=rs.value,
+                                peak_frequency_rad_s=rs.peak_frequency_rad_s),
+        robust_performance=summary.robust_performance,
+        loop_margins=tuple(GridLoopMargin(output=m.output, gain_margin_db=m.gain_margin_db,
+                                          phase_margin_deg=m.phase_margin_deg, crossover_rad_s=m.crossover_rad_s,
+                                          disk_margin=m.disk_margin) for m in margins),
+        min_loop_margins=MinLoopMargins(gain_margin_db=min(gm) if gm else None,
+                                        phase_margin_deg=min(m.phase_margin_deg for m in margins),
+                                        disk_margin=min(m.disk_margin for m in margins)),
+        multivariable_disk_margin=summary.multivariable_disk_margin)
 
 
-def _point_record(p: SchedulePoint, pdir: Path, out_dir: Path, stages: dict, seconds: float) -> dict:
-    rec = {"name": p.name, "speed": p.speed, "pitch": p.pitch,
-           "folder": str(pdir.relative_to(out_dir)), "stages": stages, "seconds": seconds}
-    for key, art in (("linearize", contract.LINEARIZE), ("design_smc", contract.DESIGN_SMC),
-                     ("design_mu", contract.DESIGN_MU), ("design_lqr", contract.DESIGN_LQR),
-                     ("analyze", contract.ANALYZE)):
-        rec[key] = art.manifest if (pdir / art.manifest).exists() else None
-    return rec
+def _point_record(p: SchedulePoint, pdir: Path, out_dir: Path, stages: dict, seconds: float) -> SchedulePointRecord:
+    def made(art):
+        return art.manifest if (pdir / art.manifest).exists() else None
+    return SchedulePointRecord(name=p.name, speed=p.speed, pitch=p.pitch, folder=str(pdir.relative_to(out_dir)),
+                               stages=stages, seconds=seconds, linearize=made(contract.LINEARIZE),
+                               design_smc=made(contract.DESIGN_SMC), design_mu=made(contract.DESIGN_MU),
+                               design_lqr=made(contract.DESIGN_LQR), analyze=made(contract.ANALYZE))
 
 
 def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None) -> Path:
@@ -128,7 +131,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
     t_grid, cpu_grid = time.perf_counter(), time.process_time()
     weights = [analyze_stage.loop_weights(pstudy, G, mu_art, omega, say)
                for G, (_, mu_art, pstudy) in zip(plants, loops)]
-    names = [p["name"] for p in points]
+    names = [p.name for p in points]
     grid = {}
     for c in CONTROLLERS:
         if not all(c in ctrls for ctrls, _, _ in loops):
@@ -140,25 +143,25 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
             row = []
             for G, lw, names_j in zip(plants, weights, outputs):
                 a = analyse_controller(G, K, omega, lw.bound_S, lw.bound_KS, lw.P, names_j, margins_if_unstable=False)
-                row.append(grid_entry(analyze_stage.controller_summary(a, G.noutputs, G.ninputs).to_dict() if a.stable
-                                      else {"closed_loop_stable": False, "closed_loop_max_real_pole": a.max_real_pole}))
-            rows.append(row)
-        grid[c] = {"orders": [int(ctrls[c].nstates) for ctrls, _, _ in loops], "entries": rows}
+                row.append(grid_entry(analyze_stage.controller_summary(a, G.noutputs, G.ninputs)) if a.stable
+                           else GridEntry.unstable(a.max_real_pole))
+            rows.append(tuple(row))
+        grid[c] = ControllerGrid(orders=tuple(int(ctrls[c].nstates) for ctrls, _, _ in loops), entries=tuple(rows))
     seconds_grid, cpu_grid = time.perf_counter() - t_grid, time.process_time() - cpu_grid
     study_point = _study_point(study, points)
-    summary = {"points": points, "design_points": names, "plant_points": names, "study_point": study_point,
-               "weights": [lw.weights.option for lw in weights], "grid": grid,
-               "fixed_design": fixed_design(grid, names, study_point),
-               "worst_transfer": worst_transfer(grid, names),
-               "timing_s": {"points": sum(p["seconds"] for p in points), "grid": seconds_grid,
-                            "grid_cpu": cpu_grid, "stage": time.perf_counter() - t_stage},
-               "definitions": DEFINITIONS}
+    summary = ScheduleSummary(
+        points=tuple(points), design_points=tuple(names), plant_points=tuple(names), study_point=study_point,
+        weights=tuple(lw.weights.option for lw in weights), grid=grid,
+        fixed_design=fixed_design(grid, names, study_point), worst_transfer=worst_transfer(grid, names),
+        timing_s=ScheduleTiming(points=sum(p.seconds for p in points), grid=seconds_grid, grid_cpu=cpu_grid,
+                                stage=time.perf_counter() - t_stage),
+        definitions=DEFINITIONS)
     prov = make_provenance(KIND, command, study, {"schedule": study.spec["schedule"],
                                                   "stages": list(SCHEDULE_STAGES),
                                                   "omega": [float(omega[0]), float(omega[-1]), len(omega)]},
                            parents=[q for q in parents if q.exists()])
-    path = write_artifact(out_dir / MANIFEST, prov, summary)
-    say(f"wrote {path} (points {summary['timing_s']['points']:.1f} s, grid {seconds_grid:.1f} s wall, "
+    path = write_artifact(out_dir / MANIFEST, prov, summary.to_dict())
+    say(f"wrote {path} (points {summary.timing_s.points:.1f} s, grid {seconds_grid:.1f} s wall, "
         f"{cpu_grid:.1f} s CPU)")
     return path
 
@@ -167,86 +170,85 @@ def _study_point(study: Study, points: list) -> str | None:
     """The point at the study's own operating point (same speed and pitch), or None."""
     op = study.spec["operating_point"]
     for p in points:
-        if p["speed"] == float(op["speed"]) and p["pitch"] == float(op["attitude"][1]):
-            return p["name"]
+        if p.speed == float(op["speed"]) and p.pitch == float(op["attitude"][1]):
+            return p.name
     return None
 
 
-def _min_disk(entry: dict) -> float | None:
-    m = entry.get("min_loop_margins")
-    return None if m is None else m["disk_margin"]
+def _min_disk(entry: GridEntry) -> float | None:
+    m = entry.min_loop_margins
+    return None if m is None else m.disk_margin
 
 
-def _mimo(entry: dict) -> float | None:
-    m = entry.get("multivariable_disk_margin")
-    return None if m is None else m["alpha_guaranteed_from_mu_upper_bound"]
+def _mimo(entry: GridEntry) -> float | None:
+    m = entry.multivariable_disk_margin
+    return None if m is None else m.alpha_guaranteed_from_mu_upper_bound
 
 
-def fixed_design(grid: dict, names: list, design_point: str | None) -> dict | None:
+def fixed_design(grid: dict, names: list, design_point: str | None) -> FixedDesign | None:
     """How the designs of one point (the study's) fare at every point, beside each point's own design.
 
-    Per controller: ``unstable_at`` (the plant points where the fixed design's loop is
-    unstable), ``smallest_disk_margin_at`` (the plant point of its smallest loop-at-a-time disk
-    margin among the stable loops), and per plant point the fixed design's and the point's own
-    design's smallest loop-at-a-time disk margin, guaranteed multivariable disk margin (from the mu
-    upper bound) and robust-performance mu upper and lower bounds. None without a design point.
+    Per controller (``grid``: {controller: ControllerGrid}): ``unstable_at`` (the plant points where the
+    fixed design's loop is unstable), ``smallest_disk_margin_at`` (the plant point of its smallest
+    loop-at-a-time disk margin among the stable loops), and per plant point the fixed design's and the
+    point's own design's smallest loop-at-a-time disk margin, guaranteed multivariable disk margin (from
+    the mu upper bound) and robust-performance mu upper and lower bounds. None without a design point.
     """
     if design_point is None:
         return None
     i = names.index(design_point)
-    out = {"design_point": design_point, "controllers": {}}
+    controllers = {}
     for c, g in grid.items():
-        rows = g["entries"]
         per = []
         for j, plant in enumerate(names):
-            fixed, own = rows[i][j], rows[j][j]
-            per.append({"plant_point": plant, "stable": fixed["closed_loop_stable"],
-                        "max_real_pole": fixed["closed_loop_max_real_pole"],
-                        "min_disk_margin": _min_disk(fixed), "own_min_disk_margin": _min_disk(own),
-                        "mimo_disk_margin_guaranteed": _mimo(fixed), "own_mimo_disk_margin_guaranteed": _mimo(own),
-                        "rp_mu_upper_bound": mu_cell(fixed)[0], "rp_mu_lower_bound": mu_cell(fixed)[1],
-                        "own_rp_mu_upper_bound": mu_cell(own)[0], "own_rp_mu_lower_bound": mu_cell(own)[1]})
-        stable = [r for r in per if r["stable"]]
-        out["controllers"][c] = {
-            "unstable_at": [r["plant_point"] for r in per if not r["stable"]],
-            "smallest_disk_margin_at": (min(stable, key=lambda r: r["min_disk_margin"])["plant_point"]
-                                        if stable else None),
-            "plants": per}
-    return out
+            fixed, own = g.entry(i, j), g.entry(j, j)
+            (fu, fl), (ou, ol) = mu_cell(fixed), mu_cell(own)
+            per.append(FixedPlantRow(plant_point=plant, stable=fixed.closed_loop_stable,
+                                     max_real_pole=fixed.closed_loop_max_real_pole,
+                                     min_disk_margin=_min_disk(fixed), own_min_disk_margin=_min_disk(own),
+                                     mimo_disk_margin_guaranteed=_mimo(fixed),
+                                     own_mimo_disk_margin_guaranteed=_mimo(own), rp_mu_upper_bound=fu,
+                                     rp_mu_lower_bound=fl, own_rp_mu_upper_bound=ou, own_rp_mu_lower_bound=ol))
+        stable = [r for r in per if r.stable]
+        controllers[c] = FixedControllerDesign(
+            unstable_at=tuple(r.plant_point for r in per if not r.stable),
+            smallest_disk_margin_at=min(stable, key=lambda r: r.min_disk_margin).plant_point if stable else None,
+            plants=tuple(per))
+    return FixedDesign(design_point=design_point, controllers=controllers)
 
 
 def worst_transfer(grid: dict, names: list) -> dict:
     """Per controller the off-diagonal cell (a design used at another point) with the least margin.
 
     An unstable loop is the worst (the one with the largest real closed-loop pole among several);
-    else the smallest loop-at-a-time disk margin. ``{controller: {design_point, plant_point,
-    stable, max_real_pole, min_disk_margin, min_phase_margin_deg}}`` (empty for one point).
+    else the smallest loop-at-a-time disk margin. ``{controller: WorstTransfer}`` (empty for one point).
     """
     out = {}
     for c, g in grid.items():
-        cells = [(i, j, g["entries"][i][j]) for i in range(len(names)) for j in range(len(names)) if i != j]
+        cells = [(i, j, g.entry(i, j)) for i in range(len(names)) for j in range(len(names)) if i != j]
         if not cells:
             continue
 
         def badness(cell):
             e = cell[2]
-            if not e["closed_loop_stable"]:
-                return (0, -e["closed_loop_max_real_pole"])
-            return (1, e["min_loop_margins"]["disk_margin"])
+            if not e.closed_loop_stable:
+                return (0, -e.closed_loop_max_real_pole)
+            return (1, e.min_loop_margins.disk_margin)
 
         i, j, e = min(cells, key=badness)
-        m = e.get("min_loop_margins") or {}
-        out[c] = {"design_point": names[i], "plant_point": names[j], "stable": e["closed_loop_stable"],
-                  "max_real_pole": e["closed_loop_max_real_pole"], "min_disk_margin": m.get("disk_margin"),
-                  "min_phase_margin_deg": m.get("phase_margin_deg")}
+        m = e.min_loop_margins
+        out[c] = WorstTransfer(design_point=names[i], plant_point=names[j], stable=e.closed_loop_stable,
+                               max_real_pole=e.closed_loop_max_real_pole,
+                               min_disk_margin=None if m is None else m.disk_margin,
+                               min_phase_margin_deg=None if m is None else m.phase_margin_deg)
     return out
 
 
-def mu_cell(entry: dict, key: str = "robust_performance") -> tuple[float, float]:
+def mu_cell(entry: GridEntry, key: str = "robust_performance") -> tuple[float, float]:
     """(mu upper bound, mu lower bound) of a grid entry's ``robust_performance`` or ``robust_stability``
     (NaN for an unstable loop)."""
-    m = entry.get(key)
-    return (fval(None), fval(None)) if m is None else (fval(m["mu_upper_bound_peak"]), fval(m["mu_lower_bound_peak"]))
+    m = getattr(entry, key)
+    return (math.nan, math.nan) if m is None else (fval(m.mu_upper_bound_peak), fval(m.mu_lower_bound_peak))
 
 
 #: what the numbers of schedule.yaml are
