@@ -24,7 +24,7 @@ from . import contract
 from .errors import ArtifactError
 from .record_base import _FLOAT, _INT, _NAMES, _TEXT, NpzRecord, _f
 from .mission_records import MissionRecord
-from .result_records import AnalyzeRecord, CampaignRecord, RobustnessRecord, SimulateRecord
+from .result_records import AnalyzeRecord, CampaignRecord, RobustnessRecord, SimulateRecord, SweepRecord
 
 __all__ = ["NpzRecord", "LinearizeRecord", "SmcLawRecord", "SmcLinearRecord", "SmcDesignRecord", "MuControllerRecord", "MuDesignRecord", "DFitRecord", "LqrDesignRecord", "AnalyzeRecord",
            "SimulateRecord", "CampaignRecord", "RobustnessRecord", "RECORDS", "read_record"]
@@ -274,7 +274,8 @@ class LqrDesignRecord(NpzRecord):
 #: the record of each artifact with a typed record, by contract name
 RECORDS = {contract.LINEARIZE: LinearizeRecord, contract.DESIGN_SMC: SmcDesignRecord, contract.DESIGN_MU: MuDesignRecord,
            contract.DESIGN_LQR: LqrDesignRecord, contract.ANALYZE: AnalyzeRecord, contract.SIMULATE: SimulateRecord,
-           contract.CAMPAIGN: CampaignRecord, contract.ROBUSTNESS: RobustnessRecord, contract.MISSION: MissionRecord}
+           contract.CAMPAIGN: CampaignRecord, contract.ROBUSTNESS: RobustnessRecord, contract.MISSION: MissionRecord,
+           contract.SWEEP: SweepRecord}
 
 
 def read_record(artifact):

@@ -10,6 +10,7 @@ record of its own, stored under a key prefix (:func:`auvctl.record_base.prefixed
   (``step.smc.t``, ``step.smc.linear.x``);
 - ``campaign.npz``: the sample table (``metrics``, ``values``, ...) and
   ``worst.<scenario>.<controller>.<field>`` of a :class:`WorstSampleRecord`;
+- ``sweep.npz``: one row per sweep point (:class:`SweepRecord`);
 - ``robustness.npz``: per controller ``<controller>.<field>`` (:class:`RobustMarginRecord`),
   ``<controller>.<channel>.<field>`` (:class:`WorstGainRecord`) and
   ``<controller>.<set>.<case>.<field>`` (:class:`ParameterSetRunRecord`), ``<controller>.rp.<field>``
@@ -35,7 +36,7 @@ from .record_base import _INT, _NAMES, NpzRecord, _f, from_prefixed, group_names
 
 __all__ = ["AnalyzedControllerRecord", "AnalyzeRecord", "SimulationRunRecord", "SimulateRecord",
            "WorstSampleRecord", "CampaignRecord", "RobustMarginRecord", "WorstGainRecord", "ParameterSetRunRecord",
-           "RobustnessRecord", "MixedControllerRecord", "MIXED_NAME", "SYNTHESIS_GROUP"]
+           "RobustnessRecord", "MixedControllerRecord", "SweepRecord", "MIXED_NAME", "SYNTHESIS_GROUP"]
 
 
 # --- analyze --------------------------------------------------------------------------------------------
@@ -236,6 +237,25 @@ class CampaignRecord(NpzRecord):
     def parameter(self, name: str) -> np.ndarray:
         """The sampled values of the parameter ``name`` (n_samples,)."""
         return np.asarray(self.values, float)[:, self.parameter_names.index(name)]
+
+
+# --- sweep ----------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class SweepRecord(NpzRecord):
+    """The arrays of a ``sweep`` artifact (:mod:`auvctl.stages.sweep`): one row per point of ``sweep.yaml``'s
+    ``points`` (same order); the columns of ``parameter_values`` are the provenance's ``parameter_keys``, those
+    of ``objective_values`` its ``objective_names``."""
+
+    ARTIFACT: ClassVar = contract.SWEEP
+
+    parameter_values: np.ndarray = _f("parameter units", "the point's setting of each swept key (NaN: not set)")
+    objective_values: np.ndarray = _f("objective units", "the point's value of each objective (NaN: failed)")
+    feasible: np.ndarray = _f("-", "the point meets every constraint (bool)")
+    failed: np.ndarray = _f("-", "the point's pipeline or numbers failed (bool)")
+    on_pareto_front: np.ndarray = _f("-", "the point is on its controller's Pareto front (bool)")
+    from_search: np.ndarray = _f("-", "the point was proposed by the search, not the initial design (bool)")
+    controller_index: np.ndarray = _f("1", "index of the point's controller in sweep.controllers")
 
 
 # --- robustness -----------------------------------------------------------------------------------------

@@ -76,13 +76,12 @@ _RESULTS = ["ANALYZE", "SIMULATE", "CAMPAIGN"]
 
 
 def test_every_npz_artifact_has_a_record():
-    # Expected: every stage that passes arrays to write_artifact (grep 'write_artifact(' in auvctl/stages) except
-    # sweep, whose arrays no module reads and are not yet typed (listed here so that adding a record updates this
-    # test); robustness's round trip is in tests/test_robustness.py (its fixture runs the stage), mission's in
-    # tests/test_mission.py (its fixture two_speeds)
+    # Expected: every stage that passes arrays to write_artifact (grep 'write_artifact(' in auvctl/stages);
+    # robustness's round trip is in tests/test_robustness.py (its fixture runs the stage), mission's in
+    # tests/test_mission.py (its fixture two_speeds), sweep's in tests/test_sweep.py
     from auvctl.records import RECORDS
     assert {a.stage for a in RECORDS} == {getattr(contract, n).stage
-                                          for n in _DESIGN + _RESULTS + ["ROBUSTNESS", "MISSION"]}
+                                          for n in _DESIGN + _RESULTS + ["ROBUSTNESS", "MISSION", "SWEEP"]}
 
 
 @pytest.mark.parametrize("name", _DESIGN + _RESULTS)

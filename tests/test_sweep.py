@@ -340,3 +340,30 @@ def test_integer_and_choice_settings(tmp_path):
     pts = sweep_points(study.spec["sweep"], sweep_integer_keys(study.spec))
     assert [p.values["design_mu.d_order"] for p in pts] == [0, 2]
     assert all(type(p.values["design_mu.d_order"]) is int for p in pts)
+
+
+def test_sweep_arrays_round_trip_through_their_record(run, tmp_path):
+    # Expected: the sweep stage's own NPZ file as numpy.load reads it (the second reader): the record read from it
+    # gives the same keys in the same order (every key the stage writes is a field of SweepRecord, and no more) and
+    # identical arrays; written and read again through write_artifact/read_artifact, the same record; one row per
+    # point of sweep.yaml
+    import numpy as np
+
+    from auvctl import contract
+    from auvctl.artifacts import write_artifact
+    from auvctl.records import read_record
+    from auvctl.result_records import SweepRecord
+    art = read_artifact(run["out"] / contract.SWEEP.manifest, kind=contract.SWEEP.kind)
+    rec = read_record(art)
+    assert type(rec) is SweepRecord
+    with np.load(run["out"] / contract.SWEEP.npz) as z:
+        raw = {k: z[k] for k in z.files if k != "_provenance"}
+    arrays = rec.to_npz()
+    assert list(arrays) == list(raw)
+    for k, v in raw.items():
+        assert arrays[k].dtype == v.dtype and np.array_equal(arrays[k], v, equal_nan=v.dtype.kind == "f"), k
+    path = write_artifact(tmp_path / contract.SWEEP.manifest, art.provenance | {"parents": []}, art.summary, arrays)
+    assert read_record(read_artifact(path, kind=contract.SWEEP.kind)) == rec
+    points = art.summary["points"]
+    assert rec.failed.tolist() == [p["status"] != "ok" for p in points]
+    assert rec.parameter_values.shape == (len(points), len(art.provenance["parameters"]["parameter_keys"]))

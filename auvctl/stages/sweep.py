@@ -52,6 +52,7 @@ from .. import __version__, contract
 from ..artifacts import canonical_hash, file_sha256, make_provenance, to_plain, write_artifact
 from ..atomic import atomic_write_bytes, run_folder_lock
 from ..errors import (AuvctlError, ArtifactError, OutputError, RunFolderBusyError, SpecError)
+from ..result_records import SweepRecord
 from ..spec import Study, point_study, sweep_integer_keys
 from ..sweep.points import (Point, parameters, point_overrides, study_value, sweep_points, unit_point,
                             value_overrides)
@@ -388,13 +389,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
                "workers": workers, "executed_on": where, "definitions": _DEFINITIONS}
     names = [o["metric"] for o in sweep["objectives"]]
     keys = [p["key"] for p in sweep["parameters"]]
-    arrays = {"parameter_values": np.array([[pt["values"].get(k, math.nan) for k in keys] for pt in table], float),
-              "objective_values": np.array([[pt["objectives"][n] for n in names] for pt in table], float),
-              "feasible": np.array([pt["feasible"] for pt in table], bool),
-              "failed": np.array([pt["status"] != "ok" for pt in table], bool),
-              "on_pareto_front": np.array([pt["id"] in controllers[pt["controller"]]["pareto"] for pt in table], bool),
-              "from_search": np.array([pt["origin"] == "search" for pt in table], bool),
-              "controller_index": np.array([sweep["controllers"].index(pt["controller"]) for pt in table], int)}
+    record = SweepRecord(
+        parameter_values=np.array([[pt["values"].get(k, math.nan) for k in keys] for pt in table], float),
+        objective_values=np.array([[pt["objectives"][n] for n in names] for pt in table], float),
+        feasible=np.array([pt["feasible"] for pt in table], bool),
+        failed=np.array([pt["status"] != "ok" for pt in table], bool),
+        on_pareto_front=np.array([pt["id"] in controllers[pt["controller"]]["pareto"] for pt in table], bool),
+        from_search=np.array([pt["origin"] == "search" for pt in table], bool),
+        controller_index=np.array([sweep["controllers"].index(pt["controller"]) for pt in table], int))
     # parents: the study's artifacts the points seed from and its numbers are read from (linearize .. compare)
     parents = {a.path.resolve(): None for a in used.values()}
     for name in VARIANT_STAGES:
@@ -403,7 +405,7 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
             parents[(out_dir / st.manifest).resolve()] = None
     prov = make_provenance(KIND, command, study, {"sweep": sweep, "parameter_keys": keys, "objective_names": names},
                            parents=list(parents))
-    path = write_artifact(out_dir / MANIFEST, prov, to_plain(summary), arrays)
+    path = write_artifact(out_dir / MANIFEST, prov, to_plain(summary), record.to_npz())
     say(f"wrote {path}")
     return path
 
