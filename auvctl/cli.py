@@ -708,7 +708,7 @@ def _run_summary(outcomes, out: Path, total: float) -> dict:
                              for case, per in s["cases"].items() for ctrl, m in per.items()]
         doc["working_range"] = (s.get("range_search") or {}).get("results")
     if "compare" in by and by["compare"].manifest.exists():
-        doc["conclusions"] = [c["headline"] for c in read_artifact(by["compare"].manifest).summary["conclusions"]]
+        doc["conclusions"] = [c.headline for c in _comparison(read_artifact(by["compare"].manifest)).conclusions]
     if "report" in by and by["report"].manifest.exists():
         doc["report"] = str(by["report"].manifest.with_suffix(".html"))
     return doc
@@ -755,14 +755,20 @@ def run(spec, out_dir, force, as_json):
     if "simulate" in by:
         _print_simulation_summary(read_artifact(by["simulate"].manifest).summary)
     if "compare" in by:
-        for c in read_artifact(by["compare"].manifest).summary["conclusions"]:
-            click.echo(f"  {c['headline']}")
+        for c in _comparison(read_artifact(by["compare"].manifest)).conclusions:
+            click.echo(f"  {c.headline}")
     if "variants" in by and by["variants"].reason != "not in the spec":
         _print_variants_summary(read_artifact(by["variants"].manifest).summary)
     if "schedule" in by and by["schedule"].reason != "not in the spec":
         _print_schedule_summary(read_artifact(by["schedule"].manifest).summary)
     if "report" in by:
         click.echo(f"report: {by['report'].manifest.with_suffix('.html')}")
+
+
+def _comparison(art):
+    """The typed record of a compare artifact's summary."""
+    from .comparison import Comparison
+    return Comparison.from_dict(art.summary, str(art.path))
 
 
 def _print_variants_summary(s):
@@ -960,8 +966,9 @@ def compare(spec, out_dir):
     compare.yaml (rule, rows, verdicts with their rules and evidence, headlines).
     """
     path, s = _run_one("compare", spec, out_dir)
-    for c in s["conclusions"]:
-        click.echo(c["headline"])
+    from .comparison import Comparison
+    for c in Comparison.from_dict(s, str(path)).conclusions:
+        click.echo(c.headline)
     click.echo(f"wrote {path}")
 
 

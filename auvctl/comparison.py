@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .artifacts import fval
+from .errors import ArtifactError
 from .result_summaries import AnalyzedControllerSummary
 from .simulation.metrics import channel_summary
 from .simulation.scenario import CHANNELS, final_reference, measurement_floor
@@ -328,6 +329,34 @@ class Comparison:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "compare.yaml") -> "Comparison":
+        """The comparison of a ``compare`` summary (:meth:`to_dict`'s form); ArtifactError naming a missing key.
+        Row values (numbers, text such as ``"never"``, None) and the saturation rows, inputs and baseline are
+        kept as stored."""
+        rows = tuple(Row(**_fields(Row, r, f"{where}: rows[{k}]")) for k, r in enumerate(_key(d, "rows", where)))
+        concl = tuple(Conclusion(**{**_fields(Conclusion, c, f"{where}: conclusions[{k}]"),
+                                    "evidence": tuple(_key(c, "evidence", f"{where}: conclusions[{k}]"))})
+                      for k, c in enumerate(_key(d, "conclusions", where)))
+        return cls(rule=str(_key(d, "rule", where)), equal_band=fval(_key(d, "equal_band", where)), rows=rows,
+                   conclusions=concl, findings=tuple(str(f) for f in _key(d, "findings", where)),
+                   saturation=tuple(dict(r) for r in _key(d, "saturation", where)),
+                   inputs=_key(d, "inputs", where), baseline=d.get("baseline"))
+
+
+def _key(d, key: str, where: str):
+    try:
+        return d[key]
+    except (KeyError, TypeError):
+        raise ArtifactError(f"{where}: expected the key {key!r} (written by another auvctl version?); "
+                            f"rerun the compare stage") from None
+
+
+def _fields(cls, d: dict, where: str) -> dict:
+    """{field: d[field]} of every field of the dataclass ``cls``, values as stored."""
+    import dataclasses
+    return {f.name: _key(d, f.name, where) for f in dataclasses.fields(cls)}
 
 
 def _rule_text(band: float) -> str:

@@ -397,3 +397,20 @@ def test_report_in_the_browser(run_dir, html, tmp_path):
     assert verdict["broken"] == [] and verdict["errors"] == [] and verdict["violations"] == []
     assert verdict["css_rules"] > 10
     assert [line for line in res.stderr.splitlines() if ":CONSOLE" in line] == []
+
+
+def test_compare_summary_round_trips_through_its_record(run_dir):
+    # Expected: the compare stage's own manifest as yaml.safe_load reads it (the second reader): the summary read into
+    # auvctl.comparison.Comparison and written back is the same mapping with the keys in the same order, so every
+    # key the stage writes is a field of the record (Comparison, Row, Conclusion), and no more
+    from auvctl.artifacts import to_plain
+    from auvctl.comparison import Comparison, Conclusion, Row
+    from auvctl.errors import ArtifactError
+    s = yaml.safe_load((run_dir / compare.MANIFEST).read_text())["summary"]
+    rec = Comparison.from_dict(s)
+    assert rec.rows and all(isinstance(r, Row) for r in rec.rows)
+    assert [c.key for c in rec.conclusions][:3] == ["a", "b", "c"] and all(isinstance(c, Conclusion) for c in rec.conclusions)
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s) and list(back["rows"][0]) == list(s["rows"][0])
+    with pytest.raises(ArtifactError, match=r"rows\[0\]: expected the key 'winner'"):
+        Comparison.from_dict({**s, "rows": [{k: v for k, v in s["rows"][0].items() if k != "winner"}]}, "compare.yaml")

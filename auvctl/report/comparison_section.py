@@ -13,6 +13,7 @@ import math
 from markupsafe import Markup
 
 from .. import contract
+from ..comparison import Comparison
 from .analysis_section import controller_label, fval
 from .mu_section import mu_span
 from .section import RunData, Section
@@ -41,34 +42,35 @@ def _cell(v, spec=".4g") -> str:
 def _groups(rows) -> list[dict]:
     groups: dict = {}
     for r in rows:
-        mu_cls = "mu-upper" if "mu upper bound" in r["label"] else "mu-lower" if "mu lower bound" in r["label"] else ""
-        groups.setdefault(r["group"], []).append({
-            "label": r["label"], "unit": r["unit"], "smc": _cell(r["smc"]), "mu": _cell(r["mu"]), "cls": mu_cls,
-            "baseline": _cell(r.get("baseline")),
-            "winner": r["winner"], "resolution": r["resolution"],
-            "better": {"smc": "SMC", "mu": "mu", "equal": "equal", None: ""}[r["winner"]]})
+        mu_cls = "mu-upper" if "mu upper bound" in r.label else "mu-lower" if "mu lower bound" in r.label else ""
+        groups.setdefault(r.group, []).append({
+            "label": r.label, "unit": r.unit, "smc": _cell(r.smc), "mu": _cell(r.mu), "cls": mu_cls,
+            "baseline": _cell(r.baseline),
+            "winner": r.winner, "resolution": r.resolution,
+            "better": {"smc": "SMC", "mu": "mu", "equal": "equal", None: ""}[r.winner]})
     return [{"title": t, "rows": rs} for t, rs in groups.items()]
 
 
 def comparison_context(run: RunData) -> dict:
     art = run[contract.COMPARE.manifest]
-    s = art.summary
+    s = Comparison.from_dict(art.summary, str(art.path))  # the summary through its typed record
     kinds = {p.get("kind") for p in art.provenance.get("parents") or []}
     missing = [text for kind, text in _MISSING.items() if kind not in kinds]
-    conclusions = [{**c, "css": "verdict-" + c["verdict"].replace(" ", "-"),
-                    "evidence": [evidence_html(e) for e in c["evidence"]]} for c in s["conclusions"]]
-    saturation = [{**r, "controller": controller_label(r["controller"])} for r in s["saturation"]]
-    first = {"headlines": [c["headline"] for c in s["conclusions"]],
+    conclusions = [{"key": c.key, "claim": c.claim, "verdict": c.verdict, "rule": c.rule, "headline": c.headline,
+                    "css": "verdict-" + c.verdict.replace(" ", "-"), "evidence": [evidence_html(e) for e in c.evidence]}
+                   for c in s.conclusions]
+    saturation = [{**r, "controller": controller_label(r["controller"])} for r in s.saturation]
+    first = {"headlines": [c.headline for c in s.conclusions],
              "verdicts": [{"key": c["key"], "verdict": c["verdict"], "css": c["css"],
                            "text": c["headline"].split(": ", 1)[-1]} for c in conclusions],
-             "findings": list(s["findings"]),
-             "rule": s["rule"], "saturation": saturation}
-    key = [("study's conclusions", "; ".join(f"({c['key']}) {c['verdict']}" for c in s["conclusions"]))]
-    base = s.get("baseline")
-    return {"groups": _groups(s["rows"]), "conclusions": conclusions, "missing": missing, "rule": s["rule"],
+             "findings": list(s.findings),
+             "rule": s.rule, "saturation": saturation}
+    key = [("study's conclusions", "; ".join(f"({c.key}) {c.verdict}" for c in s.conclusions))]
+    base = s.baseline
+    return {"groups": _groups(s.rows), "conclusions": conclusions, "missing": missing, "rule": s.rule,
             "baseline": None if not base else {"label": controller_label(base["controller"]),
                                                "headline": base["headline"]},
-            "band": fval(s["equal_band"]), "key_numbers": key, "first_screen": first}
+            "band": s.equal_band, "key_numbers": key, "first_screen": first}
 
 
 SECTION = Section(key="comparison", title="SMC and mu compared", stage="compare",

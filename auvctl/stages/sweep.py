@@ -51,6 +51,7 @@ import yaml
 from .. import __version__, contract
 from ..artifacts import canonical_hash, file_sha256, make_provenance, to_plain, write_artifact
 from ..atomic import atomic_write_bytes, run_folder_lock
+from ..comparison import Comparison
 from ..errors import (AuvctlError, ArtifactError, OutputError, RunFolderBusyError, SpecError)
 from ..result_records import SweepRecord
 from ..spec import Study, point_study, sweep_integer_keys
@@ -291,9 +292,9 @@ def _row_numbers(row: dict | None) -> dict | None:
 
 def _conclusions(folder: Path) -> list[dict]:
     from ..artifacts import read_artifact
-    art = read_artifact(Path(folder) / "compare.yaml")
-    return [{"key": c["key"], "claim": c["claim"], "verdict": c["verdict"], "headline": c["headline"]}
-            for c in art.summary["conclusions"]]
+    art = read_artifact(Path(folder) / contract.COMPARE.manifest)
+    return [{"key": c.key, "claim": c.claim, "verdict": c.verdict, "headline": c.headline}
+            for c in Comparison.from_dict(art.summary, str(art.path)).conclusions]
 
 
 def _tuned(study, out_dir, sweep, table, study_rows, command, force, say) -> dict:
