@@ -776,18 +776,22 @@ def _print_variants_summary(s):
     from .artifacts import fval
     click.echo(f"{'variant':<12}{'controller':<30}{'mu upper':>9}{'mu lower':>9}{'order':>6}{'A: IAE sum':>11}"
                f"{'overshoot':>10}{'angle lim':>10}{'rate lim':>9}{'range':>8}  fin bias within 0.01 rad")
-    for r in s["rows"]:
-        if r["same_design_as_study"]:
+    from .variant_records import VariantsSummary
+    for r in VariantsSummary.from_dict(s).rows:
+        if r.same_design_as_study:
             continue
-        a = r["cases"].get("A") or {}
-        rng = (r.get("range") or {}).get("largest_passing_rad")
-        within = (r.get("fin_bias") or {}).get("time_within_0p01_rad_s")
+        a = r.cases.get("A")
+
+        def case(name):
+            return None if a is None else getattr(a, name)
+        rng = None if r.range is None else r.range.largest_passing_rad
+        within = None if r.fin_bias is None else r.fin_bias.time_within_0p01_rad_s
         within = ("n/a" if within is None else "never" if _num(within) == "nan" else
                   "at once (0 s)" if fval(within) == 0 else f"after {_num(within, '.3g')} s")
-        click.echo(f"{r['variant']:<12}{r['label']:<30}{_num(r['mu_upper_bound'], '.4g'):>9}"
-                   f"{_num(r['mu_lower_bound'], '.4g'):>9}{r['design']['order']:>6}{_num(a.get('iae_sum'), '.4f'):>11}"
-                   f"{_num(a.get('overshoot_max_pct'), '.1f'):>9}%{_num(100 * fval(a.get('angle_limit_fraction')), '.1f'):>9}%"
-                   f"{_num(100 * fval(a.get('rate_limit_fraction')), '.1f'):>8}%{_num(rng, '.3g'):>8}  {within}")
+        click.echo(f"{r.variant:<12}{r.label:<30}{_num(r.mu_upper_bound, '.4g'):>9}"
+                   f"{_num(r.mu_lower_bound, '.4g'):>9}{r.design['order']:>6}{_num(case('iae_sum'), '.4f'):>11}"
+                   f"{_num(case('overshoot_max_pct'), '.1f'):>9}%{_num(100 * fval(case('angle_limit_fraction')), '.1f'):>9}%"
+                   f"{_num(100 * fval(case('rate_limit_fraction')), '.1f'):>8}%{_num(rng, '.3g'):>8}  {within}")
     click.echo("(mu: robust-performance upper and lower bounds with each run folder's weights; case A; range: largest "
                "passing amplitude [rad]; rows of a variant that keeps the study's design are not repeated)")
 

@@ -36,12 +36,12 @@ def _num(v, where=None):
         return math.nan
 
 
-def _get(d, key: str, where: str):
+def _get(d, key: str, where: str, stage: str = "schedule"):
     try:
         return d[key]
     except (KeyError, TypeError):
         raise ArtifactError(f"{where}: expected the key {key!r} (written by another auvctl version?); "
-                            f"rerun the schedule stage") from None
+                            f"rerun the {stage} stage") from None
 
 
 def _str(v, where=None):
@@ -88,6 +88,8 @@ class _Record:
     _READ: ClassVar[dict] = {}
     _WRITE: ClassVar[dict] = {}
     _MAY_LACK: ClassVar[frozenset] = frozenset()
+    #: the stage that writes the record (named in the message of a missing key)
+    _STAGE: ClassVar[str] = "schedule"
 
     def to_dict(self) -> dict:
         out = {}
@@ -97,13 +99,14 @@ class _Record:
         return out
 
     @classmethod
-    def from_dict(cls, d: dict, where: str = "schedule.yaml"):
+    def from_dict(cls, d: dict, where: str | None = None):
+        where = where or f"{cls._STAGE}.yaml"
         kw = {}
         for f in dataclasses.fields(cls):
             if f.name in cls._MAY_LACK and (not isinstance(d, dict) or f.name not in d):
                 kw[f.name] = None
                 continue
-            kw[f.name] = cls._READ.get(f.name, _num)(_get(d, f.name, where), f"{where}.{f.name}")
+            kw[f.name] = cls._READ.get(f.name, _num)(_get(d, f.name, where, cls._STAGE), f"{where}.{f.name}")
         return cls(**kw)
 
 

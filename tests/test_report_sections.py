@@ -414,3 +414,21 @@ def test_compare_summary_round_trips_through_its_record(run_dir):
     assert back == s and list(back) == list(s) and list(back["rows"][0]) == list(s["rows"][0])
     with pytest.raises(ArtifactError, match=r"rows\[0\]: expected the key 'winner'"):
         Comparison.from_dict({**s, "rows": [{k: v for k, v in s["rows"][0].items() if k != "winner"}]}, "compare.yaml")
+
+
+def test_variants_summary_round_trips_through_its_record(run_dir):
+    # Expected: the variants stage's own manifest as yaml.safe_load reads it (the second reader): the summary read
+    # into VariantsSummary and written back (non-finite numbers as to_plain's strings) is the same mapping with the
+    # keys in the same order, so every key the stage writes is a field of a record, and no more
+    from auvctl.artifacts import to_plain
+    from auvctl.errors import ArtifactError
+    from auvctl.variant_records import VariantsSummary
+    s = yaml.safe_load((run_dir / "variants.yaml").read_text())["summary"]
+    rec = VariantsSummary.from_dict(s)
+    assert rec.rows[0].variant == "study" and set(rec.variants) == {"short_window"}
+    assert any(r.cases.get("A") is not None for r in rec.rows)
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s) and list(back["rows"][0]) == list(s["rows"][0])
+    with pytest.raises(ArtifactError, match=r"^variants.yaml.rows\[0\].cases.A: expected the key 'status'.*variants stage"):
+        row = s["rows"][0]
+        VariantsSummary.from_dict({**s, "rows": [{**row, "cases": {"A": {"scenario": "x"}}}]})

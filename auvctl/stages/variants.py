@@ -36,6 +36,7 @@ from ..errors import SpecError
 from ..overrides import STUDY_ROW
 from ..simulation.metrics import LIMIT_TOLERANCE
 from ..spec import Study
+from ..variant_records import VariantInfo, VariantRow, VariantsSummary
 from .derived import run_derived
 from .variant_numbers import DESIGN_MANIFESTS, folder_rows
 
@@ -78,10 +79,13 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
         variants[name] = {"description": cfg["description"],
                           "overrides": {k: v for k, v in cfg["overrides"].items() if v is not None},
                           "folder": str(Path(FOLDER) / name), "stages": stages}
-    summary = {"study": {"name": study.spec["name"], "folder": "."}, "variants": variants, "rows": table,
-               "definitions": _DEFINITIONS}
+    # the gathered numbers (mappings of variant_numbers.folder_rows) through the artifact's typed records
+    summary = VariantsSummary(study={"name": study.spec["name"], "folder": "."},
+                              variants={n: VariantInfo.from_dict(v, f"variants.{n}") for n, v in variants.items()},
+                              rows=tuple(VariantRow.from_dict(r, f"rows[{k}]") for k, r in enumerate(table)),
+                              definitions=_DEFINITIONS)
     prov = make_provenance(KIND, command, study, {"variants": study.spec["variants"]}, parents=list(parents))
-    path = write_artifact(out_dir / MANIFEST, prov, summary)
+    path = write_artifact(out_dir / MANIFEST, prov, summary.to_dict())
     say(f"wrote {path}")
     return path
 
