@@ -35,7 +35,7 @@ working range.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -355,8 +355,7 @@ def _key(d, key: str, where: str):
 
 def _fields(cls, d: dict, where: str) -> dict:
     """{field: d[field]} of every field of the dataclass ``cls``, values as stored."""
-    import dataclasses
-    return {f.name: _key(d, f.name, where) for f in dataclasses.fields(cls)}
+    return {f.name: _key(d, f.name, where) for f in fields(cls)}
 
 
 def _rule_text(band: float) -> str:
