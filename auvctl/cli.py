@@ -708,7 +708,7 @@ def _run_summary(outcomes, out: Path, total: float) -> dict:
                              for case, per in s["cases"].items() for ctrl, m in per.items()]
         doc["working_range"] = (s.get("range_search") or {}).get("results")
     if "compare" in by and by["compare"].manifest.exists():
-        doc["conclusions"] = [c["headline"] for c in read_artifact(by["compare"].manifest).summary["conclusions"]]
+        doc["conclusions"] = [c.headline for c in _comparison(read_artifact(by["compare"].manifest)).conclusions]
     if "report" in by and by["report"].manifest.exists():
         doc["report"] = str(by["report"].manifest.with_suffix(".html"))
     return doc
@@ -755,8 +755,8 @@ def run(spec, out_dir, force, as_json):
     if "simulate" in by:
         _print_simulation_summary(read_artifact(by["simulate"].manifest).summary)
     if "compare" in by:
-        for c in read_artifact(by["compare"].manifest).summary["conclusions"]:
-            click.echo(f"  {c['headline']}")
+        for c in _comparison(read_artifact(by["compare"].manifest)).conclusions:
+            click.echo(f"  {c.headline}")
     if "variants" in by and by["variants"].reason != "not in the spec":
         _print_variants_summary(read_artifact(by["variants"].manifest).summary)
     if "schedule" in by and by["schedule"].reason != "not in the spec":
@@ -765,23 +765,33 @@ def run(spec, out_dir, force, as_json):
         click.echo(f"report: {by['report'].manifest.with_suffix('.html')}")
 
 
+def _comparison(art):
+    """The typed record of a compare artifact's summary."""
+    from .comparison import Comparison
+    return Comparison.from_dict(art.summary, str(art.path))
+
+
 def _print_variants_summary(s):
     """The variants beside the study: one line per (variant, controller), case A (variants.yaml)."""
     from .artifacts import fval
     click.echo(f"{'variant':<12}{'controller':<30}{'mu upper':>9}{'mu lower':>9}{'order':>6}{'A: IAE sum':>11}"
                f"{'overshoot':>10}{'angle lim':>10}{'rate lim':>9}{'range':>8}  fin bias within 0.01 rad")
-    for r in s["rows"]:
-        if r["same_design_as_study"]:
+    from .variant_records import VariantsSummary
+    for r in VariantsSummary.from_dict(s).rows:
+        if r.same_design_as_study:
             continue
-        a = r["cases"].get("A") or {}
-        rng = (r.get("range") or {}).get("largest_passing_rad")
-        within = (r.get("fin_bias") or {}).get("time_within_0p01_rad_s")
+        a = r.cases.get("A")
+
+        def case(name):
+            return None if a is None else getattr(a, name)
+        rng = None if r.range is None else r.range.largest_passing_rad
+        within = None if r.fin_bias is None else r.fin_bias.time_within_0p01_rad_s
         within = ("n/a" if within is None else "never" if _num(within) == "nan" else
                   "at once (0 s)" if fval(within) == 0 else f"after {_num(within, '.3g')} s")
-        click.echo(f"{r['variant']:<12}{r['label']:<30}{_num(r['mu_upper_bound'], '.4g'):>9}"
-                   f"{_num(r['mu_lower_bound'], '.4g'):>9}{r['design']['order']:>6}{_num(a.get('iae_sum'), '.4f'):>11}"
-                   f"{_num(a.get('overshoot_max_pct'), '.1f'):>9}%{_num(100 * fval(a.get('angle_limit_fraction')), '.1f'):>9}%"
-                   f"{_num(100 * fval(a.get('rate_limit_fraction')), '.1f'):>8}%{_num(rng, '.3g'):>8}  {within}")
+        click.echo(f"{r.variant:<12}{r.label:<30}{_num(r.mu_upper_bound, '.4g'):>9}"
+                   f"{_num(r.mu_lower_bound, '.4g'):>9}{r.design['order']:>6}{_num(case('iae_sum'), '.4f'):>11}"
+                   f"{_num(case('overshoot_max_pct'), '.1f'):>9}%{_num(100 * fval(case('angle_limit_fraction')), '.1f'):>9}%"
+                   f"{_num(100 * fval(case('rate_limit_fraction')), '.1f'):>8}%{_num(rng, '.3g'):>8}  {within}")
     click.echo("(mu: robust-performance upper and lower bounds with each run folder's weights; case A; range: largest "
                "passing amplitude [rad]; rows of a variant that keeps the study's design are not repeated)")
 
@@ -851,24 +861,29 @@ def _print_schedule_summary(s):
     click.echo(f"{'point':<8}{'controller':<12}{'stable':>7}{'max Re':>10}{'GM dB':>7}{'PM deg':>8}{'disk':>6}"
                f"{'RS mu (up=low)':>15}{'RP mu upper':>12}{'RP mu lower':>12}")
     from .schedule import own_designs
-    for _, p, c, e, parts in own_designs(s):
-        m, rp, rs = parts["min_loop_margins"], parts["robust_performance"], parts["robust_stability"]
-        click.echo(f"{p['name']:<8}{c:<12}{'yes' if e['closed_loop_stable'] else 'NO':>7}"
-                   f"{_num(e['closed_loop_max_real_pole'], '.3g'):>10}{_num(m.get('gain_margin_db'), '.3g'):>7}"
-                   f"{_num(m.get('phase_margin_deg'), '.3g'):>8}{_num(m.get('disk_margin'), '.3g'):>6}"
-                   f"{_num(rs.get('mu_upper_bound_peak'), '.4g'):>15}{_num(rp.get('mu_upper_bound_peak'), '.4g'):>12}"
-                   f"{_num(rp.get('mu_lower_bound_peak'), '.4g'):>12}")
-    fixed = s.get("fixed_design")
+    from .schedule_records import ScheduleSummary
+    s = ScheduleSummary.from_dict(s, "schedule.yaml")
+
+    def at(record, name):
+        return None if record is None else getattr(record, name)
+    for _, p, c, e in own_designs(s):
+        m, rp, rs = e.min_loop_margins, e.robust_performance, e.robust_stability
+        click.echo(f"{p.name:<8}{c:<12}{'yes' if e.closed_loop_stable else 'NO':>7}"
+                   f"{_num(e.closed_loop_max_real_pole, '.3g'):>10}{_num(at(m, 'gain_margin_db'), '.3g'):>7}"
+                   f"{_num(at(m, 'phase_margin_deg'), '.3g'):>8}{_num(at(m, 'disk_margin'), '.3g'):>6}"
+                   f"{_num(at(rs, 'mu_upper_bound_peak'), '.4g'):>15}{_num(at(rp, 'mu_upper_bound_peak'), '.4g'):>12}"
+                   f"{_num(at(rp, 'mu_lower_bound_peak'), '.4g'):>12}")
+    fixed = s.fixed_design
     if fixed:
-        for c, f in fixed["controllers"].items():
-            cells = ", ".join(f"{r['plant_point']} " + (f"disk {_num(r['min_disk_margin'], '.3g')}" if r["stable"]
-                                                        else "UNSTABLE") for r in f["plants"])
-            click.echo(f"  {c} designed at {fixed['design_point']}: {cells}")
-    for c, w in (s.get("worst_transfer") or {}).items():
-        click.echo(f"  least margin away from its point, {c}: designed at {w['design_point']}, on {w['plant_point']}: "
-                   + (f"disk margin {_num(w['min_disk_margin'], '.3g')}, phase margin "
-                      f"{_num(w['min_phase_margin_deg'], '.3g')} deg" if w["stable"] else
-                      f"UNSTABLE (max Re {_num(w['max_real_pole'], '.3g')} 1/s)"))
+        for c, f in fixed.controllers.items():
+            cells = ", ".join(f"{r.plant_point} " + (f"disk {_num(r.min_disk_margin, '.3g')}" if r.stable
+                                                     else "UNSTABLE") for r in f.plants)
+            click.echo(f"  {c} designed at {fixed.design_point}: {cells}")
+    for c, w in s.worst_transfer.items():
+        click.echo(f"  least margin away from its point, {c}: designed at {w.design_point}, on {w.plant_point}: "
+                   + (f"disk margin {_num(w.min_disk_margin, '.3g')}, phase margin "
+                      f"{_num(w.min_phase_margin_deg, '.3g')} deg" if w.stable else
+                      f"UNSTABLE (max Re {_num(w.max_real_pole, '.3g')} 1/s)"))
     click.echo("(own design at each point: smallest loop-at-a-time margins, robust stability mu (exact for its one "
                "full block: upper bound = lower bound), robust performance mu upper and lower bounds; schedule.yaml "
                "has every design on every plant)")
@@ -931,13 +946,15 @@ def mission(spec, out_dir):
     path, s = _run_one("mission", spec, out_dir)
     click.echo(f"{'run':<16}{'status':<11}{'x-track RMS':>12}{'max':>8}{'depth RMS':>11}{'max':>8}"
                f"{'heading RMS':>13}{'rate lim':>10}{'path dev':>10}  waypoints [s]")
-    for label, m in s["runs"].items():
-        wps = ", ".join("-" if v is None else _num(v, ".0f") for v in m["waypoint_times_s"])
-        click.echo(f"{label:<16}{m['status']:<11}{_num(m['cross_track_rms_m'], '.2f'):>10} m"
-                   f"{_num(m['cross_track_max_m'], '.1f'):>6} m{_num(m['depth_error_rms_m'], '.2f'):>9} m"
-                   f"{_num(m['depth_error_max_m'], '.2f'):>6} m{_num(m['heading_error_rms_rad'], '.3f'):>9} rad"
-                   f"{_num(100 * float(m['fins']['rate_limit_fraction']), '.1f'):>9}%{_num(m['path_deviation_max_m'], '.1f'):>8} m  {wps}")
-    for k, v in (s.get("notes") or {}).items():
+    from .simulation.mission_metrics_record import MissionSummary
+    s = MissionSummary.from_dict(s, str(path))
+    for label, m in s.runs.items():
+        wps = ", ".join("-" if v is None else _num(v, ".0f") for v in m.waypoint_times_s)
+        click.echo(f"{label:<16}{m.status:<11}{_num(m.cross_track_rms_m, '.2f'):>10} m"
+                   f"{_num(m.cross_track_max_m, '.1f'):>6} m{_num(m.depth_error_rms_m, '.2f'):>9} m"
+                   f"{_num(m.depth_error_max_m, '.2f'):>6} m{_num(m.heading_error_rms_rad, '.3f'):>9} rad"
+                   f"{_num(100 * m.fins.rate_limit_fraction, '.1f'):>9}%{_num(m.path_deviation_max_m, '.1f'):>8} m  {wps}")
+    for k, v in s.notes.items():
         click.echo(f"{k}: {v}")
     click.echo(f"wrote {path}")
 
@@ -953,8 +970,9 @@ def compare(spec, out_dir):
     compare.yaml (rule, rows, verdicts with their rules and evidence, headlines).
     """
     path, s = _run_one("compare", spec, out_dir)
-    for c in s["conclusions"]:
-        click.echo(c["headline"])
+    from .comparison import Comparison
+    for c in Comparison.from_dict(s, str(path)).conclusions:
+        click.echo(c.headline)
     click.echo(f"wrote {path}")
 
 

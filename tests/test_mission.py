@@ -268,8 +268,9 @@ def test_mission_chapter_renders_the_artifact(two_speeds):
     assert SECTION in SECTIONS
     art = read_artifact(run / contract.MISSION.manifest, kind=contract.MISSION.kind)
     html, ctx = render_chapter(environment(), SECTION, RunData(study, run, {contract.MISSION.manifest: art}))
+    from auvctl.simulation.mission_metrics_record import MissionRunMetrics
     for label, m in art.summary["runs"].items():
-        assert str(escape(run_label(label, m))) in html  # autoescaped
+        assert str(escape(run_label(label, MissionRunMetrics.from_dict(m, label)))) in html  # autoescaped
         assert format(float(m["cross_track_rms_m"]), ".3g") in html
         assert format(float(m["path_deviation_rms_m"]), ".3g") in html
     assert html.count("<img") == 2  # plan view and profiles
@@ -307,3 +308,59 @@ def test_schedule_effect_is_the_difference_of_the_runs(two_speeds):
     assert e["heading_error_rms_rad"]["change"] == pytest.approx(sched["heading_error_rms_rad"]
                                                                  - fixed["heading_error_rms_rad"], abs=1e-15)
     assert e["rate_limit_fraction"]["scheduled"] == sched["fins"]["rate_limit_fraction"]
+
+
+def test_mission_artifact_round_trips_through_its_record(two_speeds, tmp_path):
+    # Expected: the mission stage's own NPZ file as numpy.load reads it (the second reader): the record read from
+    # it gives the same keys (every key the stage writes is a field of MissionRecord, and no more) and
+    # bit-identical arrays; written and read again through write_artifact/read_artifact, the same record
+    from auvctl.artifacts import read_artifact, write_artifact
+    from auvctl.errors import ArtifactError
+    from auvctl.mission_records import MissionRecord
+    from auvctl.pipeline import run_stage
+    from auvctl.records import read_record
+    study, run, _ = two_speeds
+    if not (run / contract.MISSION.manifest).exists():
+        run_stage("mission", study, run)
+    art = read_artifact(run / contract.MISSION.manifest, kind=contract.MISSION.kind)
+    rec = read_record(art)
+    assert type(rec) is MissionRecord and list(rec.runs) == list(art.summary["runs"])
+    with np.load(run / contract.MISSION.npz) as z:
+        raw = {k: z[k] for k in z.files if k != "_provenance"}
+    arrays = rec.to_npz()
+    assert list(arrays) == list(raw)  # same keys in the same order (the file's bytes unchanged)
+    for k, v in raw.items():
+        assert arrays[k].dtype == v.dtype and np.array_equal(arrays[k], v), k
+    path = write_artifact(tmp_path / contract.MISSION.manifest, art.provenance | {"parents": []}, art.summary, arrays)
+    assert read_record(read_artifact(path, kind=contract.MISSION.kind)) == rec
+    r = rec.run("smc_scheduled")
+    assert r.x.shape == (r.t.size, 12) and r.weights.shape[1] == 2
+    with pytest.raises(ArtifactError, match="no time series of the run 'mu'"):
+        rec.run("mu")
+    with pytest.raises(ArtifactError, match=r"expected the arrays weights.*\(key prefix 'smc.'\)"):
+        MissionRecord.from_npz({k: v for k, v in raw.items() if k != "smc.weights"}, "mission.npz")
+
+
+def test_mission_summary_round_trips_through_its_record(two_speeds):
+    # Expected: the mission stage's own manifest as yaml.safe_load reads it (the second reader): the summary read
+    # into MissionSummary and written back (non-finite numbers as to_plain's strings) is the same mapping, keys in
+    # the same order, so every key the stage writes is a field of a record, and no more
+    from auvctl.artifacts import read_artifact, to_plain
+    from auvctl.errors import ArtifactError
+    from auvctl.pipeline import run_stage
+    from auvctl.simulation.mission_metrics_record import MissionRunMetrics, MissionSummary
+    study, run, _ = two_speeds
+    if not (run / contract.MISSION.manifest).exists():
+        run_stage("mission", study, run)
+    s = yaml.safe_load((run / contract.MISSION.manifest).read_text())["summary"]
+    assert s == read_artifact(run / contract.MISSION.manifest).summary
+    rec = MissionSummary.from_dict(s)
+    assert list(rec.runs) == ["smc", "smc_scheduled", "lqr", "lqr_scheduled"] and set(rec.schedule_effect) == {"smc", "lqr"}
+    assert [p.name for p in rec.runs["lqr_scheduled"].design_points] == ["u2p0", "u3p0"]
+    assert rec.runs["smc"].stored_every_samples >= 1 and len(rec.runs["smc"].fins.per_fin) >= 4
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s) and list(back["runs"]["smc"]) == list(s["runs"]["smc"])
+    bad = dict(s["runs"]["smc"])
+    bad.pop("heading_error_rms_rad")
+    with pytest.raises(ArtifactError, match=r"runs.smc: expected the key 'heading_error_rms_rad'"):
+        MissionRunMetrics.from_dict(bad, "runs.smc")
