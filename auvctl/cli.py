@@ -907,28 +907,30 @@ def robustness(spec, out_dir):
 
 
 def _print_robustness_summary(s):
-    syn = s.get("synthesis")
+    from .robustness_records import RobustnessSummary
+    s = RobustnessSummary.from_dict(s)
+    syn = s.synthesis
     if syn:
         mm, cd = syn["mixed_mu"], syn.get("complex_design_on_same_problem")
         click.echo(f"mixed-mu design over {_num(syn['range_scale'], '.3g')} x the ranges: order {syn['order']}, mixed mu "
                    f"{_num(mm['mu_upper_bound_peak'], '.4g')} (upper bound) .. {_num(mm['mu_lower_bound_peak'], '.4g')} "
                    f"(lower bound)" + (f"; the mu design on the same problem {_num(cd['mu_upper_bound_peak'], '.4g')} "
                                        f"(upper) .. {_num(cd['mu_lower_bound_peak'], '.4g')} (lower)" if cd else ""))
-    for name, c in s["controllers"].items():
-        m = c["margin"]
-        click.echo(f"{name}: robust stability margin {_num(m['lower'], '.4g')} ({m['lower_label']}) .. "
-                   f"{_num(m['upper'], '.4g')} ({m['upper_label']})")
-        rp = c.get("robust_performance")
+    for name, c in s.controllers.items():
+        m = c.margin
+        click.echo(f"{name}: robust stability margin {_num(m.lower, '.4g')} ({m.lower_label}) .. "
+                   f"{_num(m.upper, '.4g')} ({m.upper_label})")
+        rp = c.robust_performance
         if rp:
-            click.echo(f"  robust performance over the ranges: mu {_num(rp['upper_peak'], '.4g')} (upper bound) .. "
-                       f"{_num(rp['lower_peak'], '.4g')} (lower bound)")
-        for ch, g in c["worst_case_gain"].items():
-            click.echo(f"  worst-case {ch} gain over {_num(g['scale'], '.3g')} x the ranges: {_num(g['gain_lower'], '.4g')}"
-                       f" (found) .. {_num(g['gain_upper'], '.4g')} (guaranteed); nominal {_num(g['nominal_gain'], '.4g')}")
-        for row in c["nonlinear"]:
-            cases = ", ".join(f"{sc} {'passes' if v['passed'] else 'FAILS'}" for sc, v in row["cases"].items())
-            click.echo(f"  {row['label']} (scaling {_num(row['scaling'], '.3g')}): linear loop "
-                       f"{'stable' if row['linear_stable'] else 'UNSTABLE'}" + (f"; nonlinear: {cases}" if cases else ""))
+            click.echo(f"  robust performance over the ranges: mu {_num(rp.upper_peak, '.4g')} (upper bound) .. "
+                       f"{_num(rp.lower_peak, '.4g')} (lower bound)")
+        for ch, g in c.worst_case_gain.items():
+            click.echo(f"  worst-case {ch} gain over {_num(g.scale, '.3g')} x the ranges: {_num(g.gain_lower, '.4g')}"
+                       f" (found) .. {_num(g.gain_upper, '.4g')} (guaranteed); nominal {_num(g.nominal_gain, '.4g')}")
+        for row in c.nonlinear:
+            cases = ", ".join(f"{sc} {'passes' if v['passed'] else 'FAILS'}" for sc, v in row.cases.items())
+            click.echo(f"  {row.label} (scaling {_num(row.scaling, '.3g')}): linear loop "
+                       f"{'stable' if row.linear_stable else 'UNSTABLE'}" + (f"; nonlinear: {cases}" if cases else ""))
 
 
 @main.command(context_settings=CONTEXT)

@@ -106,6 +106,36 @@ def test_record_round_trip_through_the_artifact(request, tmp_path, name):
     assert read_record(read_artifact(path, kind=art_name.kind)) == rec
 
 
+# the YAML summaries with a typed record (issue 14) and the test that walks a real artifact through it
+SUMMARY_RECORDS = {
+    "analyze": ("auvctl.result_summaries", "AnalyzedControllerSummary", "tests/test_contract.py"),
+    "simulate": ("auvctl.simulation.metrics_record", "RunMetrics", "tests/test_contract.py"),
+    "mission": ("auvctl.simulation.mission_metrics_record", "MissionSummary", "tests/test_mission.py"),
+    "schedule": ("auvctl.schedule_records", "ScheduleSummary", "tests/test_schedule.py"),
+    "compare": ("auvctl.comparison", "Comparison", "tests/test_report_sections.py"),
+    "variants": ("auvctl.variant_records", "VariantsSummary", "tests/test_report_sections.py"),
+    "robustness": ("auvctl.robustness_records", "RobustnessSummary", "tests/test_robustness.py"),
+}
+#: the YAML summaries still read as plain mappings (issue 14's last gap)
+SUMMARIES_WITHOUT_RECORD = {"campaign", "sweep", "report"}
+
+
+def test_yaml_summaries_with_records():
+    # Expected: the list above against auvctl.contract's artifacts (every artifact past the design stages is in
+    # exactly one of the two sets), the named classes (each has from_dict and to_dict) and their test files (each
+    # reads its record)
+    import importlib
+    design = {getattr(contract, n).stage for n in _DESIGN}
+    assert set(SUMMARY_RECORDS) | SUMMARIES_WITHOUT_RECORD == {a.stage for a in contract.ARTIFACTS} - design
+    assert not set(SUMMARY_RECORDS) & SUMMARIES_WITHOUT_RECORD
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    for stage_name, (module, cls, test_file) in SUMMARY_RECORDS.items():
+        rec = getattr(importlib.import_module(module), cls)
+        assert callable(getattr(rec, "from_dict")) and callable(getattr(rec, "to_dict", None)), stage_name
+        assert f"{cls}.from_dict" in (root / test_file).read_text(), (stage_name, test_file)
+
+
 def test_record_names_a_missing_array():
     import numpy as np
 

@@ -263,7 +263,7 @@ def test_campaign_placed_beside_the_margin(study):
                 "metric_names": np.array(["passed", "diverged", "iae_sum", "peak_error_max", "steady_state_error_max",
                                           "fin_saturated_fraction", "fin_rate_rms_deg_s"]),
                 "values": np.array([[1.3, 0.1], [0.85, 0.2], [1.06, 0.0], [0.73, 0.4]]), "metrics": metrics})
-    got = _campaign_summary(art, "smc", params, 0.6, ["A"])
+    got = _campaign_summary(art, "smc", params, 0.6, ["A"]).to_dict()
     row = got["scenarios"]["A"]
     assert (row["samples_inside_guaranteed_box"], row["passed_inside_guaranteed_box"]) == (2, 1)
     assert row["smallest_failing_scaling"] == pytest.approx(0.5) and row["largest_sample_scaling"] == pytest.approx(1.0)
@@ -294,6 +294,35 @@ def test_record_round_trip_through_the_artifact(rob_run, tmp_path):
         assert set(rec.runs[name]) == {r["set"] for r in c["nonlinear"]}
     path = write_artifact(tmp_path / rob_stage.MANIFEST, art.provenance | {"parents": []}, art.summary, arrays)
     assert read_record(read_artifact(path, kind=rob_stage.KIND)) == rec
+
+
+def test_summary_round_trips_through_its_record(rob_run):
+    # Expected: the stage's own manifest as yaml.safe_load reads it (the second reader): the summary read into
+    # RobustnessSummary and written back (non-finite numbers as to_plain's strings) is the same mapping with the
+    # keys in the same order, so every key the stage writes is a field of a record, and no more; its controllers
+    # and channels are the spec's (SECTION: smc and mu, case A); a missing key is named with its path
+    from auvctl.artifacts import to_plain
+    from auvctl.errors import ArtifactError
+    from auvctl.robustness_records import RobustnessSummary
+    out, _ = rob_run
+    s = yaml.safe_load((out / rob_stage.MANIFEST).read_text())["summary"]
+    rec = RobustnessSummary.from_dict(s)
+    assert list(rec.controllers) == ["smc", "mu"] and [p.name for p in rec.parameters] == ["hull.Muw", "hull.Zw"]
+    assert rec.controllers["smc"].nonlinear[0].set == "nominal" and "A" in rec.controllers["smc"].nonlinear[0].cases
+    assert rec.controllers["mu"].margin.lower_label == s["controllers"]["mu"]["margin"]["lower_label"]
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s)
+    for name, c in s["controllers"].items():
+        b = back["controllers"][name]
+        assert list(b) == list(c) and list(b["margin"]) == list(c["margin"])
+        assert list(b["robust_performance"]) == list(c["robust_performance"])
+        assert all(list(b["worst_case_gain"][ch]) == list(g) for ch, g in c["worst_case_gain"].items())
+        assert all(list(x) == list(y) for x, y in zip(b["nonlinear"], c["nonlinear"]))
+    margin = {k: v for k, v in s["controllers"]["smc"]["margin"].items() if k != "upper_label"}
+    bad = {**s, "controllers": {"smc": {**s["controllers"]["smc"], "margin": margin}}}
+    with pytest.raises(ArtifactError, match=r"^robustness.yaml.controllers.smc.margin: expected the key "
+                                            r"'upper_label'.*robustness stage"):
+        RobustnessSummary.from_dict(bad)
 
 
 def test_single_real_parameter_margin_is_not_above_its_destabilising_set(rob_run):

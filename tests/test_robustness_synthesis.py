@@ -140,3 +140,20 @@ def test_cli_summary_lines(syn_run, capsys):
     rp = art.summary["controllers"][MIXED]["robust_performance"]
     assert (f"  robust performance over the ranges: mu {rp['upper_peak']:.4g} (upper bound) .. "
             f"{rp['lower_peak']:.4g} (lower bound)") in text
+
+
+def test_summary_with_synthesis_round_trips_through_its_record(syn_run):
+    # Expected: the stage's own manifest as yaml.safe_load reads it (the second reader): with the mixed-mu design
+    # the summary read into RobustnessSummary and written back (non-finite numbers as to_plain's strings) is the
+    # same mapping, keys in the same order; the design's entry stays a mapping (robustness_records' docstring)
+    import yaml
+
+    from auvctl.artifacts import to_plain
+    from auvctl.robustness_records import RobustnessSummary
+    out, _, _ = syn_run
+    s = yaml.safe_load((out / rob_stage.MANIFEST).read_text())["summary"]
+    rec = RobustnessSummary.from_dict(s)
+    assert MIXED in rec.controllers and rec.synthesis["mixed_mu"] == s["synthesis"]["mixed_mu"]
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s) and list(back["controllers"]) == list(s["controllers"])
+    assert all(list(back["controllers"][n]["margin"]) == list(c["margin"]) for n, c in s["controllers"].items())

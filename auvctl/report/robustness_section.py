@@ -20,6 +20,7 @@ import math
 from .. import contract
 from ..artifacts import fval
 from ..records import read_record
+from ..robustness_records import RobustnessSummary
 from . import figures
 from .analysis_section import controller_label
 from .section import RunData, Section
@@ -50,29 +51,29 @@ def _verdict(case) -> str | None:
 
 def robustness_context(run: RunData) -> dict:
     art = run[MANIFEST]
-    s, z = art.summary, read_record(art)
+    s, z = RobustnessSummary.from_dict(art.summary), read_record(art)
     curves, controllers, key_numbers, rp_curves = [], [], [], []
-    scenarios = s["nonlinear_check"]["scenarios"]
-    for name, c in s["controllers"].items():
-        m = c["margin"]
+    scenarios = s.nonlinear_check["scenarios"]
+    for name, c in s.controllers.items():
+        m = c.margin
         label = controller_label(name)
         mu = z.margins[name]
         curves.append({"label": label, "omega": mu.omega, "upper": mu.mu_upper, "lower": mu.mu_lower,
-                       "at_zero": (fval(m["mu_at_zero_frequency"]["upper_bound"]),
-                                   fval(m["mu_at_zero_frequency"]["lower_bound"]))})
-        gains = [{"channel": ch, "scale": _g(g["scale"], ".3g"), "over_ranges": g["over_ranges"],
-                  "lower": _g(g["gain_lower"]), "lower_at": _g(g["gain_lower_frequency_rad_s"], ".3g"),
-                  "upper": _g(g["gain_upper"]), "upper_at": _g(g["gain_upper_frequency_rad_s"], ".3g"),
-                  "nominal": _g(g["nominal_gain"]), "worst_set": set_text(g["worst_set"])}
-                 for ch, g in c["worst_case_gain"].items()]
-        runs = [{"label": r["label"], "scaling": _g(r["scaling"], ".3g"), "linear_stable": r["linear_stable"],
-                 "linear_pole": _g(r["linear_max_real_pole"], ".3g"),
-                 "cases": [_verdict(r["cases"].get(sc)) for sc in scenarios],
-                 "details": [r["cases"].get(sc) for sc in scenarios]} for r in c["nonlinear"]]
-        camp = c.get("campaign")
+                       "at_zero": (fval(m.mu_at_zero_frequency["upper_bound"]),
+                                   fval(m.mu_at_zero_frequency["lower_bound"]))})
+        gains = [{"channel": ch, "scale": _g(g.scale, ".3g"), "over_ranges": g.over_ranges,
+                  "lower": _g(g.gain_lower), "lower_at": _g(g.gain_lower_frequency_rad_s, ".3g"),
+                  "upper": _g(g.gain_upper), "upper_at": _g(g.gain_upper_frequency_rad_s, ".3g"),
+                  "nominal": _g(g.nominal_gain), "worst_set": set_text(g.worst_set)}
+                 for ch, g in c.worst_case_gain.items()]
+        runs = [{"label": r.label, "scaling": _g(r.scaling, ".3g"), "linear_stable": r.linear_stable,
+                 "linear_pole": _g(r.linear_max_real_pole, ".3g"),
+                 "cases": [_verdict(r.cases.get(sc)) for sc in scenarios],
+                 "details": [r.cases.get(sc) for sc in scenarios]} for r in c.nonlinear]
+        camp = c.campaign
         camp_rows = []
         if camp:
-            for sc, row in camp["scenarios"].items():
+            for sc, row in camp.scenarios.items():
                 ci = row["success_rate_ci95"]
                 camp_rows.append({"scenario": sc, "samples": row["samples"],
                                   "rate": _g(100 * fval(row["success_rate"]), ".3g"),
@@ -82,50 +83,50 @@ def robustness_context(run: RunData) -> dict:
                                   "smallest_failing": _g(row.get("smallest_failing_scaling"), ".3g"),
                                   "largest": _g(row.get("largest_sample_scaling"), ".3g")})
         controllers.append({
-            "name": name, "label": label, "order": c["order"],
-            "lower": _g(m["lower"]), "lower_label": m["lower_label"], "upper": _g(m["upper"]),
-            "upper_label": m["upper_label"], "stable_over_ranges": m["robustly_stable_over_ranges"],
-            "within_ranges": m["destabilising_set_within_ranges"],
-            "crossing": _g(m["crossing_frequency_rad_s"], ".3g"), "source": m["destabilising_source"],
-            "mu_up_peak": _g(m["mu_upper_bound_peak"]), "mu_up_at": _g(m["mu_upper_bound_peak_frequency_rad_s"], ".3g"),
-            "mu_lo_peak": _g(m["mu_lower_bound_peak"]), "mu_lo_at": _g(m["mu_lower_bound_peak_frequency_rad_s"], ".3g"),
-            "set": m["destabilising_set"] or [], "set_text": set_text(m["destabilising_set"]),
-            "nominal_pole": _g(m["nominal_closed_loop_max_real_pole"], ".3g"),
+            "name": name, "label": label, "order": c.order,
+            "lower": _g(m.lower), "lower_label": m.lower_label, "upper": _g(m.upper),
+            "upper_label": m.upper_label, "stable_over_ranges": m.robustly_stable_over_ranges,
+            "within_ranges": m.destabilising_set_within_ranges,
+            "crossing": _g(m.crossing_frequency_rad_s, ".3g"), "source": m.destabilising_source,
+            "mu_up_peak": _g(m.mu_upper_bound_peak), "mu_up_at": _g(m.mu_upper_bound_peak_frequency_rad_s, ".3g"),
+            "mu_lo_peak": _g(m.mu_lower_bound_peak), "mu_lo_at": _g(m.mu_lower_bound_peak_frequency_rad_s, ".3g"),
+            "set": m.destabilising_set or [], "set_text": set_text(m.destabilising_set),
+            "nominal_pole": _g(m.nominal_closed_loop_max_real_pole, ".3g"),
             "gains": gains, "runs": runs, "campaign": camp_rows,
-            "campaign_rule": (camp or {}).get("scaling_rule"),
-            "campaign_other": (camp or {}).get("other_campaign_parameters") or []})
-        rp = c.get("robust_performance")
+            "campaign_rule": camp.scaling_rule if camp else None,
+            "campaign_other": (camp.other_campaign_parameters if camp else None) or []})
+        rp = c.robust_performance
         if rp is not None:
             rpz = z.robust_performance[name]
             rp_curves.append({"label": label, "omega": rpz.omega, "upper": rpz.mu_upper, "lower": rpz.mu_lower,
-                              "at_zero": (fval(rp["at_zero_frequency"]["upper_bound"]),
-                                          fval(rp["at_zero_frequency"]["lower_bound"]))})
+                              "at_zero": (fval(rp.at_zero_frequency["upper_bound"]),
+                                          fval(rp.at_zero_frequency["lower_bound"]))})
         controllers[-1]["rp"] = None if rp is None else {
-            "upper": _g(rp["upper_peak"]), "upper_at": _g(rp["upper_peak_frequency_rad_s"], ".3g"),
-            "lower": _g(rp["lower_peak"]), "lower_at": _g(rp["lower_peak_frequency_rad_s"], ".3g"),
-            "nominal": _g(rp["nominal_weighted_S_o_peak"]), "achieved": rp["achieved"],
-            "upper_label": rp["upper_label"], "lower_label": rp["lower_label"]}
+            "upper": _g(rp.upper_peak), "upper_at": _g(rp.upper_peak_frequency_rad_s, ".3g"),
+            "lower": _g(rp.lower_peak), "lower_at": _g(rp.lower_peak_frequency_rad_s, ".3g"),
+            "nominal": _g(rp.nominal_weighted_S_o_peak), "achieved": rp.achieved,
+            "upper_label": rp.upper_label, "lower_label": rp.lower_label}
         key_numbers.append((f"robust stability margin, {label}",
-                            f"{_g(m['lower'], '.3g')} (guaranteed) .. {_g(m['upper'], '.3g')} (destabilising set)"))
+                            f"{_g(m.lower, '.3g')} (guaranteed) .. {_g(m.upper, '.3g')} (destabilising set)"))
     fig = figures.robust_stability_mu(curves, title="robust stability over the parameter ranges: mixed mu bounds")
     rp_fig = (figures.robust_stability_mu(rp_curves, title="robust performance over the parameter ranges: mixed mu "
                                           "bounds", limit_label="mu = 1 (robust performance at the ranges)")
               if rp_curves else None)
-    syn = _synthesis_context(s.get("synthesis"))
+    syn = _synthesis_context(s.synthesis)
     if syn is not None:
         key_numbers.append(("mixed-mu design (order " + str(syn["order"]) + ")",
                             f"mixed mu {syn['upper']} (upper) .. {syn['lower']} (lower) over "
                             f"{syn['range_scale']} x the ranges"))
-    nl = s["nonlinear_check"]
+    nl = s.nonlinear_check
     return {
-        "parameters": [{**p, "nominal": _g(p["nominal"], ".6g"), "low": _g(p["low"], ".6g"),
-                        "high": _g(p["high"], ".6g")} for p in s["parameters"]],
-        "parameter_source": s["parameter_source"], "normalisation": s["normalisation"],
-        "lft": s["lft"], "grid": s["frequency_grid_rad_s"], "scale_rule": s["worst_case_gain_scale_rule"],
+        "parameters": [{**p.to_dict(), "nominal": _g(p.nominal, ".6g"), "low": _g(p.low, ".6g"),
+                        "high": _g(p.high, ".6g")} for p in s.parameters],
+        "parameter_source": s.parameter_source, "normalisation": s.normalisation,
+        "lft": s.lft, "grid": s.frequency_grid_rad_s, "scale_rule": s.worst_case_gain_scale_rule,
         "scenarios": scenarios, "criteria": nl["pass_criteria"], "criteria_source": nl["pass_criteria_source"],
         "perturbation": nl["perturbation"], "controllers": controllers, "figure": fig,
-        "key_numbers": key_numbers, "rp_figure": rp_fig, "rp_rule": s.get("robust_performance_rule"),
-        "weights_source": s.get("performance_weight_source"), "synthesis": syn,
+        "key_numbers": key_numbers, "rp_figure": rp_fig, "rp_rule": s.robust_performance_rule,
+        "weights_source": s.performance_weight_source, "synthesis": syn,
     }
 
 

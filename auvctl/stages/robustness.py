@@ -58,6 +58,8 @@ from ..artifacts import make_provenance, read_artifact, write_artifact
 from ..analysis.parameter_sets import run_parameter_set, sample_scalings
 from ..errors import ArtifactError, ModelError, SpecError
 from ..records import read_record
+from ..robustness_records import (CampaignBeside, ControllerRobustness, ParameterRange, ParameterSetRow,
+                                 RobustPerformanceBounds, RobustnessSummary, StabilityMargin, WorstCaseGain)
 from ..result_records import (CampaignRecord, ParameterSetRunRecord, RobustMarginRecord, RobustnessRecord,
                               WorstGainRecord)
 from ..simulation.metrics import channel_summary
@@ -165,33 +167,33 @@ def _poles_summary(lft, K, delta) -> dict:
             "linear_rightmost_pole_imag": float(abs(lam[k].imag))}
 
 
-def _margin_summary(lft, K, r) -> dict:
+def _margin_summary(lft, K, r) -> StabilityMargin:
     dd = r.destabilising_delta
     found = bool(np.all(np.isfinite(dd)))
     crossing = _poles_summary(lft, K, dd)["linear_rightmost_pole_imag"] if found else None
-    return {
-        "lower": r.margin_lower, "lower_label": LOWER_LABEL if not r.grid_missed_peak else MISSED_PEAK_LABEL,
-        "guaranteed": not r.grid_missed_peak,
-        "upper": r.margin_upper if found else None, "upper_label": UPPER_LABEL,
-        "definition": "largest scaling k of every range (about the nominal) for which the linear loop is stable "
-                      "for every parameter set in k x the ranges (MATLAB robstab's stability margin)",
-        "robustly_stable_over_ranges": bool(r.margin_lower > 1.0 and not r.grid_missed_peak),
-        "destabilising_set_within_ranges": bool(found and r.margin_upper <= 1.0),
-        "mu_upper_bound_peak": r.mu_upper_peak, "mu_upper_bound_peak_frequency_rad_s": r.mu_upper_peak_omega,
-        "mu_lower_bound_peak": r.mu_lower_peak, "mu_lower_bound_peak_frequency_rad_s": r.mu_lower_peak_omega,
-        "mu_at_zero_frequency": {"upper_bound": r.mu_at_zero[0], "lower_bound": r.mu_at_zero[1]},
-        "mu_at_infinite_frequency": {"upper_bound": r.mu_at_infinity[0], "lower_bound": r.mu_at_infinity[1]},
-        "crossing_frequency_rad_s": crossing,
-        "crossing_rule": "|Im| of the closed-loop pole with the largest real part at the destabilising set "
-                         "(0: a real pole crosses through s = 0)",
-        "destabilising_source": r.destabilising_source,
-        "destabilising_set": _set_rows(lft, dd) if found else None,
-        "nominal_closed_loop_max_real_pole": float(np.max(r.nominal_poles.real)),
-        "frequencies_evaluated": int(r.omega.size) + 2,
-    }
+    return StabilityMargin(
+        lower=r.margin_lower, lower_label=LOWER_LABEL if not r.grid_missed_peak else MISSED_PEAK_LABEL,
+        guaranteed=not r.grid_missed_peak,
+        upper=r.margin_upper if found else None, upper_label=UPPER_LABEL,
+        definition="largest scaling k of every range (about the nominal) for which the linear loop is stable "
+                   "for every parameter set in k x the ranges (MATLAB robstab's stability margin)",
+        robustly_stable_over_ranges=bool(r.margin_lower > 1.0 and not r.grid_missed_peak),
+        destabilising_set_within_ranges=bool(found and r.margin_upper <= 1.0),
+        mu_upper_bound_peak=r.mu_upper_peak, mu_upper_bound_peak_frequency_rad_s=r.mu_upper_peak_omega,
+        mu_lower_bound_peak=r.mu_lower_peak, mu_lower_bound_peak_frequency_rad_s=r.mu_lower_peak_omega,
+        mu_at_zero_frequency={"upper_bound": r.mu_at_zero[0], "lower_bound": r.mu_at_zero[1]},
+        mu_at_infinite_frequency={"upper_bound": r.mu_at_infinity[0], "lower_bound": r.mu_at_infinity[1]},
+        crossing_frequency_rad_s=crossing,
+        crossing_rule="|Im| of the closed-loop pole with the largest real part at the destabilising set "
+                      "(0: a real pole crosses through s = 0)",
+        destabilising_source=r.destabilising_source,
+        destabilising_set=_set_rows(lft, dd) if found else None,
+        nominal_closed_loop_max_real_pole=float(np.max(r.nominal_poles.real)),
+        frequencies_evaluated=int(r.omega.size) + 2,
+    )
 
 
-def _campaign_summary(camp_art, name, params, margin_lower, scenarios) -> dict | None:
+def _campaign_summary(camp_art, name, params, margin_lower, scenarios) -> CampaignBeside | None:
     """The campaign's success rates of controller ``name`` beside the guaranteed margin, or None."""
     s, z = camp_art.summary, CampaignRecord.from_npz(camp_art.arrays, contract.CAMPAIGN.npz)
     if name not in z.controllers:
@@ -210,13 +212,13 @@ def _campaign_summary(camp_art, name, params, margin_lower, scenarios) -> dict |
                         "smallest_failing_scaling": float(scal[~passed].min()) if (~passed).any() else None,
                         "largest_sample_scaling": float(scal.max()) if scal.size else None})
         out[sc] = row
-    return {"samples": int(z.values.shape[0]), "scenarios": out,
-            "scaling_rule": None if scal is None else
-            "A sample's scaling is max |delta_i| of its values of these parameters in the normalised ranges "
-            "(a parameter the campaign does not sample counts as nominal); inside the guaranteed box the linear "
-            "loop is stable for certain, the campaign's other uncertainty (currents, noise) aside",
-            "other_campaign_parameters": [p["name"] for p in s["parameters"]
-                                          if p["name"] not in {q.name for q in params}]}
+    return CampaignBeside(
+        samples=int(z.values.shape[0]), scenarios=out,
+        scaling_rule=None if scal is None else
+        "A sample's scaling is max |delta_i| of its values of these parameters in the normalised ranges "
+        "(a parameter the campaign does not sample counts as nominal); inside the guaranteed box the linear "
+        "loop is stable for certain, the campaign's other uncertainty (currents, noise) aside",
+        other_campaign_parameters=[p["name"] for p in s["parameters"] if p["name"] not in {q.name for q in params}])
 
 
 def _nominal_check(sim_art, scenario, name, metrics) -> dict | None:
@@ -285,32 +287,9 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         parents.append(camp_path)
     if scenarios and simulator_needs_compiling():
         say(COMPILING_MESSAGE)
-    summary = {
-        "parameters": [{"name": p.name, "nominal": p.nominal, "low": p.low, "high": p.high, "unit": p.unit,
-                        "block_size": r} for p, r in zip(params, lft.repeats)],
-        "parameter_source": "campaign.parameters" if rob["from_campaign"] else "robustness.parameters",
-        "normalisation": "delta = -1, 0, 1 at low, nominal, high (p - nominal = g delta / (1 + c delta)); "
-                         "a scaling k of the ranges is max |delta_i| <= k",
-        "lft": {"uncertainty_channels": lft.n_w, "block_sizes": list(lft.repeats),
-                "affine_residual": lft.affine_residual,
-                "nominal_model_mismatch": float(err)},
-        "frequency_grid_rad_s": {"min": f["min"], "max": f["max"], "points": f["points"]},
-        "bound_labels": {"margin_lower": LOWER_LABEL, "margin_upper": UPPER_LABEL},
-        "worst_case_gain_scale_rule": f"1 (the ranges) when the guaranteed margin exceeds 1, else "
-                                      f"{WCG_SCALE_FRACTION:g} x the guaranteed margin",
-        "nonlinear_check": {"scenarios": [sc.name for sc in scenarios], "pass_criteria": criteria,
-                            "pass_criteria_source": "robustness.nonlinear.pass_criteria" if nl["pass_criteria"]
-                            else "campaign.pass_criteria",
-                            "perturbation": "the campaign's (auvctl.campaign.worker.perturb); nominal trim "
-                                            "inputs, the controllers' nominal design",
-                            "sets": dict(SET_LABELS)},
-        "performance_weight_source": weights_source,
-        "robust_performance_rule": "mixed mu of [w_par; v] -> [z_par; W_perf e] (the ranges, scale 1): parametric "
-                                   "blocks (real) and a full complex performance block (auvctl.analysis."
-                                   "robust_performance); every number labelled upper or lower bound",
-        "synthesis": synthesis,
-        "controllers": {},
-    }
+    parameters = [ParameterRange(name=p.name, nominal=p.nominal, low=p.low, high=p.high, unit=p.unit,
+                                 block_size=r) for p, r in zip(params, lft.repeats)]
+    controllers = {}
     margins, gains, runs, rps = {}, {}, {}, {}
     for name in names:
         K = Ks[name]
@@ -318,14 +297,14 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         say(f"robustness {name} (order {K.nstates}): robust stability margin ...")
         r = robust_stability_margin(lft, K, omega)
         entry = {"order": int(K.nstates), "margin": _margin_summary(lft, K, r)}
-        m = entry["margin"]
+        m = entry["margin"].to_dict()
         say(f"robustness {name}: margin {LOWER_LABEL} {r.margin_lower:.4g}, {UPPER_LABEL} "
             f"{r.margin_upper:.4g} (crossing at {m['crossing_frequency_rad_s'] if m['crossing_frequency_rad_s'] is None else format(m['crossing_frequency_rad_s'], '.3g')} rad/s) "
             f"in {time.perf_counter() - t0:.1f} s")
         margins[name] = RobustMarginRecord(omega=r.omega, mu_upper=r.mu_upper, mu_lower=r.mu_lower)
         t0 = time.perf_counter()
-        entry["robust_performance"], rps[name] = rp_entry(lft, K, W_perf, omega)
-        rp = entry["robust_performance"]
+        rp, rps[name] = rp_entry(lft, K, W_perf, omega)
+        entry["robust_performance"] = RobustPerformanceBounds.from_dict(rp, f"{name}.robust_performance")
         say(f"robustness {name}: robust performance over the ranges: mu upper bound peak {rp['upper_peak']:.4g}, "
             f"lower bound peak {rp['lower_peak']:.4g} in {time.perf_counter() - t0:.1f} s")
         sets = {"nominal": np.zeros(len(params))}
@@ -341,15 +320,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
             t0 = time.perf_counter()
             say(f"robustness {name}: worst-case gain of {ch} over {scale:.4g} x the ranges ...")
             g = worst_case_gain(lft, K, ch, omega, scale=scale, margin=r)
-            entry["worst_case_gain"][ch] = {
-                "scale": g.scale, "over_ranges": bool(g.scale >= 1.0),
-                "gain_upper": g.gain_upper, "gain_upper_label": "guaranteed: no parameter set in scale x the ranges "
-                                                                "gives a larger peak gain (mu upper bound)",
-                "gain_upper_frequency_rad_s": g.gain_upper_omega,
-                "gain_lower": g.gain_lower, "gain_lower_label": "peak gain at the worst parameter set found "
-                                                                "(loop stable there)",
-                "gain_lower_frequency_rad_s": g.gain_lower_omega, "nominal_gain": g.nominal_gain,
-                "worst_set": _set_rows(lft, g.worst_delta)}
+            entry["worst_case_gain"][ch] = WorstCaseGain(
+                scale=g.scale, over_ranges=bool(g.scale >= 1.0),
+                gain_upper=g.gain_upper, gain_upper_label="guaranteed: no parameter set in scale x the ranges "
+                                                          "gives a larger peak gain (mu upper bound)",
+                gain_upper_frequency_rad_s=g.gain_upper_omega,
+                gain_lower=g.gain_lower, gain_lower_label="peak gain at the worst parameter set found "
+                                                          "(loop stable there)",
+                gain_lower_frequency_rad_s=g.gain_lower_omega, nominal_gain=g.nominal_gain,
+                worst_set=_set_rows(lft, g.worst_delta))
             gains.setdefault(name, {})[ch] = WorstGainRecord(omega=g.omega, gain_upper=g.upper)
             sets[f"worst_gain_{ch}"] = g.worst_delta
             say(f"robustness {name}: worst-case {ch} gain {g.gain_lower:.4g} (found) .. {g.gain_upper:.4g} "
@@ -372,10 +351,32 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
                     t=sr.result.t, x=sr.result.x, references=sr.result.references)
                 say(f"robustness {name}: {key} set in case {sc.name}: {'passes' if sr.passed else 'FAILS'} "
                     f"({sr.result.status}; {time.perf_counter() - t0:.1f} s)")
-            entry["nonlinear"].append(row)
+            entry["nonlinear"].append(ParameterSetRow(**row))
         entry["campaign"] = (_campaign_summary(camp_art, name, params, r.margin_lower, [s.name for s in scenarios])
                              if camp_art is not None else None)
-        summary["controllers"][name] = entry
+        controllers[name] = ControllerRobustness(**entry)
+    summary = RobustnessSummary(
+        parameters=parameters,
+        parameter_source="campaign.parameters" if rob["from_campaign"] else "robustness.parameters",
+        normalisation="delta = -1, 0, 1 at low, nominal, high (p - nominal = g delta / (1 + c delta)); "
+                      "a scaling k of the ranges is max |delta_i| <= k",
+        lft={"uncertainty_channels": lft.n_w, "block_sizes": list(lft.repeats),
+             "affine_residual": lft.affine_residual, "nominal_model_mismatch": float(err)},
+        frequency_grid_rad_s={"min": f["min"], "max": f["max"], "points": f["points"]},
+        bound_labels={"margin_lower": LOWER_LABEL, "margin_upper": UPPER_LABEL},
+        worst_case_gain_scale_rule=f"1 (the ranges) when the guaranteed margin exceeds 1, else "
+                                   f"{WCG_SCALE_FRACTION:g} x the guaranteed margin",
+        nonlinear_check={"scenarios": [sc.name for sc in scenarios], "pass_criteria": criteria,
+                         "pass_criteria_source": "robustness.nonlinear.pass_criteria" if nl["pass_criteria"]
+                         else "campaign.pass_criteria",
+                         "perturbation": "the campaign's (auvctl.campaign.worker.perturb); nominal trim "
+                                         "inputs, the controllers' nominal design",
+                         "sets": dict(SET_LABELS)},
+        performance_weight_source=weights_source,
+        robust_performance_rule="mixed mu of [w_par; v] -> [z_par; W_perf e] (the ranges, scale 1): parametric "
+                                "blocks (real) and a full complex performance block (auvctl.analysis."
+                                "robust_performance); every number labelled upper or lower bound",
+        synthesis=synthesis, controllers=controllers).to_dict()
     prov = make_provenance(KIND, command, study, {
         "robustness": rob, "parameters": summary["parameters"], "omega_rad_s": [f["min"], f["max"], f["points"]],
         "worst_case_gain_scale_fraction": WCG_SCALE_FRACTION}, parents=[lin_path, *parents])
