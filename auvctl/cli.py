@@ -1061,17 +1061,18 @@ def campaign(spec, out_dir, samples, workers, scheduler, tls_ca_file, tls_cert, 
     finally:
         if client is not None:
             client.close()
-    s = read_artifact(path).summary
-    for sc, per in s["results"].items():
+    from .campaign_records import CampaignSummary
+    s = CampaignSummary.from_dict(read_artifact(path).summary)
+    for sc, per in s.results.items():
         for ctrl, r in per.items():
-            lo, hi = r["success_rate_ci95"]
-            click.echo(f"case {sc}, {ctrl}: success {_num(r['success_rate'], '.1%')} (95 % CI {_num(lo, '.1%')}-"
-                       f"{_num(hi, '.1%')}), {r['diverged']} diverged; IAE sum p50 "
-                       f"{_num(r['percentiles']['iae_sum']['p50'], '.3g')}, "
-                       f"p95 {_num(r['percentiles']['iae_sum']['p95'], '.3g')}")
-    tp = s["throughput_simulations_per_minute"]
-    click.echo(f"{s['simulations']} simulations in {_num(s['wall_time_s'], '.1f')} s ({_num(tp, '.0f')} per minute) "
-               f"on {s['executed_on']}")
+            lo, hi = r.success_rate_ci95
+            click.echo(f"case {sc}, {ctrl}: success {_num(r.success_rate, '.1%')} (95 % CI {_num(lo, '.1%')}-"
+                       f"{_num(hi, '.1%')}), {r.diverged} diverged; IAE sum p50 "
+                       f"{_num(r.percentiles['iae_sum']['p50'], '.3g')}, "
+                       f"p95 {_num(r.percentiles['iae_sum']['p95'], '.3g')}")
+    tp = s.throughput_simulations_per_minute
+    click.echo(f"{s.simulations} simulations in {_num(s.wall_time_s, '.1f')} s ({_num(tp, '.0f')} per minute) "
+               f"on {s.executed_on}")
     click.echo(f"wrote {path}")
 
 

@@ -115,9 +115,10 @@ SUMMARY_RECORDS = {
     "compare": ("auvctl.comparison", "Comparison", "tests/test_report_sections.py"),
     "variants": ("auvctl.variant_records", "VariantsSummary", "tests/test_report_sections.py"),
     "robustness": ("auvctl.robustness_records", "RobustnessSummary", "tests/test_robustness.py"),
+    "campaign": ("auvctl.campaign_records", "CampaignSummary", "tests/test_contract.py"),
 }
 #: the YAML summaries still read as plain mappings (issue 14's last gap)
-SUMMARIES_WITHOUT_RECORD = {"campaign", "sweep", "report"}
+SUMMARIES_WITHOUT_RECORD = {"sweep", "report"}
 
 
 def test_yaml_summaries_with_records():
@@ -209,6 +210,36 @@ def test_simulate_summary_metrics_round_trip_through_run_metrics(result_run):
         rec = RunMetrics.from_dict(m, f"cases.{case}.{ctrl}")
         assert rec.linear is not None and rec.nonlinearity is not None and set(rec.channels) == {"phi", "theta", "psi"}
         assert to_plain(rec.to_dict()) == m
+
+
+def test_campaign_summary_round_trips_through_its_record(result_run):
+    # Expected: the campaign stage's own manifest as yaml.safe_load reads it (the second reader): the summary read
+    # into CampaignSummary and written back (non-finite numbers as to_plain's strings) is the same mapping with the
+    # keys in the same order, so every key the stage writes is a field of a record, and no more; its results and
+    # comparisons are the fixture's (2 samples, case ramp.short, smc and mu: one pair compared)
+    import yaml
+
+    from auvctl.artifacts import to_plain
+    from auvctl.campaign_records import CampaignSummary
+    from auvctl.errors import ArtifactError
+    s = yaml.safe_load((result_run / contract.CAMPAIGN.manifest).read_text())["summary"]
+    rec = CampaignSummary.from_dict(s)
+    assert rec.samples == 2 and list(rec.results["ramp.short"]) == ["smc", "mu"]
+    assert [c.controllers for c in rec.success_comparisons] == [["smc", "mu"]]
+    assert rec.results["ramp.short"]["mu"].worst[0].sample in (0, 1)
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s)
+    r, b = s["results"]["ramp.short"]["smc"], back["results"]["ramp.short"]["smc"]
+    assert list(b) == list(r) and list(b["worst"][0]) == list(r["worst"][0])
+    assert list(back["success_comparisons"][0]) == list(s["success_comparisons"][0])
+    # an artifact written before the stage stored the comparisons reads as None (the report recomputes them)
+    assert CampaignSummary.from_dict({k: v for k, v in s.items() if k != "success_comparisons"}).success_comparisons \
+        is None
+    worst = {k: v for k, v in r["worst"][0].items() if k != "diverged"}
+    bad = {**s, "results": {"ramp.short": {"smc": {**r, "worst": [worst]}}}}
+    with pytest.raises(ArtifactError, match=r"^campaign.yaml.results.ramp.short.smc.worst\[0\]: expected the key "
+                                            r"'diverged'.*campaign stage"):
+        CampaignSummary.from_dict(bad)
 
 
 def test_run_metrics_names_a_missing_key():

@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import contract
 from ..campaign.statistics import compare_success_rates
+from ..campaign_records import CampaignSummary, SuccessComparison
 from ..records import read_record
 from ..simulation.scenario import CHANNELS
 from . import figures
@@ -154,42 +155,45 @@ def most_influential(sens_by_controller: dict):
     return best
 
 
-def _success(s: dict) -> tuple[list, list]:
+def _success(s: CampaignSummary) -> tuple[list, list]:
     rows, verdicts = [], []
-    for sc in s["scenarios"]:
-        res = s["results"][sc]
-        for c in s["controllers"]:
+    for sc in s.scenarios:
+        res = s.results[sc]
+        for c in s.controllers:
             r = res[c]
-            n = int(r["samples"])
+            n = int(r.samples)
             rows.append({"scenario": sc, "controller": controller_label(c), "samples": n,
-                         "passed": int(round(fval(r["success_rate"]) * n)), "rate": pct(r["success_rate"]),
-                         "ci": ci_text(r["success_rate_ci95"]), "diverged": int(r["diverged"])})
+                         "passed": int(round(fval(r.success_rate) * n)), "rate": pct(r.success_rate),
+                         "ci": ci_text(r.success_rate_ci95), "diverged": int(r.diverged)})
     # the verdicts are the campaign stage's (auvctl.campaign.statistics.compare_success_rates); an artifact
     # written before it stored them gets them from the same function
-    comparisons = s.get("success_comparisons")
+    comparisons = s.success_comparisons
     if comparisons is None:
-        comparisons = compare_success_rates(s["results"], list(s["scenarios"]), list(s["controllers"]))
+        plain = {sc: {c: {"success_rate_ci95": r.success_rate_ci95} for c, r in per.items()}
+                 for sc, per in s.results.items()}
+        comparisons = [SuccessComparison.from_dict(x)
+                       for x in compare_success_rates(plain, list(s.scenarios), list(s.controllers))]
     for cmp in comparisons:
-        sc, (a, b) = cmp["scenario"], cmp["controllers"]
-        ra, rb = s["results"][sc][a], s["results"][sc][b]
+        sc, (a, b) = cmp.scenario, cmp.controllers
+        ra, rb = s.results[sc][a], s.results[sc][b]
         na, nb = controller_label(a), controller_label(b)
-        head = (f"Scenario {sc}: {na} passes {pct(ra['success_rate'])} % {ci_text(ra['success_rate_ci95'])}, "
-                f"{nb} {pct(rb['success_rate'])} % {ci_text(rb['success_rate_ci95'])}")
-        if cmp["separated"]:
-            verdicts.append(f"{head}: the intervals do not overlap, {controller_label(cmp['better'])} passes more often.")
+        head = (f"Scenario {sc}: {na} passes {pct(ra.success_rate)} % {ci_text(ra.success_rate_ci95)}, "
+                f"{nb} {pct(rb.success_rate)} % {ci_text(rb.success_rate_ci95)}")
+        if cmp.separated:
+            verdicts.append(f"{head}: the intervals do not overlap, {controller_label(cmp.better)} passes more often.")
         else:
-            verdicts.append(f"{head}: the intervals overlap, so {int(ra['samples'])} samples do not "
+            verdicts.append(f"{head}: the intervals overlap, so {int(ra.samples)} samples do not "
                             f"separate the two controllers.")
     return rows, verdicts
 
 
-def _percentiles(s: dict) -> list:
+def _percentiles(s: CampaignSummary) -> list:
     rows = []
     for key, title, unit, scale, spec in METRICS:
         first = True
-        for sc in s["scenarios"]:
-            for c in s["controllers"]:
-                q = s["results"][sc][c]["percentiles"][key]
+        for sc in s.scenarios:
+            for c in s.controllers:
+                q = s.results[sc][c].percentiles[key]
                 rows.append({"metric": title, "unit": unit, "scenario": sc, "controller": controller_label(c),
                              "group": first, "cells": [format(scale * fval(q[p]) + 0.0, spec)
                                                        if math.isfinite(fval(q[p])) else "n/a"
@@ -198,13 +202,13 @@ def _percentiles(s: dict) -> list:
     return rows
 
 
-def _sensitivity(s: dict, names: list, threshold: float) -> dict:
-    cols = [(sc, c) for sc in s["scenarios"] for c in s["controllers"]]
+def _sensitivity(s: CampaignSummary, names: list, threshold: float) -> dict:
+    cols = [(sc, c) for sc in s.scenarios for c in s.controllers]
     rows = []
     for p in names:
         cells, strongest = [], 0.0
         for sc, c in cols:
-            r = fval(s["results"][sc][c]["sensitivity_spearman_iae"].get(p))
+            r = fval(s.results[sc][c].sensitivity_spearman_iae.get(p))
             ok = math.isfinite(r)
             strongest = max(strongest, abs(r) if ok else 0.0)
             cells.append({"text": f"{r:+.2f}" if ok else "n/a", "significant": ok and abs(r) >= threshold,
@@ -221,13 +225,13 @@ def _sensitivity(s: dict, names: list, threshold: float) -> dict:
     return {"columns": [{"scenario": sc, "controller": controller_label(c)} for sc, c in cols], "rows": rows}
 
 
-def _worst(s: dict, names: list) -> list:
+def _worst(s: CampaignSummary, names: list) -> list:
     groups = []
-    for sc in s["scenarios"]:
-        for c in s["controllers"]:
-            rows = [{"sample": int(w["sample"]), "passed": bool(w["passed"]), "diverged": bool(w["diverged"]),
-                     "iae": fval(w["iae_sum"]), "peak": fval(w["peak_error_max"]),
-                     "values": [fval(w["values"][p]) for p in names]} for w in s["results"][sc][c]["worst"]]
+    for sc in s.scenarios:
+        for c in s.controllers:
+            rows = [{"sample": int(w.sample), "passed": bool(w.passed), "diverged": bool(w.diverged),
+                     "iae": fval(w.iae_sum), "peak": fval(w.peak_error_max),
+                     "values": [fval(w.values[p]) for p in names]} for w in s.results[sc][c].worst]
             groups.append({"scenario": sc, "controller": controller_label(c), "rows": rows})
     return groups
 
@@ -242,12 +246,12 @@ def _scenario(name: str, spec: dict) -> dict:
 
 def campaign_context(run: RunData) -> dict:
     art = run[contract.CAMPAIGN.manifest]
-    s, z = art.summary, read_record(art)
+    s, z = CampaignSummary.from_dict(art.summary), read_record(art)
     sim = run.study.spec.get("simulate") or {}
-    params = list(s["parameters"])
+    params = list(s.parameters)
     names = [p["name"] for p in params]
-    scen, ctrls = list(s["scenarios"]), list(s["controllers"])
-    n = int(s["samples"])
+    scen, ctrls = list(s.scenarios), list(s.controllers)
+    n = int(s.samples)
     threshold = significance_threshold(n)
     spec_scen = {sc["name"]: sc for sc in sim.get("scenarios") or []}
     noisy = [sc["name"] for sc in sim.get("scenarios") or [] if sc["name"] in scen and fval(sc.get("noise_power", 0)) > 0]
@@ -259,7 +263,7 @@ def campaign_context(run: RunData) -> dict:
 
     panels, influence = [], []
     for sc in scen:
-        best = most_influential({c: s["results"][sc][c]["sensitivity_spearman_iae"] for c in ctrls})
+        best = most_influential({c: s.results[sc][c].sensitivity_spearman_iae for c in ctrls})
         if best is None:
             continue
         p, rho, c_best = best
@@ -284,12 +288,12 @@ def campaign_context(run: RunData) -> dict:
             ws = z.worst.get(sc, {}).get(c)
             if ws is None:
                 continue
-            w = s["results"][sc][c]["worst"][0]
-            verdict = "diverged" if w["diverged"] else "passed" if w["passed"] else "failed"
+            w = s.results[sc][c].worst[0]
+            verdict = "diverged" if w.diverged else "passed" if w.passed else "failed"
             cols.append({"title": f"{controller_label(c)}: sample {ws.sample} ({verdict})",
                          "t": ws.t, "attitude": np.asarray(ws.attitude, float), "reference": ws.references})
             text.append(f"{controller_label(c)} sample {ws.sample} ({verdict}, IAE "
-                        f"{fval(w['iae_sum']):.4g} rad s)")
+                        f"{fval(w.iae_sum):.4g} rad s)")
         if cols:
             worst_figs.append({"scenario": sc, "runs": "; ".join(text), "svg": figures.worst_case_responses(
                 CHANNELS, cols, title=f"Scenario {sc}: worst sample of each controller")})
@@ -298,12 +302,12 @@ def campaign_context(run: RunData) -> dict:
     worst = _worst(s, names)
     key_numbers = [(f"campaign {r['scenario']}, {r['controller']}: success",
                     f"{r['rate']} % {r['ci']} (95 % Wilson), {r['samples']} samples") for r in success]
-    crit = s["pass_criteria"]
+    crit = s.pass_criteria
     return {
-        "samples": n, "seed": int(s["seed"]), "executed_on": s["executed_on"], "wall_time_s": fval(s["wall_time_s"]),
-        "simulations": int(s["simulations"]),
-        "throughput": fval(s.get("throughput_simulations_per_minute")),
-        "throughput_note": s.get("note_throughput") or "",
+        "samples": n, "seed": int(s.seed), "executed_on": s.executed_on, "wall_time_s": fval(s.wall_time_s),
+        "simulations": int(s.simulations),
+        "throughput": fval(s.throughput_simulations_per_minute),
+        "throughput_note": s.note_throughput or "",
         "scenarios": [_scenario(sc, spec_scen.get(sc, {})) for sc in scen],
         "controllers": [controller_label(c) for c in ctrls],
         "noisy": noisy,

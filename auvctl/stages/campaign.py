@@ -27,6 +27,7 @@ from ..result_records import CampaignRecord, WorstSampleRecord
 from ..campaign.executor import chunk_path, chunk_plan, run_chunks
 from ..campaign.statistics import compare_success_rates, summarise
 from ..campaign.worker import METRIC_NAMES, CampaignJob, simulate_sample
+from ..campaign_records import CampaignResult, CampaignSummary, SuccessComparison
 from ..errors import SpecError
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study, canonical_hash
@@ -90,21 +91,23 @@ def run(study: Study, out_dir: Path, command: str = "auvctl campaign", progress=
     scen = [sc.name for sc in job.scenarios]
     ctrl = [c.name for c in job.controllers]
     sims = len(indices) * len(scen) * len(ctrl)
-    summary = {
-        "samples": int(len(indices)), "scenarios": scen, "controllers": ctrl,
-        "parameters": camp["parameters"], "pass_criteria": camp["pass_criteria"], "seed": camp["seed"],
-        "executed_on": where, "wall_time_s": wall,
-        "simulations": sims,
-        "throughput_simulations_per_minute": 60.0 * sims / wall if wall > 0 else None,
-        "note_throughput": "includes samples resumed from earlier runs when any" ,
-        "results": summarise(metrics, values, indices, scen, ctrl, names),
-    }
-    summary["success_comparisons"] = compare_success_rates(summary["results"], scen, ctrl)
+    stats = summarise(metrics, values, indices, scen, ctrl, names)
+    rec = CampaignSummary(
+        samples=int(len(indices)), scenarios=scen, controllers=ctrl,
+        parameters=camp["parameters"], pass_criteria=camp["pass_criteria"], seed=camp["seed"],
+        executed_on=where, wall_time_s=wall,
+        simulations=sims,
+        throughput_simulations_per_minute=60.0 * sims / wall if wall > 0 else None,
+        note_throughput="includes samples resumed from earlier runs when any",
+        results={sc: {c: CampaignResult.from_dict(r, f"{MANIFEST}.results.{sc}.{c}") for c, r in per.items()}
+                 for sc, per in stats.items()},
+        success_comparisons=tuple(SuccessComparison.from_dict(x) for x in compare_success_rates(stats, scen, ctrl)))
+    summary = rec.to_dict()
     # the worst sample of each (scenario, controller), re-simulated for its time series
     worst_runs = {}
     for i, sc_name in enumerate(scen):
         for j, c_name in enumerate(ctrl):
-            worst = summary["results"][sc_name][c_name]["worst"][0]["sample"]
+            worst = rec.results[sc_name][c_name].worst[0].sample
             res = simulate_sample(job, worst, i, j)
             worst_runs.setdefault(sc_name, {})[c_name] = WorstSampleRecord(
                 sample=int(worst), t=res.t, x=res.x, references=res.references, fins=res.fins)
