@@ -1135,25 +1135,27 @@ def sweep(spec, out_dir, workers, force, scheduler, tls_ca_file, tls_cert, tls_k
 
 def _print_sweep_summary(s):
     """Per controller: points, failed, feasible, the front's size, the best point beside the study's design."""
-    names = [o["metric"] for o in s["objectives"]]
-    by_id = {p["id"]: p for p in s["points"]}
-    for c, r in s["controllers"].items():
-        click.echo(f"{c}: {r['points']} points, {r['failed']} failed, {r['feasible']} feasible "
-                   f"({_num(r['feasible_fraction'], '.0%')}), Pareto front of {len(r['pareto'])}")
-        rows = [("study", s["study"]["designs"][c])] + ([("best " + r["best"], by_id[r["best"]])] if r["best"] else [])
+    from .sweep_records import SweepSummary
+    s = SweepSummary.from_dict(s)
+    names = [o["metric"] for o in s.objectives]
+    by_id = {p.id: p for p in s.points}
+    for c, r in s.controllers.items():
+        click.echo(f"{c}: {r.points} points, {r.failed} failed, {r.feasible} feasible "
+                   f"({_num(r.feasible_fraction, '.0%')}), Pareto front of {len(r.pareto)}")
+        rows = [("study", s.study.designs[c])] + ([("best " + r.best, by_id[r.best])] if r.best else [])
         for label, p in rows:
-            vals = ", ".join(f"{k} = {_num(v, '.4g')}" for k, v in p["values"].items())
-            objs = ", ".join(f"{n} = {_num(p['objectives'][n], '.4g')}" for n in names)
-            click.echo(f"  {label}: {vals}; {objs}" + ("" if p["feasible"] else " (infeasible)"))
-        sr = (s.get("search") or {}).get(c)
+            vals = ", ".join(f"{k} = {_num(v, '.4g')}" for k, v in p.values.items())
+            objs = ", ".join(f"{n} = {_num(p.objectives[n], '.4g')}" for n in names)
+            click.echo(f"  {label}: {vals}; {objs}" + ("" if p.feasible else " (infeasible)"))
+        sr = (s.search or {}).get(c)
         if sr:
-            best = by_id.get(sr["best"]) if sr["best"] else None
-            found = (", ".join(f"{k} = {_num(v, '.4g')}" for k, v in best["values"].items()) + "; "
-                     + ", ".join(f"{n} = {_num(best['objectives'][n], '.4g')}" for n in names)) if best else \
+            best = by_id.get(sr.best) if sr.best else None
+            found = (", ".join(f"{k} = {_num(v, '.4g')}" for k, v in best.values.items()) + "; "
+                     + ", ".join(f"{n} = {_num(best.objectives[n], '.4g')}" for n in names)) if best else \
                 "no feasible point"
-            click.echo(f"  search: {sr['distinct_points']} points ({sr['new_points']} not sampled), {sr['feasible']} feasible, "
-                       f"{sr['generations']} generations; best {sr['best'] or '-'}: {found}")
-    t = s.get("conclusions_at_best") or {}
+            click.echo(f"  search: {sr.distinct_points} points ({sr.new_points} not sampled), {sr.feasible} feasible, "
+                       f"{sr.generations} generations; best {sr.best or '-'}: {found}")
+    t = s.conclusions_at_best or {}
     if t.get("status") == "ok":
         changed = ", ".join(t["changed"]) or "none"
         click.echo(f"conclusions at each method's best ({t['folder']}): verdicts changed: {changed}")

@@ -116,9 +116,10 @@ SUMMARY_RECORDS = {
     "variants": ("auvctl.variant_records", "VariantsSummary", "tests/test_report_sections.py"),
     "robustness": ("auvctl.robustness_records", "RobustnessSummary", "tests/test_robustness.py"),
     "campaign": ("auvctl.campaign_records", "CampaignSummary", "tests/test_contract.py"),
+    "sweep": ("auvctl.sweep_records", "SweepSummary", "tests/test_sweep.py"),
 }
 #: the YAML summaries still read as plain mappings (issue 14's last gap)
-SUMMARIES_WITHOUT_RECORD = {"sweep", "report"}
+SUMMARIES_WITHOUT_RECORD = {"report"}
 
 
 def test_yaml_summaries_with_records():

@@ -367,3 +367,26 @@ def test_sweep_arrays_round_trip_through_their_record(run, tmp_path):
     points = art.summary["points"]
     assert rec.failed.tolist() == [p["status"] != "ok" for p in points]
     assert rec.parameter_values.shape == (len(points), len(art.provenance["parameters"]["parameter_keys"]))
+
+
+def test_sweep_summary_round_trips_through_its_record(run):
+    # Expected: the sweep stage's own manifest as yaml.safe_load reads it (the second reader): the summary read into
+    # SweepSummary and written back (non-finite numbers as to_plain's strings) is the same mapping with the keys in
+    # the same order, so every key the stage writes is a field of a record, and no more; its points are the
+    # fixture's (SWEEP: 4 SMC points, 2 failing, and 1 mu point); a missing key is named with its path
+    from auvctl.artifacts import to_plain
+    from auvctl.errors import ArtifactError
+    from auvctl.sweep_records import SweepSummary
+    s = yaml.safe_load((run["out"] / "sweep.yaml").read_text())["summary"]
+    rec = SweepSummary.from_dict(s)
+    assert [p.controller for p in rec.points].count("smc") == 4 and len(rec.points) == 5
+    assert sum(p.status != "ok" for p in rec.points) == 2 and rec.controllers["smc"].failed == 2
+    assert set(rec.study.designs) == {"smc", "mu"} and rec.search == {}
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s)
+    assert all(list(b) == list(p) for b, p in zip(back["points"], s["points"]))
+    assert list(back["controllers"]["smc"]) == list(s["controllers"]["smc"])
+    assert list(back["study"]["designs"]["smc"]) == list(s["study"]["designs"]["smc"])
+    point = {k: v for k, v in s["points"][1].items() if k != "compare_sha256"}
+    with pytest.raises(ArtifactError, match=r"^sweep.yaml.points\[1\]: expected the key 'compare_sha256'.*sweep stage"):
+        SweepSummary.from_dict({**s, "points": [s["points"][0], point]})

@@ -162,6 +162,22 @@ def _fresh(runs, name):
     return dst
 
 
+def test_summary_with_search_and_tuned_run_round_trips_through_its_record(runs):
+    # Expected: the stage's own manifest as yaml.safe_load reads it (the second reader): with a search and the tuned
+    # designs' run the summary read into SweepSummary and written back (non-finite numbers as to_plain's strings)
+    # is the same mapping, keys in the same order; the tuned run stays a mapping (sweep_records' docstring)
+    import yaml
+
+    from auvctl.artifacts import to_plain
+    from auvctl.sweep_records import SweepSummary
+    s = yaml.safe_load((runs["j1"] / "sweep.yaml").read_text())["summary"]
+    rec = SweepSummary.from_dict(s)
+    assert [p.origin for p in rec.points].count("search") == 1 and rec.search["smc"].distinct_points == 3
+    assert rec.conclusions_at_best["status"] == "ok"
+    back = to_plain(rec.to_dict())
+    assert back == s and list(back) == list(s) and list(back["search"]["smc"]) == list(s["search"]["smc"])
+
+
 def test_search_and_tuned_run(runs):
     s = read_artifact(runs["j1"] / "sweep.yaml").summary
     sampled = [p for p in s["points"] if p["origin"] == "sample"]

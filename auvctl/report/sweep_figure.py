@@ -32,8 +32,8 @@ _STYLE = {"font.size": 8.5, "axes.titlesize": 9.0, "legend.fontsize": 7.5, "axes
 
 
 def _xy(points, names):
-    xs = [float(p["objectives"][names[0]]) for p in points]
-    ys = [float(p["objectives"][names[1]]) for p in points]
+    xs = [float(p.objectives[names[0]]) for p in points]
+    ys = [float(p.objectives[names[1]]) for p in points]
     keep = [i for i in range(len(points)) if math.isfinite(xs[i]) and math.isfinite(ys[i])]
     return [xs[i] for i in keep], [ys[i] for i in keep]
 
@@ -47,7 +47,8 @@ def pareto_scatter(panels: Sequence[dict], names: Sequence[str], labels: Sequenc
     panels : per controller ``{"title", "feasible": [point], "infeasible": [point], "front": [point]
         (in objective order), "best": point or None, "study": point or None, and optionally
         "search": [point] (the search's points that were not sampled) and "tuned": point or None}``;
-        a point is a dict with ``objectives`` {name: value}
+        a point is a record with ``objectives`` {name: value} and ``feasible``
+        (:class:`auvctl.sweep_records.SweepPoint` or :class:`~auvctl.sweep_records.StudyDesign`)
     names : the objectives drawn: 2 (one row: names[1] against names[0]) or 3 (a second row:
         names[2] against names[0])
     labels : their axis labels
@@ -85,7 +86,7 @@ def pareto_scatter(panels: Sequence[dict], names: Sequence[str], labels: Sequenc
                 if panel.get("study"):
                     x, y = _xy([panel["study"]], pair)
                     if x:
-                        what = "" if panel["study"].get("feasible") else " (infeasible)"
+                        what = "" if panel["study"].feasible else " (infeasible)"
                         ax.plot(x, y, "*", color=PALETTE[0], ms=10, label=f"the study's design{what}")
                 ax.set_title(panel["title"])
                 ax.set_xlabel(labels[i])

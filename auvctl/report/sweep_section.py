@@ -14,6 +14,7 @@ import math
 from ..artifacts import fval
 from .. import contract
 from ..sweep.metrics import UNITS
+from ..sweep_records import SweepSummary
 from .section import RunData, Section
 from .sweep_figure import pareto_scatter
 
@@ -36,46 +37,47 @@ def _metric_label(name: str) -> str:
 
 
 def _design_row(label, p, names, keys) -> dict:
-    return {"label": label, "values": [_num(p["values"].get(k)) for k in keys],
-            "objectives": [_num(p["objectives"].get(n)) for n in names],
-            "feasible": bool(p["feasible"]), "reasons": "; ".join(p.get("reasons") or [])}
+    """A design (a SweepPoint or the study's StudyDesign) as a table row."""
+    return {"label": label, "values": [_num(p.values.get(k)) for k in keys],
+            "objectives": [_num(p.objectives.get(n)) for n in names],
+            "feasible": bool(p.feasible), "reasons": "; ".join(p.reasons or [])}
 
 
 def sweep_context(run: RunData) -> dict:
-    s = run[contract.SWEEP.manifest].summary
-    names = [o["metric"] for o in s["objectives"]]
-    goals = {o["metric"]: o["goal"] for o in s["objectives"]}
-    by_id = {p["id"]: p for p in s["points"]}
+    s = SweepSummary.from_dict(run[contract.SWEEP.manifest].summary)
+    names = [o["metric"] for o in s.objectives]
+    goals = {o["metric"]: o["goal"] for o in s.objectives}
+    by_id = {p.id: p for p in s.points}
     controllers, panels = [], []
-    tuned = s.get("conclusions_at_best") or {}
-    for c, r in s["controllers"].items():
-        allmine = [p for p in s["points"] if p["controller"] == c]
-        mine = [p for p in allmine if p.get("origin", "sample") == "sample"]
-        study = s["study"]["designs"].get(c)
-        keys = r["parameters"]
+    tuned = s.conclusions_at_best or {}
+    for c, r in s.controllers.items():
+        allmine = [p for p in s.points if p.controller == c]
+        mine = [p for p in allmine if (p.origin or "sample") == "sample"]
+        study = s.study.designs.get(c)
+        keys = r.parameters
         rows = [_design_row("the study's design", study, names, keys)] if study else []
-        if r["best"]:
-            rows.append(_design_row(f"best ({r['best']})", by_id[r["best"]], names, keys))
-        front = [by_id[i] for i in r["pareto"]]
-        rows += [_design_row(f"Pareto front ({p['id']})", p, names, keys) for p in front if p["id"] != r["best"]]
-        failed = [{"id": p["id"], "values": ", ".join(f"{k} = {_num(v)}" for k, v in p["values"].items()),
-                   "error": p["error"]} for p in mine if p["status"] != "ok"]
-        sens = [{"objective": n, "values": [_num(r["sensitivity_spearman"][n].get(k), ".2f") for k in keys]}
+        if r.best:
+            rows.append(_design_row(f"best ({r.best})", by_id[r.best], names, keys))
+        front = [by_id[i] for i in r.pareto]
+        rows += [_design_row(f"Pareto front ({p.id})", p, names, keys) for p in front if p.id != r.best]
+        failed = [{"id": p.id, "values": ", ".join(f"{k} = {_num(v)}" for k, v in p.values.items()),
+                   "error": p.error} for p in mine if p.status != "ok"]
+        sens = [{"objective": n, "values": [_num(r.sensitivity_spearman[n].get(k), ".2f") for k in keys]}
                 for n in names]
         controllers.append({"name": c, "label": LABELS.get(c, c), "params": keys, "rows": rows, "failed": failed,
-                            "points": r["points"], "n_failed": r["failed"], "feasible": r["feasible"],
-                            "fraction": _num(100.0 * fval(r["feasible_fraction"]), ".3g"), "sensitivity": sens})
+                            "points": r.points, "n_failed": r.failed, "feasible": r.feasible,
+                            "fraction": _num(100.0 * fval(r.feasible_fraction), ".3g"), "sensitivity": sens})
         tuned_id = ((tuned.get("designs") or {}).get(c) or {}).get("from")
-        panels.append({"title": LABELS.get(c, c), "feasible": [p for p in mine if p["feasible"]],
-                       "infeasible": [p for p in mine if not p["feasible"] and p["status"] == "ok"],
-                       "search": [p for p in allmine if p.get("origin") == "search"],
-                       "front": front, "best": by_id.get(r["best"]), "study": study, "tuned": by_id.get(tuned_id)})
+        panels.append({"title": LABELS.get(c, c), "feasible": [p for p in mine if p.feasible],
+                       "infeasible": [p for p in mine if not p.feasible and p.status == "ok"],
+                       "search": [p for p in allmine if p.origin == "search"],
+                       "front": front, "best": by_id.get(r.best), "study": study, "tuned": by_id.get(tuned_id)})
     shown = names[:3]
     svg = pareto_scatter(panels, shown, [_metric_label(n) for n in shown]) if len(names) >= 2 else None
     constraints = [f"{c['metric']}" + (f" >= {c['min']:g}" if c["min"] is not None else "")
-                   + (f" <= {c['max']:g}" if c["max"] is not None else "") for c in s["constraints"]]
-    total = len(s["points"])
-    tc = s.get("conclusions_at_best") or {}
+                   + (f" <= {c['max']:g}" if c["max"] is not None else "") for c in s.constraints]
+    total = len(s.points)
+    tc = s.conclusions_at_best or {}
     verdict_text = ""
     if tc.get("status") == "ok":
         verdict_text = (" At each method's best the verdicts " + (
@@ -86,27 +88,27 @@ def sweep_context(run: RunData) -> dict:
         "href": "#sweep", "chapter": SECTION_TITLE}
     return {"controllers": controllers, "objectives": [f"{goals[n]} {_metric_label(n)}" for n in names],
             "search": _search_rows(s, by_id, names), "effort": _effort_rows(s), "tuned": _tuned_context(s),
-            "names": [_metric_label(n) for n in names], "constraints": constraints, "method": s["method"],
-            "seed": s.get("seed"), "svg": svg, "definitions": s.get("definitions") or {},
+            "names": [_metric_label(n) for n in names], "constraints": constraints, "method": s.method,
+            "seed": s.seed, "svg": svg, "definitions": s.definitions or {},
             "first_screen_lines": [line], "key_numbers": [("design sweep points", str(total))]}
 
 
 def _search_rows(s, by_id, names) -> list[dict]:
     rows = []
-    for c, sr in (s.get("search") or {}).items():
-        best = by_id.get(sr["best"]) if sr.get("best") else None
-        rows.append({"label": LABELS.get(c, c), "points": sr["distinct_points"], "new": sr["new_points"],
-                     "feasible": sr["feasible"], "failed": sr["failed"], "generations": sr["generations"],
-                     "message": sr["message"], "best": sr.get("best") or "none feasible",
-                     "best_at": sr["best_found_at_evaluation"] if best else "-",
-                     "values": ", ".join(f"{k} = {_num(v)}" for k, v in best["values"].items()) if best else "",
-                     "objectives": [_num(best["objectives"].get(n)) for n in names] if best else []})
+    for c, sr in (s.search or {}).items():
+        best = by_id.get(sr.best) if sr.best else None
+        rows.append({"label": LABELS.get(c, c), "points": sr.distinct_points, "new": sr.new_points,
+                     "feasible": sr.feasible, "failed": sr.failed, "generations": sr.generations,
+                     "message": sr.message, "best": sr.best or "none feasible",
+                     "best_at": sr.best_found_at_evaluation if best else "-",
+                     "values": ", ".join(f"{k} = {_num(v)}" for k, v in best.values.items()) if best else "",
+                     "objectives": [_num(best.objectives.get(n)) for n in names] if best else []})
     return rows
 
 
 def _effort_rows(s) -> list[dict]:
     rows = []
-    for c, e in (s.get("tuning_effort") or {}).items():
+    for c, e in (s.tuning_effort or {}).items():
         rows.append({"label": LABELS.get(c, c), "sampled": e["sampled"], "feasible": e["feasible"],
                      "fraction": _num(100.0 * fval(e["feasible_fraction"]), ".3g"),
                      "constraints": [(m, _num(100.0 * fval(v), ".3g")) for m, v in e["constraint_met_fraction"].items()],
@@ -148,15 +150,15 @@ def _numbers_rows(numbers: dict) -> list[dict]:
 
 
 def _tuned_context(s) -> dict | None:
-    t = s.get("conclusions_at_best")
+    t = s.conclusions_at_best
     if not t:
         return None
-    study = s["study"]["designs"]
+    study = s.study.designs
     params = []
     for c, d in (t.get("designs") or {}).items():
-        keys = s["controllers"][c]["parameters"] if c in s["controllers"] else []
+        keys = s.controllers[c].parameters if c in s.controllers else []
         for k in keys:
-            params.append({"controller": LABELS.get(c, c), "key": k, "hand": _num(study[c]["values"].get(k)),
+            params.append({"controller": LABELS.get(c, c), "key": k, "hand": _num(study[c].values.get(k)),
                            "tuned": _num((d.get("values") or {}).get(k)) if d.get("from") else "(the study's)",
                            "origin": f"{d['origin']} point {d['from']}" if d.get("from") else d.get("origin", "")})
     return {"status": t["status"], "why": t.get("error") or t.get("reason"), "folder": t.get("folder"),

@@ -54,6 +54,7 @@ from ..atomic import atomic_write_bytes, run_folder_lock
 from ..comparison import Comparison
 from ..errors import (AuvctlError, ArtifactError, OutputError, RunFolderBusyError, SpecError)
 from ..result_records import SweepRecord
+from ..sweep_records import ControllerJudgement, SearchOutcome, StudyDesign, SweepPoint, SweepStudy, SweepSummary
 from ..spec import Study, point_study, sweep_integer_keys
 from ..sweep.points import (Point, parameters, point_overrides, study_value, sweep_points, unit_point,
                             value_overrides)
@@ -141,22 +142,23 @@ def points_changed(out_dir) -> str | None:
     """
     from ..artifacts import read_artifact
     out_dir = Path(out_dir)
-    for p in read_artifact(out_dir / MANIFEST, kind=KIND).summary["points"]:
-        folder = out_dir / p["folder"]
-        if p["status"] != "ok":
-            if p["failed_in"] == "pipeline" and not (folder / FAILED).exists():
-                return f"point {p['id']}: {FAILED} is missing"
+    s = SweepSummary.from_dict(read_artifact(out_dir / MANIFEST, kind=KIND).summary)
+    for p in s.points:
+        folder = out_dir / p.folder
+        if p.status != "ok":
+            if p.failed_in == "pipeline" and not (folder / FAILED).exists():
+                return f"point {p.id}: {FAILED} is missing"
             continue
         path = folder / "compare.yaml"
         if not path.exists():
-            return f"point {p['id']}: {path} is missing"
+            return f"point {p.id}: {path} is missing"
         try:
             read_artifact(path)
         except ArtifactError as exc:
-            return f"point {p['id']}: {exc}"
-        if file_sha256(path) != p["compare_sha256"]:
-            return f"point {p['id']}: {path} changed since sweep.yaml was written"
-    tuned = read_artifact(out_dir / MANIFEST, kind=KIND).summary.get("conclusions_at_best") or {}
+            return f"point {p.id}: {exc}"
+        if file_sha256(path) != p.compare_sha256:
+            return f"point {p.id}: {path} changed since sweep.yaml was written"
+    tuned = s.conclusions_at_best or {}
     if tuned.get("status") == "ok":
         path = out_dir / tuned["folder"] / "compare.yaml"
         if not path.exists():
@@ -381,13 +383,19 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
                       "search_feasible": search[c]["feasible"],
                       "search_best_found_at_evaluation": search[c]["best_found_at_evaluation"]} if c in search else {})}
               for c, r in controllers.items()}
-    summary = {"study": {"name": study.spec["name"], "folder": ".", "designs": study_points},
-               "method": sweep["method"], "seed": sweep["seed"] if sweep["method"] == "latin_hypercube" else None,
-               "objectives": sweep["objectives"], "constraints": sweep["constraints"],
-               "controllers": controllers, "search": search, "tuning_effort": effort,
-               "conclusions_at_best": tuned, "points": table,
-               "wall_time_s": wall, "points_computed": sum(r["ran"] for r in table),
-               "workers": workers, "executed_on": where, "definitions": _DEFINITIONS}
+    where_s = MANIFEST
+    summary = SweepSummary(
+        study=SweepStudy(name=study.spec["name"], folder=".",
+                         designs={c: StudyDesign.from_dict(d, f"{where_s}.study.designs.{c}")
+                                  for c, d in study_points.items()}),
+        method=sweep["method"], seed=sweep["seed"] if sweep["method"] == "latin_hypercube" else None,
+        objectives=sweep["objectives"], constraints=sweep["constraints"],
+        controllers={c: ControllerJudgement.from_dict(r, f"{where_s}.controllers.{c}") for c, r in controllers.items()},
+        search={c: SearchOutcome.from_dict(r, f"{where_s}.search.{c}") for c, r in search.items()},
+        tuning_effort=effort, conclusions_at_best=tuned,
+        points=tuple(SweepPoint.from_dict(r, f"{where_s}.points[{k}]") for k, r in enumerate(table)),
+        wall_time_s=wall, points_computed=sum(r["ran"] for r in table),
+        workers=workers, executed_on=where, definitions=_DEFINITIONS).to_dict()
     names = [o["metric"] for o in sweep["objectives"]]
     keys = [p["key"] for p in sweep["parameters"]]
     record = SweepRecord(
