@@ -989,11 +989,13 @@ def report(spec, out_dir):
     section whose artifacts are absent is left out. Writes report.html and its
     manifest report.yaml (parents: the artifacts used).
     """
+    from .report_records import ReportSummary
     path, s = _run_one("report", spec, out_dir)
-    click.echo(f"sections: {', '.join(s['sections'])}")
-    if s["stages_missing"]:
-        click.echo(f"not in this run folder: {', '.join(s['stages_missing'])}")
-    click.echo(f"wrote {path.parent / s['html']}")
+    s = ReportSummary.from_dict(s)
+    click.echo(f"sections: {', '.join(s.sections)}")
+    if s.stages_missing:
+        click.echo(f"not in this run folder: {', '.join(s.stages_missing)}")
+    click.echo(f"wrote {path.parent / s.html}")
 
 
 def dask_options(f):

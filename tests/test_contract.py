@@ -117,9 +117,10 @@ SUMMARY_RECORDS = {
     "robustness": ("auvctl.robustness_records", "RobustnessSummary", "tests/test_robustness.py"),
     "campaign": ("auvctl.campaign_records", "CampaignSummary", "tests/test_contract.py"),
     "sweep": ("auvctl.sweep_records", "SweepSummary", "tests/test_sweep.py"),
+    "report": ("auvctl.report_records", "ReportSummary", "tests/test_report.py"),
 }
-#: the YAML summaries still read as plain mappings (issue 14's last gap)
-SUMMARIES_WITHOUT_RECORD = {"report"}
+#: the YAML summaries still read as plain mappings (none left: issue 14's last gap closed)
+SUMMARIES_WITHOUT_RECORD: set = set()
 
 
 def test_yaml_summaries_with_records():

@@ -168,6 +168,26 @@ def test_report_manifest(run_dir):
     assert art.provenance["parameters"]["renderer"]["jinja2"] == jinja2.__version__
 
 
+def test_report_summary_round_trips_through_its_record(run_dir):
+    # Expected: the report stage's own manifest as yaml.safe_load reads it (the second reader): the summary read
+    # into ReportSummary and written back is the same mapping with the keys in the same order, so every key the
+    # stage writes is a field of the record, and no more; the page's sha256 and size are those of report.html
+    # (hashlib on the file); a missing key is named with the file
+    import yaml
+
+    from auvctl.errors import ArtifactError
+    from auvctl.report_records import ReportSummary
+    s = yaml.safe_load((run_dir / report.MANIFEST).read_text())["summary"]
+    rec = ReportSummary.from_dict(s)
+    data = (run_dir / rec.html).read_bytes()
+    assert rec.html_sha256 == hashlib.sha256(data).hexdigest() and rec.html_bytes == len(data)
+    assert rec.sections and "linearize" in rec.stages_present
+    back = rec.to_dict()
+    assert back == s and list(back) == list(s)
+    with pytest.raises(ArtifactError, match=r"^report.yaml: expected the key 'html_bytes'.*report stage"):
+        ReportSummary.from_dict({k: v for k, v in s.items() if k != "html_bytes"})
+
+
 # --- self-contained page ---------------------------------------------------------------------
 
 def _svgs(html):

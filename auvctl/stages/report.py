@@ -28,6 +28,7 @@ from .. import contract
 from .. import __version__
 from ..artifacts import make_provenance, provenance_chain, read_artifact, write_artifact
 from ..errors import ArtifactError, StaleArtifactError
+from ..report_records import ReportSummary
 from ..report import PIPELINE, SECTIONS, RunData, required_artifacts
 from ..report.figure_pool import parallel_figures
 from ..report.render import render_page, stage_status
@@ -139,15 +140,15 @@ def run(study: Study, out_dir: Path, command: str = "auvctl report", progress=No
     data = html.encode("utf-8")
     html_path = out_dir / HTML
     status = {row["name"]: row["status"] for row in stage_status(pipeline, registered, [s.stage for s in sections])}
-    summary = {
-        "html": HTML,
-        "html_sha256": hashlib.sha256(data).hexdigest(),
-        "html_bytes": len(data),
-        "sections": [s.key for s in sections],
-        "stages_present": [n for n, v in status.items() if v == "present"],
-        "stages_missing": [n for n, v in status.items() if v == "missing"],
-        "stages_without_section": [n for n, v in status.items() if v == "no section"],
-    }
+    summary = ReportSummary(
+        html=HTML,
+        html_sha256=hashlib.sha256(data).hexdigest(),
+        html_bytes=len(data),
+        sections=[s.key for s in sections],
+        stages_present=[n for n, v in status.items() if v == "present"],
+        stages_missing=[n for n, v in status.items() if v == "missing"],
+        stages_without_section=[n for n, v in status.items() if v == "no section"],
+    ).to_dict()
     prov = make_provenance(KIND, command, study, {"sections": summary["sections"], "renderer": renderer},
                            parents=[a.path for a in used])
     path = write_artifact(out_dir / MANIFEST, prov, summary, files={HTML: data})
