@@ -13,14 +13,14 @@ iterates them), the Spearman sensitivities ({parameter: rho}) and a worst sample
 ({parameter: value}). ``success_comparisons`` may be missing (an artifact written before the stage stored
 them: read as None, the report computes them with the same function). Non-finite numbers are stored as strings
 (:func:`auvctl.artifacts.to_plain`) and read back as floats; None stays None. Imports nothing of auvctl but the
-schedule records' helpers (:mod:`auvctl.schedule_records`).
+summary records' base (:mod:`auvctl.summary_base`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .schedule_records import _bool, _int, _num, _plain, _pair, _Record, _recs, _str
+from .summary_base import (_bool, _int, _mapping, _mappings, _num, _pair, _plain, _Record, _recs, _str, _str_list)
 
 __all__ = ["WorstSample", "CampaignResult", "SuccessComparison", "CampaignSummary"]
 
@@ -29,20 +29,11 @@ class _CRecord(_Record):
     _STAGE = "campaign"
 
 
-def _mapping(v, where=None):
-    return None if v is None else dict(v)
-
-
-def _mappings(v, where=None):
-    return None if v is None else [dict(x) for x in v]
 
 
 def _floats(v, where=None):
     return None if v is None else [_num(x) for x in v]
 
-
-def _strs(v, where=None):
-    return None if v is None else [str(x) for x in v]
 
 
 @dataclass(frozen=True)
@@ -88,7 +79,7 @@ class SuccessComparison(_CRecord):
     better: str | None
 
 
-_pair(SuccessComparison, scenario=_plain(_str), controllers=_plain(_strs), separated=_plain(_bool),
+_pair(SuccessComparison, scenario=_plain(_str), controllers=_plain(_str_list), separated=_plain(_bool),
       better=_plain(_str))
 
 
@@ -122,7 +113,7 @@ class CampaignSummary(_CRecord):
     _MAY_LACK = frozenset({"success_comparisons"})
 
 
-_pair(CampaignSummary, samples=_plain(_int), scenarios=_plain(_strs), controllers=_plain(_strs),
+_pair(CampaignSummary, samples=_plain(_int), scenarios=_plain(_str_list), controllers=_plain(_str_list),
       parameters=_plain(_mappings), pass_criteria=_plain(_mapping), seed=_plain(_int), executed_on=_plain(_str),
       simulations=_plain(_int), note_throughput=_plain(_str), results=(_read_results, _write_results),
       success_comparisons=_recs(SuccessComparison))

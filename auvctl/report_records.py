@@ -4,15 +4,15 @@ The summary is a :class:`ReportSummary` written with :meth:`~ReportSummary.to_di
 field order: the bytes the stage wrote before the record) and read with :meth:`~ReportSummary.from_dict`, which
 names a missing key. It holds no number but the page's size: what the page is (its file name, sha256 and bytes,
 also in the artifact's ``files``), the chapters it has, and which stages have their chapter in it, which lack
-their artifacts and which have no chapter. Imports nothing of auvctl but the schedule records' helpers
-(:mod:`auvctl.schedule_records`).
+their artifacts and which have no chapter. Imports nothing of auvctl but the summary records' base
+(:mod:`auvctl.summary_base`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .schedule_records import _int, _plain, _pair, _Record, _str
+from .summary_base import _int, _plain, _pair, _Record, _str
 
 __all__ = ["ReportSummary"]
 

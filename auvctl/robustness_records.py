@@ -15,14 +15,16 @@ Parts that stay mappings (documented at their field): a parameter set's rows (``
 the LFT's sizes, the frequency grid, the nonlinear check's settings and the mixed-mu design's entry
 (``synthesis``: :func:`auvctl.stages.robustness_synthesis.design_mixed`). Non-finite numbers are stored as
 strings (:func:`auvctl.artifacts.to_plain`) and read back as floats; None stays None. Imports nothing of
-auvctl but the schedule records' helpers (:mod:`auvctl.schedule_records`).
+auvctl but the summary records' base
+(:mod:`auvctl.summary_base`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .schedule_records import _bool, _int, _plain, _pair, _rec, _rec_map, _Record, _recs, _str
+from .summary_base import (_bool, _int, _mapping, _mappings, _pair, _plain, _rec, _rec_map, _Record, _recs, _str,
+                           _str_list)
 
 __all__ = ["ParameterRange", "StabilityMargin", "RobustPerformanceBounds", "WorstCaseGain", "ParameterSetRow",
            "CampaignBeside", "ControllerRobustness", "RobustnessSummary"]
@@ -32,20 +34,11 @@ class _RRecord(_Record):
     _STAGE = "robustness"
 
 
-def _mapping(v, where=None):
-    return None if v is None else dict(v)
-
-
-def _mappings(v, where=None):
-    return None if v is None else [dict(x) for x in v]
 
 
 def _floats(v, where=None):
     return None if v is None else [float(x) for x in v]
 
-
-def _strs(v, where=None):
-    return None if v is None else [str(x) for x in v]
 
 
 @dataclass(frozen=True)
@@ -170,7 +163,7 @@ class CampaignBeside(_RRecord):
 
 
 _pair(CampaignBeside, samples=_plain(_int), scenarios=_plain(_mapping), scaling_rule=_plain(_str),
-      other_campaign_parameters=_plain(_strs))
+      other_campaign_parameters=_plain(_str_list))
 
 
 @dataclass(frozen=True)

@@ -15,15 +15,16 @@ controller was searched) and ``conclusions_at_best`` (its keys depend on its sta
 report's template iterates its verdicts). ``search``, ``tuning_effort``, ``definitions`` and a point's
 ``origin`` may be missing (an artifact written before the stage stored them: read as None; the report reads a
 missing origin as ``sample``). Non-finite numbers are stored as strings (:func:`auvctl.artifacts.to_plain`) and
-read back as floats; None stays None. Imports nothing of auvctl but the schedule records' helpers
-(:mod:`auvctl.schedule_records`).
+read back as floats; None stays None. Imports nothing of auvctl but the summary records' base
+(:mod:`auvctl.summary_base`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .schedule_records import _bool, _int, _plain, _pair, _rec, _rec_map, _Record, _recs, _str
+from .summary_base import (_bool, _int, _mapping, _mappings, _pair, _plain, _rec, _rec_map, _Record, _recs, _str,
+                           _str_list)
 
 __all__ = ["StudyDesign", "SweepStudy", "ControllerJudgement", "SearchOutcome", "SweepPoint", "SweepSummary"]
 
@@ -32,16 +33,7 @@ class _SRecord(_Record):
     _STAGE = "sweep"
 
 
-def _mapping(v, where=None):
-    return None if v is None else dict(v)
 
-
-def _mappings(v, where=None):
-    return None if v is None else [dict(x) for x in v]
-
-
-def _strs(v, where=None):
-    return None if v is None else [str(x) for x in v]
 
 
 @dataclass(frozen=True)
@@ -56,7 +48,7 @@ class StudyDesign(_SRecord):
 
 
 _pair(StudyDesign, values=_plain(_mapping), objectives=_plain(_mapping), constraints=_plain(_mappings),
-      feasible=_plain(_bool), reasons=_plain(_strs))
+      feasible=_plain(_bool), reasons=_plain(_str_list))
 
 
 @dataclass(frozen=True)
@@ -87,7 +79,7 @@ class ControllerJudgement(_SRecord):
 
 
 _pair(ControllerJudgement, points=_plain(_int), failed=_plain(_int), feasible=_plain(_int),
-      constraint_met_fraction=_plain(_mapping), pareto=_plain(_strs), best=_plain(_str), parameters=_plain(_strs),
+      constraint_met_fraction=_plain(_mapping), pareto=_plain(_str_list), best=_plain(_str), parameters=_plain(_str_list),
       sensitivity_spearman=_plain(_mapping))
 
 
@@ -111,9 +103,9 @@ class SearchOutcome(_SRecord):
 
 
 _pair(SearchOutcome, method=_plain(_str), best=_plain(_str), best_found_at_evaluation=_plain(_int),
-      generations=_plain(_int), objective_calls=_plain(_int), evaluated=_plain(_strs), distinct_points=_plain(_int),
+      generations=_plain(_int), objective_calls=_plain(_int), evaluated=_plain(_str_list), distinct_points=_plain(_int),
       new_points=_plain(_int), message=_plain(_str), feasible=_plain(_int), failed=_plain(_int),
-      parameters=_plain(_strs))
+      parameters=_plain(_str_list))
 
 
 @dataclass(frozen=True)
@@ -142,7 +134,7 @@ class SweepPoint(_SRecord):
 
 _pair(SweepPoint, id=_plain(_str), controller=_plain(_str), values=_plain(_mapping), origin=_plain(_str),
       status=_plain(_str), failed_in=_plain(_str), error=_plain(_str), folder=_plain(_str),
-      objectives=_plain(_mapping), constraints=_plain(_mappings), feasible=_plain(_bool), reasons=_plain(_strs),
+      objectives=_plain(_mapping), constraints=_plain(_mappings), feasible=_plain(_bool), reasons=_plain(_str_list),
       stages=_plain(_mapping), compare_sha256=_plain(_str), ran=_plain(_bool))
 
 

@@ -7,14 +7,15 @@ gathers (what each is: the stage's definitions, stored in the summary). The cont
 description (``design``: label parts, order, the design's settings) stays a mapping (keys:
 :mod:`auvctl.stages.variant_numbers`). Every mu number is labelled upper or lower bound by its field name.
 Non-finite numbers are stored as strings (:func:`auvctl.artifacts.to_plain`) and read back as floats; None
-stays None. Imports nothing of auvctl but the schedule records' helpers (:mod:`auvctl.schedule_records`).
+stays None. Imports nothing of auvctl but the summary records' base
+(:mod:`auvctl.summary_base`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .schedule_records import _bool, _num, _pair, _plain, _rec, _rec_map, _Record, _recs, _str
+from .summary_base import _bool, _num, _pair, _plain, _rec, _rec_map, _Record, _recs, _str
 
 __all__ = ["CaseNumbers", "RangeNumbers", "FinBiasNumbers", "VariantRow", "VariantInfo", "VariantsSummary"]
 
