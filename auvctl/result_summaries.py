@@ -12,30 +12,20 @@ labelled upper or lower bound by its field name. Imports nothing of auvctl but t
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
-from .errors import ArtifactError
+from .summary_base import _get as _get_key, _nan_num
 
 __all__ = ["LoopPeaks", "NominalPerformance", "RobustStability", "RobustPerformance", "LoopMarginSummary",
            "MultivariableDiskMargin", "AnalyzedControllerSummary"]
 
 
 def _num(v) -> float:
-    if v is None:
-        return math.nan
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
+    return _nan_num(v)
 
 
 def _get(d, key: str, where: str):
-    try:
-        return d[key]
-    except (KeyError, TypeError):
-        raise ArtifactError(f"{where}: expected the key {key!r} (written by another auvctl version?); "
-                            f"rerun the analyze stage") from None
+    return _get_key(d, key, where, "analyze")
 
 
 class _Summary:

@@ -25,6 +25,16 @@ def _num(v, where=None):
         return math.nan
 
 
+def _nan_num(v, where=None) -> float:
+    """A number, NaN for None or a value that is not one (the analyze, simulate and mission records)."""
+    if v is None:
+        return math.nan
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return math.nan
+
+
 def _get(d, key: str, where: str, stage: str = "schedule"):
     try:
         return d[key]

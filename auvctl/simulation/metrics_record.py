@@ -13,29 +13,19 @@ Imports nothing of auvctl but the errors.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
-from ..errors import ArtifactError
+from ..summary_base import _get as _get_key, _nan_num
 
 __all__ = ["ChannelMetrics", "FinUsage", "FinMetrics", "RunMetrics"]
 
 
 def _num(v) -> float:
-    if v is None:
-        return math.nan
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
+    return _nan_num(v)
 
 
-def _get(d: dict, key: str, where: str):
-    try:
-        return d[key]
-    except (KeyError, TypeError):
-        raise ArtifactError(f"{where}: expected the key {key!r} (written by another auvctl version?); "
-                            f"rerun the simulate stage") from None
+def _get(d, key: str, where: str):
+    return _get_key(d, key, where, "simulate")
 
 
 def _floats(cls, d: dict, where: str, **other) -> dict:

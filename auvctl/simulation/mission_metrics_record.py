@@ -14,30 +14,20 @@ floats. Imports nothing of auvctl but the errors and :mod:`auvctl.simulation.met
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
-from ..errors import ArtifactError
+from ..summary_base import _get as _get_key, _nan_num
 from .metrics_record import FinMetrics
 
 __all__ = ["DesignPoint", "MissionRunMetrics", "EffectPair", "ScheduleEffect", "MissionSummary"]
 
 
 def _num(v) -> float:
-    if v is None:
-        return math.nan
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
+    return _nan_num(v)
 
 
 def _get(d, key: str, where: str):
-    try:
-        return d[key]
-    except (KeyError, TypeError):
-        raise ArtifactError(f"{where}: expected the key {key!r} (written by another auvctl version?); "
-                            f"rerun the mission stage") from None
+    return _get_key(d, key, where, "mission")
 
 
 def _read(cls, d: dict, where: str, convert: dict, optional=()) -> dict:
