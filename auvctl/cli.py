@@ -1162,7 +1162,8 @@ def _print_sweep_summary(s):
         changed = ", ".join(t["changed"]) or "none"
         click.echo(f"conclusions at each method's best ({t['folder']}): verdicts changed: {changed}")
         for v in t["verdicts"]:
-            click.echo(f"  ({v['key']}) hand-tuned: {v['hand_tuned']}; tuned: {v['tuned']}")
+            alone = "".join(f"; only {c} tuned: {a}" for c, a in (v.get("tuned_alone") or {}).items())
+            click.echo(f"  ({v['key']}) hand-tuned: {v['hand_tuned']}{alone}; tuned: {v['tuned']}")
     elif t:
         click.echo(f"conclusions at each method's best: {t['status']} ({t.get('error') or t.get('reason')})")
 

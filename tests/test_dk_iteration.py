@@ -214,3 +214,20 @@ def test_steps_within_an_iteration_are_reported():
     assert all(b.elapsed_s >= a.elapsed_s for a, b in zip(steps, steps[1:]))
     with pytest.raises(DesignError, match="step_progress must be callable"):
         dk_iteration(distillation(), omega=np.logspace(-3, 3, 31), step_progress=3)
+
+
+def test_line_search_candidates_are_reported_as_such():
+    # Expected from the line search's definition (module docstring): iteration 1 has no previous D, so one
+    # candidate (beta 0); from iteration 2 on, with line_search_below so large that no candidate is enough, every
+    # exponent of d_extrapolation is tried in order; the iteration keeps the candidate with the lowest D-step peak
+    steps, records = [], []
+    dk_iteration(distillation(), omega=np.logspace(-3, 3, 31), max_iter=3, d_order=2, patience=5,
+                 d_extrapolation=(0.0, 3.0), line_search_below=10.0, progress=records.append,
+                 step_progress=steps.append)
+    it1 = [(s.candidate, s.extrapolation) for s in steps if s.iteration == 1 and s.step == "K"]
+    it2 = [(s.candidate, s.extrapolation) for s in steps if s.iteration == 2 and s.step == "K"]
+    assert it1 == [(0, 0.0)] and it2 == [(0, 0.0), (1, 3.0)]
+    rec = next(r for r in records if r.iteration == 2)
+    peaks = {s.extrapolation: s.value for s in steps if s.iteration == 2 and s.step == "D"}
+    assert rec.k_steps == 2 and rec.mu_upper_peak == pytest.approx(min(peaks.values()), rel=1e-12)
+    assert peaks[rec.d_extrapolation] == pytest.approx(rec.mu_upper_peak, rel=1e-12)

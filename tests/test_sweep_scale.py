@@ -270,3 +270,72 @@ def test_chapter_shows_the_tuned_designs_and_the_effort(runs):
     assert f'<td>SMC</td><td class="n">2</td><td class="n">{e["feasible"]}</td>' in html
     assert html.count('<img src="data:image/svg+xml;base64,') == 1
     assert "verdicts" in ctx["first_screen_lines"][0]["text"]
+
+
+# --- two tuned methods: the study with one tuned design at a time ------------------------------
+
+#: one grid point per method, so each method's tuned design is that point
+SWEEP_TWO = {"controllers": ["smc", "mu"], "method": "grid",
+             "parameters": [{"key": "design_smc.rho", "values": [1.0]},
+                            {"key": "design_mu.performance_bound.log10_corner_freq", "values": [0.5]}],
+             "objectives": [{"metric": "case_A.iae_sum"}]}
+
+
+def test_each_method_tuned_alone(tmp_path):
+    # Expected: for each method the run folder with only its design tuned holds the tuned point's design for that
+    # method and the study's own design artifact (byte copy) for the other; its verdicts, read here from that
+    # folder's compare.yaml, are the ones sweep.yaml sets beside the hand-tuned and both-tuned verdicts
+    spec = _write(tmp_path / "study.yaml", _study_doc(SWEEP_TWO))
+    out = tmp_path / "run"
+    res = CliRunner().invoke(main, ["sweep", str(spec), "-o", str(out), "-j", "1"])
+    assert res.exit_code == 0, res.output
+    t = read_artifact(out / "sweep.yaml").summary["conclusions_at_best"]
+    assert t["status"] == "ok" and set(t["tuned_alone"]) == {"smc", "mu"}
+    other = {"smc": "design_mu", "mu": "design_smc"}
+    own = {"smc": ("design_smc", "rho", 1.0), "mu": ("design_mu", "performance_bound", None)}
+    for c, a in t["tuned_alone"].items():
+        assert a["status"] == "ok"
+        folder = out / a["folder"]
+        assert (folder / f"{other[c]}.yaml").read_bytes() == (out / f"{other[c]}.yaml").read_bytes()
+        stage, key, value = own[c]
+        params = read_artifact(folder / f"{stage}.yaml").provenance["parameters"][stage]
+        if c == "smc":
+            assert params[key] == value
+        else:
+            assert params[key]["log10_corner_freq"] == 0.5
+        verdicts = {v["key"]: v["verdict"] for v in read_artifact(folder / "compare.yaml").summary["conclusions"]}
+        assert {v["key"]: v["tuned_alone"][c] for v in t["verdicts"]} == verdicts
+    assert "only smc tuned:" in res.output and "only mu tuned:" in res.output
+    # the chapter shows one column per method tuned alone
+    from auvctl.report import sweep_section
+    from auvctl.report.render import environment, render_chapter
+    from auvctl.report.section import RunData
+    art = read_artifact(out / "sweep.yaml")
+    html, _ = render_chapter(environment(), sweep_section.SECTION, RunData(load_study(spec), out, {"sweep.yaml": art}))
+    assert "<th>only SMC tuned</th><th>only mu tuned</th>" in html
+    # a second sweep with nothing changed computes none of these runs again
+    stamps = {a["folder"]: (out / a["folder"] / "compare.yaml").stat().st_mtime_ns for a in t["tuned_alone"].values()}
+    res = CliRunner().invoke(main, ["sweep", str(spec), "-o", str(out), "-j", "1"])
+    assert res.exit_code == 0, res.output
+    assert {f: (out / f / "compare.yaml").stat().st_mtime_ns for f in stamps} == stamps
+    again = read_artifact(out / "sweep.yaml").summary["conclusions_at_best"]
+    assert run_independent(again) == run_independent(t)
+
+
+def test_progress_eta_counts_each_kind_of_point_at_its_own_mean(monkeypatch):
+    # Expected (hand-worked): ETA = sum over kinds of (points left x that kind's mean seconds) / parallelism, with
+    # parallelism = computed seconds / wall time; a kind not timed yet counts at the slowest kind's mean, "at least"
+    from auvctl.stages import sweep as stage
+    clock = {"t": 0.0}
+    monkeypatch.setattr(stage.time, "perf_counter", lambda: clock["t"])
+    lines = []
+    bar = stage._Progress(6, lines.append, kinds={"smc": 4, "mu": 2})
+    clock["t"] = 1.0  # two SMC points of 1 s each, run side by side: parallelism 2
+    bar.update({"id": "smc-a", "ran": True, "seconds": 1.0, "status": "ok"})
+    bar.update({"id": "smc-b", "ran": True, "seconds": 1.0, "status": "ok"})
+    assert "ETA at least 2 s (mu: none timed yet)" in lines[-1]  # (2 x 1 + 2 x 1) / 2
+    clock["t"] = 6.0  # a mu point of 10 s: work 12 s in 6 s, parallelism 2; left 2 SMC at 1 s, 1 mu at 10 s
+    bar.update({"id": "mu-a", "ran": True, "seconds": 10.0, "status": "ok"})
+    assert lines[-1].startswith("sweep: 3/6 points (50 %), 0 up to date, 0.5 points/s, ETA 6 s;")
+    bar.update({"id": "mu-b", "ran": False, "seconds": 0.5, "status": "ok"})  # up to date: not a timing
+    assert "1 up to date" in lines[-1] and "ETA 1 s;" in lines[-1]  # 2 SMC points left at 1 s, parallelism 2

@@ -140,12 +140,18 @@ class DkStep:
         fit: the largest relative fit error; K: the achieved gamma; D: the mu upper-bound peak.
     elapsed_s : float
         Wall time since the start of :func:`dk_iteration`.
+    candidate : int
+        Which candidate of the iteration's line search (0: the first; 1, 2, ...: D extrapolated further).
+    extrapolation : float
+        The candidate's extrapolation exponent beta (0: the previous loop's D scales themselves).
     """
 
     iteration: int
     step: str
     value: float
     elapsed_s: float
+    candidate: int = 0
+    extrapolation: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -457,9 +463,9 @@ def dk_iteration(P, blocks=None, omega=None, *, nmeas=None, ncon=None, max_iter=
     best = None  # (peak, iteration, K)
     stale = 0
     stop = f"reached max_iter={max_iter}"
-    def on_step(it, step, value):
+    def on_step(it, step, value, candidate=0, beta=0.0):
         if step_progress is not None:
-            step_progress(DkStep(it, step, float(value), time.perf_counter() - t0))
+            step_progress(DkStep(it, step, float(value), time.perf_counter() - t0, candidate, float(beta)))
 
     # iteration 0: D = I
     cur = _k_and_d_step(Pss, Pss, bs, w, nmeas, ncon, gamma_margin, None, api, on_step=lambda *a: on_step(0, *a))
@@ -600,11 +606,12 @@ def _d_step(it, cur, d_prev, cur_fits, Pss, bs, w, nmeas, ncon, api, on_step, *,
         evaluated += 1
         target = d_cur * (d_cur / d_prev) ** beta if beta else d_cur
         fits = _fit_all(w, target, d_order, weights, d_tol, d_max_order, cur_fits)
-        on_step(it, "fit", max((f.error for f in fits), default=0.0))
+        on_step(it, "fit", max((f.error for f in fits), default=0.0), evaluated - 1, beta)
         Pd = _scaled_plant(Pss, bs, fits, ncon, nmeas)
         try:
-            res = _k_and_d_step(Pss, Pd, bs, w, nmeas, ncon, gamma_margin,
-                                1.05 * cur["peak"], api, fits, on_step=lambda *a, it=it: on_step(it, *a))
+            res = _k_and_d_step(Pss, Pd, bs, w, nmeas, ncon, gamma_margin, 1.05 * cur["peak"], api, fits,
+                                on_step=lambda step, value, it=it, k=evaluated - 1, b=beta: on_step(it, step, value,
+                                                                                                    k, b))
         except (SynthesisError, DesignError) as exc:
             errors.append(f"extrapolation {beta:g}: {exc}")
             continue

@@ -163,7 +163,9 @@ def _tuned_context(s) -> dict | None:
                            "origin": f"{d['origin']} point {d['from']}" if d.get("from") else d.get("origin", "")})
     return {"status": t["status"], "why": t.get("error") or t.get("reason"), "folder": t.get("folder"),
             "params": params, "numbers": _numbers_rows(t.get("numbers") or {}),
-            "verdicts": t.get("verdicts") or [], "changed": t.get("changed") or []}
+            "verdicts": t.get("verdicts") or [], "changed": t.get("changed") or [],
+            "alone": [{"controller": c, "label": LABELS.get(c, c), "status": a.get("status"), "folder": a.get("folder")}
+                      for c, a in (t.get("tuned_alone") or {}).items()]}
 
 
 SECTION = Section(key="sweep", title=SECTION_TITLE, stage="sweep",

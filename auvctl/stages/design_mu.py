@@ -106,7 +106,9 @@ def run(study: Study, out_dir: Path, command: str = "auvctl design mu", progress
              "D": "D step done (mu upper bound peak {:.4g})"}
 
     def step(ev):
-        say(f"D-K iteration {ev.iteration}: {steps[ev.step].format(ev.value)} ({ev.elapsed_s:.1f} s)")
+        which = (f", line search candidate {ev.candidate + 1} (D extrapolated, exponent {ev.extrapolation:g})"
+                 if ev.candidate else "")
+        say(f"D-K iteration {ev.iteration}{which}: {steps[ev.step].format(ev.value)} ({ev.elapsed_s:.1f} s)")
 
     t0 = time.perf_counter()
     try:

@@ -33,7 +33,9 @@ per controller follows (:mod:`auvctl.sweep.search`); its points are ordinary poi
 ``sweep/tuned-<id>/`` with each controller's tuned design (the feasible point, sampled or
 searched, with the smallest scalar objective), seeded from the study and the tuned points'
 folders, with the study's own simulate section, and its comparison verdicts are set beside
-the study's (``conclusions_at_best``). ``sweep.yaml`` + ``sweep.npz`` hold all of it;
+the study's (``conclusions_at_best``); with two tuned controllers, also once per controller
+with only its design tuned (``sweep/tuned-<controller>-<id>/``), so that each changed
+verdict can be traced to the method whose tuning moved it. ``sweep.yaml`` + ``sweep.npz`` hold all of it;
 provenance parents are the study's artifacts the points seed from (each point's and the
 tuned run's compare.yaml sha256 is listed, and checked by :func:`points_changed`).
 """
@@ -169,28 +171,72 @@ def points_changed(out_dir) -> str | None:
             return f"the tuned designs' run: {exc}"
         if file_sha256(path) != tuned["compare_sha256"]:
             return f"the tuned designs' run: {path} changed since sweep.yaml was written"
+        for c, a in (tuned.get("tuned_alone") or {}).items():
+            if a.get("status") != "ok":
+                continue
+            path = out_dir / a["folder"] / "compare.yaml"
+            what = f"the run with only {c} tuned"
+            if not path.exists():
+                return f"{what}: {path} is missing"
+            try:
+                read_artifact(path)
+            except ArtifactError as exc:
+                return f"{what}: {exc}"
+            if file_sha256(path) != a["compare_sha256"]:
+                return f"{what}: {path} changed since sweep.yaml was written"
     return None
 
 
 class _Progress:
-    """``sweep: 5/12 points (42 %), 3 up to date, 0.21 points/s, ETA 33 s`` (the rate of the points computed)."""
+    """``sweep: 5/12 points (42 %), 3 up to date, 0.21 points/s, ETA 33 s`` (the rate of the points computed).
 
-    def __init__(self, total, say, label="sweep"):
+    The ETA counts each kind of point (``kind_of(id)``: its controller) at the mean time of the points of that
+    kind computed so far, divided by the parallelism observed (the computed points' seconds over the wall
+    time): a sweep whose SMC points take 1 s and mu points 20 s is not promised the SMC rate for its mu points.
+    A kind with points left and none computed yet is counted at the slowest kind's mean, and the ETA then says
+    ``at least``.
+    """
+
+    def __init__(self, total, say, label="sweep", kinds=None):
         self.total, self.say, self.label, self.done, self.computed, self.skipped = total, say, label, 0, 0, 0
+        self.left = dict(kinds or {})  # {kind: points of that kind not finished}
+        self.busy = {}  # {kind: (computed points, their seconds)}
         self.t0 = time.perf_counter()
+
+    @staticmethod
+    def kind_of(pid: str) -> str:
+        return pid.split("-", 1)[0]
+
+    def _eta(self, dt) -> str:
+        n = sum(k for k, _ in self.busy.values())
+        work = sum(s for _, s in self.busy.values())
+        if not n or dt <= 0 or work <= 0:
+            return "ETA n/a"
+        parallel = max(work / dt, 1.0)
+        mean = {k: s / c for k, (c, s) in self.busy.items()}
+        left = self.left or {"": self.total - self.done}
+        unseen = [k for k, m in left.items() if m > 0 and k not in mean and k != ""]
+        slowest = max(mean.values())
+        seconds = sum(m * mean.get(k, slowest if k else work / n) for k, m in left.items()) / parallel
+        return ("ETA at least " if unseen else "ETA ") + f"{seconds:.0f} s" + (
+            f" ({', '.join(unseen)}: none timed yet)" if unseen else "")
 
     def update(self, res):
         self.done += 1
         self.computed += bool(res["ran"])
         self.skipped += not res["ran"]
+        kind = self.kind_of(res["id"])
+        if kind in self.left:
+            self.left[kind] -= 1
+        if res["ran"]:
+            c, s = self.busy.get(kind, (0, 0.0))
+            self.busy[kind] = (c + 1, s + float(res["seconds"]))
         dt = time.perf_counter() - self.t0
         rate = self.computed / dt if dt > 0 and self.computed else math.nan
-        left = self.total - self.done
-        eta = f"ETA {left / rate:.0f} s" if math.isfinite(rate) and rate > 0 else "ETA n/a"
         what = f"{res['id']} {res['status']}" + (f" ({res['error'][:120]})" if res["status"] != "ok" else "")
         speed = f"{rate:.2g} points/s" if math.isfinite(rate) else "none computed yet"
         self.say(f"{self.label}: {self.done}/{self.total} points ({100 * self.done / self.total:.0f} %), "
-                 f"{self.skipped} up to date, {speed}, {eta}; {what}")
+                 f"{self.skipped} up to date, {speed}, {self._eta(dt)}; {what}")
 
 
 def _point_task(shared, item) -> dict:
@@ -299,45 +345,72 @@ def _conclusions(folder: Path) -> list[dict]:
             for c in Comparison.from_dict(art.summary, str(art.path)).conclusions]
 
 
+def _source(study, out_dir, sweep, p) -> list:
+    """[(the point's Study, its folder)] of a chosen point ``p`` (a row of the table), to seed a run from."""
+    pt = Point(p["id"], p["controller"], p["values"])
+    try:
+        return [(point_study(study, point_overrides(study.spec, pt, sweep["range_search"])),
+                 point_folder(out_dir, p["id"]))]
+    except SpecError:  # pragma: no cover - a feasible point's spec was accepted when it ran
+        return []
+
+
+def _study_with(study, out_dir, sweep, chosen: dict, prefix: str, command, force) -> tuple[dict, list | None]:
+    """Run the study with the designs of the points ``chosen`` ({controller: row}) in ``sweep/<prefix><hash>/``;
+    (run_point's result, its conclusions or None when it did not complete)."""
+    values = {k: v for c in sweep["controllers"] if chosen.get(c) for k, v in chosen[c]["values"].items()}
+    tid = prefix + canonical_hash({"values": values})[:10]
+    sources = [s for p in chosen.values() if p is not None for s in _source(study, out_dir, sweep, p)]
+    res = run_point(study, out_dir, tid, value_overrides(study.spec, values), command, force, sources=sources)
+    return res, (_conclusions(point_folder(out_dir, tid)) if res["status"] == "ok" else None)
+
+
 def _tuned(study, out_dir, sweep, table, study_rows, command, force, say) -> dict:
-    """The study run again with each controller's best design, and its verdicts beside the study's."""
+    """The study run again with each controller's best design, and its verdicts beside the study's.
+
+    With two or more tuned controllers, the study is also run with one tuned design at a time (the others
+    hand-tuned), in ``sweep/tuned-<controller>-<id>/``: its verdicts (``verdicts[].tuned_alone``) tell which
+    method's tuning moves a verdict.
+    """
     chosen = _choose_tuned(table, sweep)
     designs = {c: ({"from": p["id"], "origin": p["origin"], "values": p["values"], "objectives": p["objectives"]}
                    if p else {"from": None, "origin": "the study's design (no feasible point)"})
                for c, p in chosen.items()}
     if not any(chosen.values()):
         return {"status": "not run", "reason": "no controller has a feasible point", "designs": designs}
-    values = {k: v for c in sweep["controllers"] if chosen[c] for k, v in chosen[c]["values"].items()}
-    tid = "tuned-" + canonical_hash({"values": values})[:10]
-    sources = []
-    for p in chosen.values():
-        if p is not None:
-            pt = Point(p["id"], p["controller"], p["values"])
-            try:
-                sources.append((point_study(study, point_overrides(study.spec, pt, sweep["range_search"])),
-                                point_folder(out_dir, p["id"])))
-            except SpecError:  # pragma: no cover - a feasible point's spec was accepted when it ran
-                pass
     names = ", ".join(f"{c}: {p['id']}" for c, p in chosen.items() if p)
-    say(f"sweep: the study with the tuned designs ({names}) in {FOLDER}/{tid}/")
-    res = run_point(study, out_dir, tid, value_overrides(study.spec, values), command, force, sources=sources)
-    out = {"id": tid, "folder": res["folder"], "status": res["status"], "error": res["error"], "designs": designs,
-           "stages": res["stages"], "seconds": res["seconds"]}
+    say(f"sweep: the study with the tuned designs ({names})")
+    res, after = _study_with(study, out_dir, sweep, chosen, "tuned-", command, force)
+    out = {"id": res["id"], "folder": res["folder"], "status": res["status"], "error": res["error"],
+           "designs": designs, "stages": res["stages"], "seconds": res["seconds"]}
     if res["status"] != "ok":
         return out
+    say(f"sweep: the tuned designs' run in {res['folder']}/ done in {res['seconds']:.1f} s")
     rows = {r["controller"]: r for r in res["rows"]}
     hand = {r["controller"]: r for r in study_rows}
     out["numbers"] = {c: {"hand_tuned": _row_numbers(to_plain(hand.get(c))), "tuned": _row_numbers(rows.get(c))}
                       for c in sweep["controllers"]}
+    alone, alone_verdicts = {}, {}
+    tuned_controllers = [c for c in sweep["controllers"] if chosen[c]]
+    if len(tuned_controllers) >= 2:
+        for c in tuned_controllers:
+            say(f"sweep: the study with only {c} tuned ({chosen[c]['id']}), the others hand-tuned")
+            r, concl = _study_with(study, out_dir, sweep, {c: chosen[c]}, f"tuned-{c}-", command, force)
+            alone[c] = {"id": r["id"], "folder": r["folder"], "status": r["status"], "error": r["error"],
+                        "seconds": r["seconds"], "compare_sha256": r.get("compare_sha256")}
+            alone_verdicts[c] = {v["key"]: v["verdict"] for v in concl or ()}
     before = {c["key"]: c for c in _conclusions(out_dir)}
-    after = _conclusions(point_folder(out_dir, tid))
     out["verdicts"] = [{"key": a["key"], "claim": a["claim"],
                         "hand_tuned": before[a["key"]]["verdict"] if a["key"] in before else None,
                         "tuned": a["verdict"],
                         "changed": a["key"] in before and before[a["key"]]["verdict"] != a["verdict"],
-                        "headline_hand_tuned": before.get(a["key"], {}).get("headline"), "headline_tuned": a["headline"]}
+                        "headline_hand_tuned": before.get(a["key"], {}).get("headline"), "headline_tuned": a["headline"],
+                        **({"tuned_alone": {c: v.get(a["key"]) for c, v in alone_verdicts.items()}}
+                           if alone_verdicts else {})}
                        for a in after]
     out["changed"] = [v["key"] for v in out["verdicts"] if v["changed"]]
+    if alone:
+        out["tuned_alone"] = alone
     out["compare_sha256"] = res["compare_sha256"]
     return out
 
@@ -361,7 +434,9 @@ def run(study: Study, out_dir: Path, command: str = "auvctl sweep", progress=Non
              f"{min(workers or os.cpu_count() or 1, max(len(tasks), 1))} local worker(s)")
     say(f"sweep: {len(points)} points ({counts}) on {where}")
     t0 = time.perf_counter()
-    results = _run_all(study, out_dir, tasks, workers, scheduler, command, force, _Progress(len(tasks), say))
+    kinds = {c: sum(p.controller == c for p in points) for c in sweep["controllers"]}
+    results = _run_all(study, out_dir, tasks, workers, scheduler, command, force, _Progress(len(tasks), say,
+                                                                                           kinds=kinds))
     table = [_table_row(p, results[p.id], sweep, "sample") for p in points]
     controllers = judge(table, sweep)  # the sampled points only: the tuning effort is measured on the sample
     search, searched = {}, []
@@ -438,7 +513,8 @@ _DEFINITIONS = {
     "tuned": "per controller the feasible point, sampled or searched, with the smallest scalar objective (the best "
              "rule with the searched points included); the study is run again with every controller's tuned design "
              "(its own simulate section, range search included) and its comparison (auvctl.comparison: the same "
-             "rule for every row) is set beside the study's",
+             "rule for every row) is set beside the study's; with two or more tuned controllers the study is also run with one "
+             "tuned design at a time, the others hand-tuned (tuned_alone: which method's tuning moves a verdict)",
     "tuning_effort": "the fraction of a controller's sampled points that are feasible, and per constraint the "
                      "fraction meeting it: how much of the sampled design space meets the requirements",
 }
