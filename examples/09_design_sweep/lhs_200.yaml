@@ -1,8 +1,9 @@
-# Example 9, large: the 200-point-per-method sweep (not run in full here: about 70 min on 2 idle cores, README.md).
+# Example 9, large: the 200-point-per-method sweep (measured in README.md: 16 min on 2 idle cores with -j 2).
 # Latin hypercube of 200 design points per method (SMC: rho, phi_lambda, the yaw weight of Q;
 # mu: the S_o bound's corner and level, the M_o bound's level), a differential evolution
 # search per method after the sample, and the study rerun with each method's best design
-# (the verdicts at each method's best). Everything else as study.yaml of this folder.
+# (the verdicts at each method's best, and with one method's best at a time). Everything else as
+# study.yaml of this folder.
 kind: study
 schema_version: 1
 name: example_design_sweep_lhs_200
@@ -84,7 +85,7 @@ simulate:
     settle_time: 10.0
 
 # auvctl sweep examples/09_design_sweep/lhs_200.yaml -o runs/example_design_sweep_lhs_200 -j 2
-# (README.md: measured times and the extrapolation of the 200-point version)
+# (README.md: measured times, on 2 local workers and on a Dask LocalCluster)
 sweep:
   method: latin_hypercube
   samples: 200                 # per controller

@@ -1,4 +1,4 @@
-# Example 9, large: the same sweep with 40 points per method (the one measured in README.md).
+# Example 9, large: the same sweep with 40 points per method (a quicker version of lhs_200.yaml).
 # Latin hypercube of 40 design points per method (SMC: rho, phi_lambda, the yaw weight of Q;
 # mu: the S_o bound's corner and level, the M_o bound's level), a differential evolution
 # search per method after the sample, and the study rerun with each method's best design
