@@ -91,6 +91,14 @@ def test_mixed_design_in_the_artifact(syn_run):
     # every iterate's mixed bound listed; the kept one is the lowest
     peaks = [it["mixed_mu_upper_bound_peak"] for it in syn["iterations"]]
     assert peaks[syn["selected_iteration"]] == min(peaks)
+    # simulated with the design mu artifact's anti-windup (scheme, limits, weight, sample time) on the 9-state
+    # plant: a copy of the plant beside the mixed controller's own states (design_mu.yaml read here)
+    aw, mu_aw = syn["anti_windup"], read_artifact(out / "design_mu.yaml").summary["anti_windup"]
+    assert {k: aw[k] for k in ("scheme", "limits", "weight", "sample_time_s")} == \
+        {k: mu_aw[k] for k in ("scheme", "limits", "weight", "sample_time_s")}
+    assert aw["scheme"] == "model_recovery" and aw["controller_states"] == K.nstates
+    assert aw["copy_states"] == mu_aw["copy_states"] == 9 and aw["copy_spectral_radius"] < 1
+    assert aw["scheme"] in syn["simulated_as"]
     # nonlinear check of the mixed design in case A, as for the other controllers
     rows = {row["set"]: row for row in s["controllers"][MIXED]["nonlinear"]}
     assert "A" in rows["nominal"]["cases"] and rows["nominal"]["linear_stable"]

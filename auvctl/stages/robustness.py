@@ -66,7 +66,7 @@ from ..simulation.metrics import channel_summary
 from ..simulation.runner import COMPILING_MESSAGE, simulator_needs_compiling
 from ..spec import Study
 from ..vehicle.model import build_model
-from ..analysis.controller_analysis import smc_equivalent_controller
+from ..analysis.controller_analysis import attitude_plant, smc_equivalent_controller
 from .robustness_synthesis import MIXED, design_mixed, rp_entry, study_weights
 from .simulate import load_controllers, scenarios_from_spec, settings_from_spec
 
@@ -272,7 +272,8 @@ def run(study: Study, out_dir: Path, command: str = "auvctl robustness", progres
         Kc = Ks.get("mu")
         if Kc is None and (out_dir / contract.DESIGN_MU.manifest).exists():
             Kc = linear_controllers(out_dir, ["mu"])[0]["mu"]
-        Ks[MIXED], sim_mixed, synthesis, syn_arrays = design_mixed(study, lft, W_perf, W_unc, Kc, say)
+        Ks[MIXED], sim_mixed, synthesis, syn_arrays = design_mixed(study, lft, W_perf, W_unc, Kc, attitude_plant(la),
+                                                                   say)
         sim_ctrls[MIXED] = sim_mixed
         names = [*names, MIXED]
     settings = settings_from_spec(sim) if scenarios else None

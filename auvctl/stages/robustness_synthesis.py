@@ -11,9 +11,10 @@ Helpers of :mod:`auvctl.stages.robustness`:
 - :func:`design_mixed`: the mixed-mu controller ``mu_mixed``
   (:func:`auvctl.design.mixed_mu.mixed_mu_synthesis`) over ``robustness.synthesis.range_scale``
   x the ranges, and the complex-block ``design mu`` controller's mixed-mu bounds on the same
-  problem beside it. The simulator runs the mixed design as a plain sampled LTI controller
-  (zero-order hold at ``design_mu.sample_time``, no anti-windup: a documented difference from
-  the complex design when that has one).
+  problem beside it. The simulator runs the mixed design sampled with a zero-order hold at
+  ``design_mu.sample_time`` with the anti-windup of ``design_mu`` (``anti_windup``,
+  ``anti_windup_weight``, ``anti_windup_limits``: :func:`auvctl.design.anti_windup.design_anti_windup`
+  on the nominal plant), so that the two mu designs meet the fin limits the same way.
 
 A fin-bias channel of actuator-aware weights (``W_dist``) is not part of the mixed problem.
 """
@@ -29,6 +30,7 @@ from .. import contract
 from ..analysis.blocks import MuError
 from ..analysis.robust_performance import RULE as RP_RULE, robust_performance
 from ..artifacts import read_artifact
+from ..design.anti_windup import design_anti_windup
 from ..design.mixed_mu import mixed_bounds, mixed_mu_synthesis, mixed_structure, parametric_plant
 from ..design.reduction import loop_check
 from ..design.weights import diagonal_weight
@@ -81,11 +83,12 @@ def _bounds_entry(b) -> dict:
             "at_infinite_frequency": {"upper_bound": b.at_infinity[0], "lower_bound": b.at_infinity[1]}}
 
 
-def design_mixed(study, lft, W_perf, W_unc, complex_K, say) -> tuple:
+def design_mixed(study, lft, W_perf, W_unc, complex_K, G, say) -> tuple:
     """Design ``mu_mixed``: ``(continuous K, simulator controller, summary entry, arrays)``.
 
     ``complex_K``: the ``design mu`` controller (continuous), or None; its mixed-mu bounds on the
-    same problem are placed beside the design's.
+    same problem are placed beside the design's. ``G``: the nominal attitude plant (outputs x fins),
+    for the anti-windup of ``design_mu.anti_windup``.
 
     Raises
     ------
@@ -129,7 +132,8 @@ def design_mixed(study, lft, W_perf, W_unc, complex_K, say) -> tuple:
                       f"{md.range_scale / b.upper_peak:.4g} x the ranges in any case"),
         "closed_loop_max_real_pole": md.closed_loop_max_real_pole,
         "synthesis_time_s": md.elapsed_s,
-        "sample_time_s": mu_cfg["sample_time"], "simulated_as": "zero-order hold, no anti-windup",
+        "sample_time_s": mu_cfg["sample_time"],
+        "simulated_as": None,
         "complex_design_on_same_problem": None,
     }
     # the arrays, as fields of auvctl.result_records.RobustnessRecord
@@ -145,5 +149,16 @@ def design_mixed(study, lft, W_perf, W_unc, complex_K, say) -> tuple:
             arrays["synthesis_complex"] = RobustMarginRecord(omega=cb.omega, mu_upper=cb.upper, mu_lower=cb.lower)
             say(f"robustness: the mu design on the same problem: mixed mu upper bound peak {cb.upper_peak:.4g}, "
                 f"lower {cb.lower_peak:.4g} (the mixed design: {b.upper_peak:.4g} .. {b.lower_peak:.4g})")
-    sim = LtiController.from_continuous(K.A, K.B, K.C, K.D, mu_cfg["sample_time"], name=MIXED)
+    try:
+        aw = design_anti_windup(mu_cfg["anti_windup"], Kc, G, mu_cfg["sample_time"], mu_cfg["anti_windup_weight"],
+                                mu_cfg["anti_windup_limits"])
+    except DesignError as exc:
+        raise DesignError(f"{study.path}: robustness.synthesis: the anti-windup of design_mu.anti_windup for "
+                          f"{MIXED}: {exc}") from exc
+    entry["simulated_as"] = (f"zero-order hold at {mu_cfg['sample_time']:g} s, anti-windup {aw.scheme}"
+                             + (f" ({aw.limits} limits, weight {aw.weight:g}; design_mu.anti_windup)"
+                                if aw.scheme != "none" else " (design_mu.anti_windup)"))
+    entry["anti_windup"] = aw.summary()
+    sim = LtiController(aw.Ak, aw.Bk, aw.Ck, aw.Dk, dt=aw.dt, name=MIXED, L=aw.L, anti_windup=aw.scheme,
+                        aw_rate_limit=aw.limits == "angle_and_rate")
     return Kc, sim, entry, arrays
