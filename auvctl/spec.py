@@ -650,7 +650,9 @@ _SWEEP = s.Record({
     "search": s.Optional(_SWEEP_SEARCH, None),
     "conclusions_at_best": s.Optional(s.Boolean(doc="run the study once more with each controller's best design "
                                                     "(sampled or searched) and its comparison verdicts beside the "
-                                                    "hand-tuned ones, in sweep/tuned-<id>/"), True),
+                                                    "hand-tuned ones, in sweep/tuned-<id>/; with two or more tuned "
+                                                    "controllers also once per controller with only its design "
+                                                    "tuned, in sweep/tuned-<controller>-<id>/"), True),
 })
 
 #: schedule: operating points of a gain schedule, each run in <run folder>/schedule/<point>/ (auvctl.schedule)
