@@ -709,7 +709,11 @@ _MISSION = s.Record({
         "acceptance_radius": s.Optional(s.positive("m", "circle of acceptance of a waypoint", maximum=1e4), 20.0),
         "turn_radius": s.Optional(s.positive("m", "smallest turn radius R: the heading reference turns at most at "
                                                   "u / R", maximum=1e4), 20.0),
-    }), {"lookahead": 20.0, "acceptance_radius": 20.0, "turn_radius": 20.0}),
+        "integral_gain": s.Optional(s.non_negative("-", "integral LOS gain sigma: psi_d = pi_p - atan((e + sigma "
+                                                        "e_int) / Delta), removes the cross-track offset a current "
+                                                        "leaves (Borhaug et al. 2008); 0: plain LOS", maximum=10.0),
+                                    0.0),
+    }), {"lookahead": 20.0, "acceptance_radius": 20.0, "turn_radius": 20.0, "integral_gain": 0.0}),
     "depth_autopilot": s.Optional(s.Record({
         "kp": s.Optional(s.non_negative("rad/m", "pitch command per metre of depth error", maximum=10.0), 0.05),
         "ki": s.Optional(s.non_negative("rad/(m s)", "integral gain (0: none; the NPS AUV II, neutrally buoyant, "

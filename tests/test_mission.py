@@ -294,6 +294,40 @@ def test_los_offset_in_a_cross_current_matches_the_closed_form(fixed_smc):
     assert np.ptp(res.cross_track[last]) < 0.05  # settled
 
 
+def test_integral_los_law_matches_its_definition():
+    # closed form (Borhaug et al. 2008; auvctl.simulation.guidance): psi_d = pi_p - atan((e + sigma e_int) / Delta),
+    # e_int += dt Delta e / (Delta^2 + (e + sigma e_int)^2); reset to 0 when the next leg becomes active
+    los = LineOfSight((0.0, 0.0), [(0.0, 100.0), (50.0, 100.0)], lookahead=20.0, acceptance_radius=5.0,
+                      integral_gain=0.5)
+    psi_d, e, _ = los.update(5.0, 30.0, 0.1)  # due east leg, 5 m north of it: e = -5 m
+    assert e == pytest.approx(-5.0, abs=1e-12) and psi_d == pytest.approx(np.pi / 2 + np.arctan(5.0 / 20.0), abs=1e-12)
+    assert los.state.integral == pytest.approx(0.1 * 20.0 * -5.0 / (400.0 + 25.0), rel=1e-12)
+    i1 = los.state.integral
+    psi_d, e, _ = los.update(5.0, 30.0, 0.1)
+    assert psi_d == pytest.approx(np.pi / 2 - np.arctan((-5.0 + 0.5 * i1) / 20.0), abs=1e-12)
+    los.update(0.0, 98.0, 0.1)  # inside the circle of acceptance: the second leg (due north) is active, e = -2 m
+    assert los.state.leg == 1 and los.state.integral == pytest.approx(0.1 * 20.0 * -2.0 / (400.0 + 4.0), rel=1e-12)
+    plain = LineOfSight((0.0, 0.0), [(0.0, 100.0)], lookahead=20.0, acceptance_radius=5.0)
+    assert plain.update(5.0, 30.0, 0.1)[0] == pytest.approx(np.pi / 2 + np.arctan(5.0 / 20.0), abs=1e-12)
+    assert plain.state.integral == 0.0
+
+
+def test_integral_los_removes_the_offset_in_a_cross_current(fixed_smc):
+    """The mission of the plain-LOS test above with integral LOS (sigma = 0.5): it settles on the path (equilibrium
+    e = 0, Borhaug et al. 2008) with the heading at the crab angle, so -Delta tan(psi_d) = sigma e_int equals the
+    plain LOS offset's closed form, Delta v_c / sqrt(U^2 - v_c^2) = 1.34 m, within 10 % (as that test); the
+    cross-track error over the last 10 s is below 0.05 m (plain LOS: 1.34 m)."""
+    model, d, ctrl, ff = fixed_smc
+    mission = Mission(duration=150.0, waypoints=((5000.0, 0.0),), speed_start=3.0, speed_target=3.0,
+                      current=(0.0, 0.2, 0.0), lookahead=20.0, los_integral_gain=0.5)
+    res = simulate_mission(model, ctrl, mission, ff)
+    assert res.status == "completed"
+    last = res.t >= res.t[-1] - 10.0
+    assert np.max(np.abs(res.cross_track[last])) < 0.05
+    crab = 20.0 * 0.2 / np.sqrt(3.0 ** 2 - 0.2 ** 2)
+    assert np.mean(-20.0 * np.tan(res.heading_los[last])) == pytest.approx(crab, rel=0.1)
+
+
 def test_schedule_effect_is_the_difference_of_the_runs(two_speeds):
     # expected: the two runs' own metrics in mission.yaml, subtracted
     from auvctl.artifacts import read_artifact

@@ -9,8 +9,13 @@ Motion Control, 2nd ed., Wiley 2021 (below "Fossen 2021"):
   e = -(x - x_{k-1}) sin pi_p + (y - y_{k-1}) cos pi_p, desired course
   chi_d = pi_p + atan(-e / Delta) with lookahead distance Delta > 0 [m]. auvctl steers the heading with
   it (psi_d = chi_d; in a cross current the vehicle then keeps a cross-track offset
-  e = -Delta tan(beta_c), beta_c the crab angle the current needs: integral LOS would remove it and
-  is not used here). Waypoint switching on a circle of acceptance (ch. 12, waypoints): the next
+  e = -Delta tan(beta_c), beta_c the crab angle the current needs).
+- Integral LOS (Borhaug, Pavlov & Pettersen, "Integral LOS control for path following of
+  underactuated marine surface vessels in the presence of constant ocean currents", IEEE CDC 2008;
+  Fossen 2021 ch. 12, ILOS), with ``integral_gain`` sigma > 0:
+  psi_d = pi_p - atan((e + sigma e_int) / Delta), e_int' = Delta e / (Delta^2 + (e + sigma e_int)^2),
+  e_int [m] reset to 0 when a leg becomes active. In a constant current it settles at e = 0 with
+  sigma e_int = Delta tan(crab); sigma = 0 is plain LOS. Waypoint switching on a circle of acceptance (ch. 12, waypoints): the next
   waypoint becomes active when the vehicle is within ``acceptance_radius`` of the active one, or
   (a guard against missing the circle) when its along-track distance exceeds the leg's length.
 - Depth autopilot by successive loop closure (ch. 15, PID autopilots: pitch as the virtual control
@@ -71,14 +76,17 @@ def speed_profile(t, start: float, target: float, ramp_start: float, ramp_time: 
 
 @dataclass
 class LosState:
-    """Guidance state: the active leg (from waypoint ``leg`` - 1, or the start, to waypoint ``leg``)."""
+    """Guidance state: the active leg (from waypoint ``leg`` - 1, or the start, to waypoint ``leg``) and the
+    integral LOS state ``integral`` [m] (0 for plain LOS)."""
 
     leg: int = 0
     done: bool = False
+    integral: float = 0.0
 
 
 class LineOfSight:
-    """Lookahead-based LOS steering through horizontal waypoints (Fossen 2021 ch. 12).
+    """Lookahead-based LOS steering through horizontal waypoints (Fossen 2021 ch. 12), with the integral
+    action of integral LOS when ``integral_gain`` > 0 (module docstring).
 
     Parameters
     ----------
@@ -86,12 +94,14 @@ class LineOfSight:
     waypoints : (n, 2) [m] north, east
     lookahead : float [m] Delta
     acceptance_radius : float [m]
+    integral_gain : float [-] sigma of integral LOS (0: plain LOS)
     """
 
-    def __init__(self, start, waypoints, lookahead: float, acceptance_radius: float):
+    def __init__(self, start, waypoints, lookahead: float, acceptance_radius: float, integral_gain: float = 0.0):
         self.points = np.vstack([np.asarray(start, float)[:2], np.asarray(waypoints, float)[:, :2]])
         self.lookahead = float(lookahead)
         self.radius = float(acceptance_radius)
+        self.integral_gain = float(integral_gain)
         self.state = LosState()
 
     @property
@@ -110,9 +120,10 @@ class LineOfSight:
         dx, dy = north - p0[0], east - p0[1]
         return dx * math.cos(ang) + dy * math.sin(ang), -dx * math.sin(ang) + dy * math.cos(ang)
 
-    def update(self, north: float, east: float):
+    def update(self, north: float, east: float, dt: float = 0.0):
         """Advance the waypoint switching; return (psi_d [rad], cross-track error [m], reached: index of a
-        waypoint reached at this call or -1). After the last waypoint the last leg is followed on."""
+        waypoint reached at this call or -1). After the last waypoint the last leg is followed on. ``dt`` [s]:
+        the time to the next call, over which the integral LOS state advances (forward Euler; 0: it holds)."""
         st = self.state
         reached = -1
         if not st.done:
@@ -123,11 +134,16 @@ class LineOfSight:
                 reached = st.leg
                 if st.leg + 1 < self.n_waypoints:
                     st.leg += 1
+                    st.integral = 0.0
                 else:
                     st.done = True
         _, ang, _ = self.leg_geometry(st.leg)
         _, e = self.errors(north, east, st.leg)
-        return ang + math.atan(-e / self.lookahead), e, reached
+        d = self.lookahead
+        shifted = e + self.integral_gain * st.integral
+        if self.integral_gain > 0.0:
+            st.integral += dt * d * e / (d * d + shifted * shifted)
+        return ang - math.atan(shifted / d), e, reached
 
 
 class DepthAutopilot:

@@ -58,6 +58,7 @@ class Mission:
     speed_start, speed_target [m/s]; speed_ramp_start [s]; speed_ramp_time [s] (0: a step)
     current : (3,) [m/s] constant current in the earth frame (north, east, down)
     lookahead, acceptance_radius [m]; turn_radius [m]: the heading reference turns at most at u / turn_radius
+    los_integral_gain [-]: sigma of integral LOS (0: plain LOS; :mod:`auvctl.simulation.guidance`)
     depth_kp [rad/m], depth_ki [rad/(m s)], max_pitch [rad], max_pitch_rate [rad/s]
     speed_kp [N s/m], speed_ki [N/m], max_surge_force [N]
     speed_bound [m/s] |u - u_d| beyond which the run is diverged
@@ -79,6 +80,7 @@ class Mission:
     lookahead: float = 20.0
     acceptance_radius: float = 20.0
     turn_radius: float = 20.0
+    los_integral_gain: float = 0.0
     depth_kp: float = 0.05
     depth_ki: float = 0.0
     max_pitch: float = 0.3
@@ -249,7 +251,8 @@ def simulate_mission(model, controller, mission: Mission, feedforward, *, packed
     max_angle = np.ascontiguousarray(model.fins.max_angle, float)
     max_rate = np.ascontiguousarray(model.fins.max_rate, float)
     v_ned = np.ascontiguousarray(mission.current, float) if not is_linear else np.zeros(3)
-    los = LineOfSight(mission.start_position[:2], mission.waypoints, mission.lookahead, mission.acceptance_radius)
+    los = LineOfSight(mission.start_position[:2], mission.waypoints, mission.lookahead, mission.acceptance_radius,
+                      mission.los_integral_gain)
     depth = DepthAutopilot(mission.depth_kp, mission.depth_ki, mission.max_pitch)
     u0 = mission.speed(0.0)[0]
     speed = SpeedController(mission.speed_kp, mission.speed_ki, mission.max_surge_force, feedforward)
@@ -269,7 +272,7 @@ def simulate_mission(model, controller, mission: Mission, feedforward, *, packed
     status, done = 0, N
     for k in range(N):
         t = k * dt
-        psi_d, e, reached = los.update(x[0], x[1])
+        psi_d, e, reached = los.update(x[0], x[1], dt)
         if reached >= 0 and math.isnan(wp_times[reached]):
             wp_times[reached] = t
             if mission.stop_at_last_waypoint and reached == los.n_waypoints - 1:

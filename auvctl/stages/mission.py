@@ -72,7 +72,8 @@ def mission_from_spec(m: dict) -> Mission:
         speed_start=m["speed"]["start"], speed_target=m["speed"]["target"],
         speed_ramp_start=m["speed"]["ramp_start"], speed_ramp_time=m["speed"]["ramp_time"],
         current=tuple(m["current"]), lookahead=g["lookahead"], acceptance_radius=g["acceptance_radius"],
-        turn_radius=g["turn_radius"], depth_kp=d["kp"], depth_ki=d["ki"], max_pitch=d["max_pitch"],
+        turn_radius=g["turn_radius"], los_integral_gain=g["integral_gain"], depth_kp=d["kp"], depth_ki=d["ki"],
+        max_pitch=d["max_pitch"],
         max_pitch_rate=d["max_pitch_rate"], speed_kp=v["kp"], speed_ki=v["ki"], max_surge_force=v["max_force"],
         speed_bound=m["speed_bound"], stop_at_last_waypoint=m["end"] == "last_waypoint")
 
