@@ -4,13 +4,16 @@ The points are the first ``--points`` mu points of a sweep spec (default
 ``examples/09_design_sweep/lhs_200.yaml``), each run by the sweep's own task function
 (:func:`auvctl.stages.sweep._point_task`, which calls ``run_point``) on a fresh copy of a
 finished run folder's study artifacts (``--run-dir``, the study's linearize .. compare;
-no point folder), one point at a time on one worker, so the time is each point's own
-computation (``seconds`` of its result) and not scheduling. Executors, in this order,
-``--repeat`` times interleaved:
+no point folder), on ``--workers`` workers at once as ``auvctl sweep`` runs them (default 2:
+both cores busy), and the time is each point's own computation (``seconds`` of its result),
+not scheduling. Each worker first runs one more mu point, untimed (its imports, numba's
+cache, the first design), then the timed points are submitted together. Executors, in this
+order, ``--repeat`` times interleaved:
 
-- ``local``: a one-process ``ProcessPoolExecutor`` with the local workers' initialiser
-  (``auvctl.campaign.worker.worker_init``), as ``auvctl sweep -j N`` runs points;
-- ``dask default``: a one-worker ``LocalCluster`` (processes, one thread) with Dask's default
+- ``local``: a ``ProcessPoolExecutor`` with the local workers' initialiser
+  (``auvctl.campaign.worker.worker_init``), threads pinned as every auvctl command pins them
+  (:func:`auvctl.threads.pin_threads`: one BLAS/OpenMP thread), as ``auvctl sweep -j N`` runs points;
+- ``dask default``: a ``LocalCluster`` of worker processes (one thread each) with Dask's default
   worker environment (``distributed.nanny.pre-spawn-environ``: OMP/MKL/OpenBLAS threads 1 and
   ``MALLOC_TRIM_THRESHOLD_`` 65536);
 - ``dask without MALLOC_TRIM_THRESHOLD_``: the same cluster with that one variable left out
@@ -19,7 +22,7 @@ computation (``seconds`` of its result) and not scheduling. Executors, in this o
 
 Prints per executor the per-point seconds, their sum and the ratio to ``local``.
 
-Run: python3 benchmarks/bench_sweep_executors.py --run-dir runs/example9_lhs200 [--points 5] [--repeat 1]
+Run: python3 benchmarks/bench_sweep_executors.py --run-dir runs/example9_lhs200 [--points 8] [--repeat 3] [--workers 2]
 """
 
 from __future__ import annotations
@@ -41,14 +44,17 @@ def _fresh(run_dir: Path, root: Path, name: str) -> Path:
     return d.resolve()
 
 
-def _local(study, tasks, folder):
+def _local(study, warm, tasks, folder, workers):
     from auvctl.campaign.worker import worker_init
     from auvctl.stages.sweep import _point_task
-    with ProcessPoolExecutor(1, initializer=worker_init, initargs=(os.getpid(),)) as pool:
-        return [pool.submit(_point_task, (study, folder, "bench", False), t).result()["seconds"] for t in tasks]
+    shared = (study, folder, "bench", False)
+    with ProcessPoolExecutor(workers, initializer=worker_init, initargs=(os.getpid(),)) as pool:
+        for f in [pool.submit(_point_task, shared, t) for t in warm]:
+            f.result()
+        return [f.result()["seconds"] for f in [pool.submit(_point_task, shared, t) for t in tasks]]
 
 
-def _dask(study, tasks, folder, trim: bool, profile: bool):
+def _dask(study, warm, tasks, folder, workers, trim: bool, profile: bool):
     import dask
     from dask.distributed import Client, LocalCluster
 
@@ -56,11 +62,14 @@ def _dask(study, tasks, folder, trim: bool, profile: bool):
     env = dict(dask.config.get("distributed.nanny.pre-spawn-environ"))
     if not trim:
         env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    shared = (study, folder, "bench", False)
     with dask.config.set({"distributed.nanny.pre-spawn-environ": env, "distributed.worker.profile.enabled": profile}), \
-            LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
-        return [client.submit(_point_task, (study, folder, "bench", False), t, pure=False).result()["seconds"]
-                for t in tasks]
+        addresses = list(client.scheduler_info()["workers"])
+        for f in [client.submit(_point_task, shared, t, pure=False, workers=[a]) for t, a in zip(warm, addresses)]:
+            f.result()
+        return [f.result()["seconds"] for f in [client.submit(_point_task, shared, t, pure=False) for t in tasks]]
 
 
 def main(argv=None) -> int:
@@ -69,22 +78,30 @@ def main(argv=None) -> int:
     ap.add_argument("--run-dir", required=True, help="a finished run folder of the spec (its study artifacts)")
     ap.add_argument("--points", type=int, default=5)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
+    from auvctl.threads import pin_threads
+    pin_threads()  # as every auvctl command does (one BLAS/OpenMP thread per process, inherited by the workers)
     from auvctl.spec import load_study, sweep_integer_keys
     from auvctl.sweep.points import point_overrides, sweep_points
 
     study = load_study(args.spec)
     sweep = study.spec["sweep"]
-    points = [p for p in sweep_points(sweep, sweep_integer_keys(study.spec)) if p.controller == "mu"][:args.points]
-    tasks = [(p.id, point_overrides(study.spec, p, sweep["range_search"])) for p in points]
+    mu = [p for p in sweep_points(sweep, sweep_integer_keys(study.spec)) if p.controller == "mu"]
+    points = mu[:args.points]
+    task = lambda p: (p.id, point_overrides(study.spec, p, sweep["range_search"]))  # noqa: E731
+    # one untimed warm-up point per worker, then the timed ones (run_point's ``seconds`` of each)
+    warm = [task(p) for p in mu[args.points:args.points + args.workers]]
+    tasks = [task(p) for p in points]
+    w = args.workers
     executors = {
-        "local": lambda d: _local(study, tasks, d),
-        "dask default": lambda d: _dask(study, tasks, d, trim=True, profile=True),
-        "dask without MALLOC_TRIM_THRESHOLD_": lambda d: _dask(study, tasks, d, trim=False, profile=True),
-        "dask without it, profiler off": lambda d: _dask(study, tasks, d, trim=False, profile=False),
+        "local": lambda d: _local(study, warm, tasks, d, w),
+        "dask default": lambda d: _dask(study, warm, tasks, d, w, trim=True, profile=True),
+        "dask without MALLOC_TRIM_THRESHOLD_": lambda d: _dask(study, warm, tasks, d, w, trim=False, profile=True),
+        "dask without it, profiler off": lambda d: _dask(study, warm, tasks, d, w, trim=False, profile=False),
     }
-    print(f"spec {args.spec}; {len(tasks)} mu points ({', '.join(p.id for p in points)}), one at a time on one "
-          f"worker (one thread); {args.repeat} repetition(s), executors interleaved; load average "
+    print(f"spec {args.spec}; {len(points)} timed mu points ({', '.join(p.id for p in points)}), on {w} worker(s) at once "
+          f"(one thread each); {args.repeat} repetition(s), executors interleaved; load average "
           f"{os.getloadavg()[0]:.2f}")
     totals = {k: [] for k in executors}
     with tempfile.TemporaryDirectory() as tmp:

@@ -311,8 +311,15 @@ def test_each_method_tuned_alone(tmp_path):
     from auvctl.report.render import environment, render_chapter
     from auvctl.report.section import RunData
     art = read_artifact(out / "sweep.yaml")
-    html, _ = render_chapter(environment(), sweep_section.SECTION, RunData(load_study(spec), out, {"sweep.yaml": art}))
+    html, ctx = render_chapter(environment(), sweep_section.SECTION, RunData(load_study(spec), out, {"sweep.yaml": art}))
     assert "<th>only SMC tuned</th><th>only mu tuned</th>" in html
+    # the first screen names, for each changed verdict, the methods whose tuning alone changes it (read here)
+    line = ctx["first_screen_lines"][0]["text"]
+    for v in t["verdicts"]:
+        if v["changed"]:
+            movers = [{"smc": "SMC", "mu": "mu"}[c] for c, a in v["tuned_alone"].items() if a != v["hand_tuned"]]
+            assert f"({v['key']}) (moved by {' and '.join(movers)}'s tuning alone)" in line if movers else \
+                f"({v['key']}) (by neither method's tuning alone)" in line
     # a second sweep with nothing changed computes none of these runs again
     stamps = {a["folder"]: (out / a["folder"] / "compare.yaml").stat().st_mtime_ns for a in t["tuned_alone"].values()}
     res = CliRunner().invoke(main, ["sweep", str(spec), "-o", str(out), "-j", "1"])

@@ -12,10 +12,8 @@ not depend on the number of workers or the order of completion (each sample's
 random streams derive from (campaign seed, sample index)).
 
 Dask: start a scheduler and workers on the cluster machines, e.g.
-``dask scheduler`` (prints ``tcp://HOST:8786``) and ``DASK_CONFIG=docs/dask dask worker
-tcp://HOST:8786 --nworkers 2 --nthreads 1`` on each machine (auvctl installed there too;
-``docs/dask/auvctl-workers.yaml`` unsets the ``MALLOC_TRIM_THRESHOLD_`` Dask's nanny sets,
-which makes the numpy work 1.2-1.4x slower: ``benchmarks/bench_sweep_executors.py``), then
+``dask scheduler`` (prints ``tcp://HOST:8786``) and ``dask worker tcp://HOST:8786
+--nworkers 2 --nthreads 1`` on each machine (auvctl installed there too), then
 ``auvctl campaign SPEC --scheduler tcp://HOST:8786``.
 
 Security: the client unpickles what the scheduler returns, so a hostile scheduler or

@@ -81,7 +81,8 @@ def sweep_context(run: RunData) -> dict:
     verdict_text = ""
     if tc.get("status") == "ok":
         verdict_text = (" At each method's best the verdicts " + (
-            "do not change." if not tc["changed"] else "change for " + ", ".join(f"({k})" for k in tc["changed"]) + "."))
+            "do not change." if not tc["changed"] else "change for " + ", ".join(
+                f"({v['key']})" + _moved_by(v) for v in tc["verdicts"] if v["changed"]) + "."))
     line = {"text": (f"A design sweep of {total} points: " + "; ".join(
         f"{x['label']}: {x['feasible']} of {x['points']} sampled points feasible" for x in controllers) + "."
         + verdict_text),
@@ -91,6 +92,16 @@ def sweep_context(run: RunData) -> dict:
             "names": [_metric_label(n) for n in names], "constraints": constraints, "method": s.method,
             "seed": s.seed, "svg": svg, "definitions": s.definitions or {},
             "first_screen_lines": [line], "key_numbers": [("design sweep points", str(total))]}
+
+
+def _moved_by(v: dict) -> str:
+    """`` (moved by SMC's tuning alone)``: the methods whose tuning alone changes verdict ``v`` (empty without the
+    one-method-at-a-time runs)."""
+    alone = v.get("tuned_alone") or {}
+    movers = [LABELS.get(c, c) for c, a in alone.items() if a is not None and a != v["hand_tuned"]]
+    if not alone:
+        return ""
+    return f" (moved by {' and '.join(movers)}'s tuning alone)" if movers else " (by neither method's tuning alone)"
 
 
 def _search_rows(s, by_id, names) -> list[dict]:

@@ -4,10 +4,9 @@
         --reference runs/lhs200_j2 -o runs/lhs200_dask [--workers 2]
 
 Starts a ``dask.distributed.LocalCluster`` of ``--workers`` worker processes with one thread
-each (Dask sets OMP/MKL/OpenBLAS to one thread in the processes it spawns; the glibc
-``MALLOC_TRIM_THRESHOLD_`` Dask also sets there is left out unless ``--dask-default-environ``:
-it fixes glibc's mmap threshold, and the sweep's numpy work then takes about 1.2-1.4x as
-long per point, ``benchmarks/bench_sweep_executors.py``), runs
+each (Dask sets OMP/MKL/OpenBLAS to one thread in the processes it spawns; with
+``--without-malloc-trim`` the ``MALLOC_TRIM_THRESHOLD_`` it also sets there is left out, an
+experiment: ``benchmarks/bench_sweep_executors.py``), runs
 ``auvctl sweep SPEC -o OUT --scheduler <its address>`` as a separate process (the same command
 a user types), then compares OUT/sweep.yaml with REFERENCE/sweep.yaml field by field after
 removing the fields that record how and when a run ran
@@ -50,8 +49,8 @@ def main(argv=None) -> int:
     ap.add_argument("--reference", required=True, help="run folder of the same sweep on local workers")
     ap.add_argument("-o", "--output", required=True, help="run folder for the Dask run")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--dask-default-environ", action="store_true",
-                    help="keep Dask's default worker environment (with MALLOC_TRIM_THRESHOLD_)")
+    ap.add_argument("--without-malloc-trim", action="store_true",
+                    help="leave MALLOC_TRIM_THRESHOLD_ out of Dask's default worker environment")
     args = ap.parse_args(argv)
     import dask
     from dask.distributed import LocalCluster
@@ -61,7 +60,7 @@ def main(argv=None) -> int:
 
     ref = read_artifact(Path(args.reference) / "sweep.yaml").summary
     environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ"))
-    if not args.dask_default_environ:
+    if args.without_malloc_trim:
         environ.pop("MALLOC_TRIM_THRESHOLD_", None)
     with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}), \
             LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
