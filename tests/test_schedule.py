@@ -269,3 +269,18 @@ def test_schedule_summary_round_trips_through_its_record(run):
     bad = {**s, "grid": {"mu": {"orders": [1, 1], "entries": [[{"closed_loop_stable": True}]]}}}
     with pytest.raises(ArtifactError, match=r"grid.mu.entries\[0\]\[0\].*expected the key 'closed_loop_max_real_pole'"):
         ScheduleSummary.from_dict(bad, "schedule.yaml")
+
+
+def test_a_point_whose_design_fails_is_named_in_the_error(tmp_path, monkeypatch):
+    # Expected (the stage's rule): a point's failing stage stops the schedule with the same error type, and the
+    # message names the point, its speed and its folder before the stage's own message
+    from auvctl.errors import DesignError
+    study = load_study(_write(tmp_path / "study.yaml", _study_doc({"speeds": [2.0, 3.0]})))
+
+    def failing(study, out_dir, pstudy, pdir, stages, *, command, label, progress):
+        raise DesignError(f"{study.path}: design_mu: no stabilising controller (as a failed D-K iteration says)")
+    monkeypatch.setattr(schedule_stage, "run_derived", failing)
+    with pytest.raises(DesignError) as exc:
+        schedule_stage.run(study, tmp_path / "run")
+    assert str(exc.value).startswith(f"schedule point u2p0 (2 m/s, folder {tmp_path / 'run' / 'schedule' / 'u2p0'}): ")
+    assert str(exc.value).endswith("design_mu: no stabilising controller (as a failed D-K iteration says)")

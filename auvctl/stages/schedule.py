@@ -39,7 +39,8 @@ from pathlib import Path
 from .. import contract
 from ..analysis.controller_analysis import analyse_controller, attitude_plant
 from ..artifacts import fval, make_provenance, read_artifact, write_artifact
-from ..errors import SpecError
+from ..analysis.blocks import MuError
+from ..errors import DesignError, ModelError, SpecError, SynthesisError, TrimError
 from ..records import read_record
 from ..result_summaries import AnalyzedControllerSummary
 from ..schedule_records import (ControllerGrid, FixedDesign, FixedPlantRow, FixedControllerDesign, GridEntry, GridLoopMargin,
@@ -116,8 +117,12 @@ def run(study: Study, out_dir: Path, command: str = "auvctl run", progress=None)
     for p, pstudy in point_studies(study):
         t0 = time.perf_counter()
         pdir = point_folder(out_dir, p.name)
-        done = run_derived(study, out_dir, pstudy, pdir, SCHEDULE_STAGES, command=command, label=p.name,
-                           progress=say)
+        try:
+            done = run_derived(study, out_dir, pstudy, pdir, SCHEDULE_STAGES, command=command, label=p.name,
+                               progress=say)
+        except (TrimError, DesignError, SynthesisError, ModelError, MuError) as exc:
+            # the point's own stages raise with the study's path: say which point failed, keep the type
+            raise type(exc)(f"schedule point {p.name} ({p.speed:g} m/s, folder {pdir}): {exc}") from exc
         points.append(_point_record(p, pdir, out_dir, done.stages, time.perf_counter() - t0))
         lin_path = pdir / linearize_stage.MANIFEST
         lr = read_record(read_artifact(lin_path, kind=linearize_stage.KIND))
