@@ -102,7 +102,13 @@ def test_error_bound_and_dc_gain_match_closed_form(problem, reduced):
     # the singular perturbation approximation keeps the DC gain (closed form: Kr(0) = K(0))
     np.testing.assert_allclose(control.dcgain(Kr), control.dcgain(K), rtol=1e-6, atol=1e-9 * np.abs(
         control.dcgain(K)).max())
-    np.testing.assert_allclose(reduced.hankel_singular_values, hsv, rtol=1e-8, atol=1e-12 * hsv[0])
+    # the reported HSVs (SLICOT AB09AD, square-root method) against python-control's (eigenvalues of Wc Wo): the
+    # product squares the HSVs, so its absolute error is about eps sigma_1^2 / sigma_i; compared where it resolves
+    # them (sigma_i > 1e-5 sigma_1) to 1e-6; below, where it cannot (measured: a pair 2.0e-6, 2.0e-6 against
+    # SLICOT's 3.4e-6, 8.3e-7), both are only checked to be within 1e-6 sigma_1 of each other
+    big = hsv > 1e-5 * hsv[0]
+    np.testing.assert_allclose(reduced.hankel_singular_values[big], hsv[big], rtol=1e-6)
+    np.testing.assert_allclose(reduced.hankel_singular_values[~big], hsv[~big], rtol=0, atol=1e-6 * hsv[0])
 
 
 def test_reduction_stops_where_the_bound_would_be_violated(problem, reduced):
@@ -175,3 +181,22 @@ def test_design_mu_stage_reduces_and_simulator_uses_it(tmp_path):
     assert ctrls[0].n_states == c.n_states
     sim = np.load(out / "simulate.npz")
     assert sim["A.mu.controller_state"].shape[1] == red["order"] + 9
+
+
+def test_hankel_singular_values_of_a_non_minimal_controller_are_finite():
+    # Expected: a 6-state K = T diag(...) T^-1 with 3 uncontrollable modes has the HSVs of its 3-state minimal
+    # part and three zeros (closed form: an uncontrollable mode has zero Hankel singular value); the 3 nonzero ones
+    # from python-control's hsvd of the diagonal realization (Gramians by Lyapunov: a second implementation).
+    # control.hsvd of the similar realization gives NaN there (square roots of round-off negatives).
+    from auvctl.design.reduction import _hsv
+    rng = np.random.default_rng(2)
+    T = rng.normal(size=(6, 6))
+    A0 = np.diag(-rng.uniform(0.1, 50, 6))
+    B0 = np.vstack([rng.normal(size=(3, 2)), np.zeros((3, 2))])
+    C0 = rng.normal(size=(2, 6))
+    K = control.ss(T @ A0 @ np.linalg.inv(T), T @ B0, C0 @ np.linalg.inv(T), np.zeros((2, 2)))
+    hsv = _hsv(K, 0.0)
+    ref = np.sort(control.hsvd(control.ss(A0[:3, :3], B0[:3], C0[:, :3], np.zeros((2, 2)))))[::-1]
+    assert hsv.shape == (6,) and np.all(np.isfinite(hsv)) and np.all(np.diff(hsv) <= 0)
+    np.testing.assert_allclose(hsv[:3], ref, rtol=1e-8)
+    assert np.all(hsv[3:] <= 1e-12 * hsv[0])

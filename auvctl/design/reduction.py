@@ -24,6 +24,8 @@ when no order below it (or below ``max_order + 1``) passes.
 
 from __future__ import annotations
 
+import warnings
+
 from dataclasses import dataclass
 
 import control
@@ -132,7 +134,17 @@ def _hsv(K, alpha):
     stable = np.linalg.eigvals(A).real < alpha
     if not np.all(stable):
         return np.zeros(0)  # the decomposition is SLICOT's business; reported only for stable K
-    return np.sort(np.real(control.hsvd(K)))[::-1]
+    # SLICOT AB09AD (square-root balancing from the Cholesky factors of the Gramians): every HSV, in decreasing
+    # order, >= 0. control.hsvd takes square roots of the eigenvalues of Wc Wo, which round-off can make
+    # slightly negative for a non-minimal K: NaN HSVs (measured on a 6-state K with 3 uncontrollable modes).
+    from slycot import ab09ad
+    from slycot.exceptions import SlycotResultWarning
+    Bk, Ck = np.asarray(K.B, float), np.asarray(K.C, float)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SlycotResultWarning)  # "order set to the minimal realization's": expected
+        *_, hsv = ab09ad("C", "B", "N", A.shape[0], Bk.shape[1], Ck.shape[0], A.copy(), Bk.copy(), Ck.copy(),
+                         nr=A.shape[0])
+    return np.asarray(hsv, float)
 
 
 def reduce_controller(P, K, blocks, omega, *, G=None, tolerance=0.02, method="truncate", max_order=None,
