@@ -11,8 +11,9 @@ summary, ``definitions``).
 Parts that stay mappings (documented at their field): the spec's objectives and constraints entries, a point's
 values ({key: value}), objectives ({metric: value}), constraint rows (metric, value, max, min, met) and stages,
 the Spearman sensitivities, the tuning effort per controller (its search keys are there only when the
-controller was searched) and ``conclusions_at_best`` (its keys depend on its status: not run, failed, ok; the
-report's template iterates its verdicts). ``search``, ``tuning_effort``, ``definitions`` and a point's
+controller was searched) and ``conclusions_at_best`` (its keys depend on its status: not run, failed, ok; with
+two or more tuned controllers it also has ``tuned_alone`` {controller: the run with only that design tuned} and
+each verdict a ``tuned_alone`` {controller: verdict}; the report's template iterates its verdicts). ``search``, ``tuning_effort``, ``definitions`` and a point's
 ``origin`` may be missing (an artifact written before the stage stored them: read as None; the report reads a
 missing origin as ``sample``). Non-finite numbers are stored as strings (:func:`auvctl.artifacts.to_plain`) and
 read back as floats; None stays None. Imports nothing of auvctl but the summary records' base
