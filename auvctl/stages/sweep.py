@@ -135,12 +135,28 @@ def run_point(study: Study, out_dir, pid: str, overrides: dict, command: str = "
             "compare_sha256": file_sha256(pdir / "compare.yaml")}
 
 
+def _compare_changed(what: str, path: Path, sha256: str) -> str | None:
+    """Why the ``compare.yaml`` at ``path`` (of ``what``: a point, the tuned run, ...) is no longer the one
+    sweep.yaml recorded with ``sha256``, or None."""
+    from ..artifacts import read_artifact
+    if not path.exists():
+        return f"{what}: {path} is missing"
+    try:
+        read_artifact(path)
+    except ArtifactError as exc:
+        return f"{what}: {exc}"
+    if file_sha256(path) != sha256:
+        return f"{what}: {path} changed since sweep.yaml was written"
+    return None
+
+
 def points_changed(out_dir) -> str | None:
     """Why the points of ``sweep.yaml`` in ``out_dir`` are no longer what it recorded, or None.
 
     sweep.yaml's parents are the study's artifacts; each point it lists must still have its
     ``compare.yaml`` with the recorded sha256, verifying with its parents
-    (:func:`auvctl.artifacts.read_artifact`), and a failed point its ``failed.yaml``.
+    (:func:`auvctl.artifacts.read_artifact`), and a failed point its ``failed.yaml``; so must the
+    tuned designs' runs.
     """
     from ..artifacts import read_artifact
     out_dir = Path(out_dir)
@@ -151,39 +167,19 @@ def points_changed(out_dir) -> str | None:
             if p.failed_in == "pipeline" and not (folder / FAILED).exists():
                 return f"point {p.id}: {FAILED} is missing"
             continue
-        path = folder / "compare.yaml"
-        if not path.exists():
-            return f"point {p.id}: {path} is missing"
-        try:
-            read_artifact(path)
-        except ArtifactError as exc:
-            return f"point {p.id}: {exc}"
-        if file_sha256(path) != p.compare_sha256:
-            return f"point {p.id}: {path} changed since sweep.yaml was written"
+        why = _compare_changed(f"point {p.id}", folder / "compare.yaml", p.compare_sha256)
+        if why:
+            return why
     tuned = s.conclusions_at_best or {}
-    if tuned.get("status") == "ok":
-        path = out_dir / tuned["folder"] / "compare.yaml"
-        if not path.exists():
-            return f"the tuned designs' run: {path} is missing"
-        try:
-            read_artifact(path)
-        except ArtifactError as exc:
-            return f"the tuned designs' run: {exc}"
-        if file_sha256(path) != tuned["compare_sha256"]:
-            return f"the tuned designs' run: {path} changed since sweep.yaml was written"
-        for c, a in (tuned.get("tuned_alone") or {}).items():
-            if a.get("status") != "ok":
-                continue
-            path = out_dir / a["folder"] / "compare.yaml"
-            what = f"the run with only {c} tuned"
-            if not path.exists():
-                return f"{what}: {path} is missing"
-            try:
-                read_artifact(path)
-            except ArtifactError as exc:
-                return f"{what}: {exc}"
-            if file_sha256(path) != a["compare_sha256"]:
-                return f"{what}: {path} changed since sweep.yaml was written"
+    if tuned.get("status") != "ok":
+        return None
+    runs = [("the tuned designs' run", tuned)] + [(f"the run with only {c} tuned", a)
+                                                 for c, a in (tuned.get("tuned_alone") or {}).items()
+                                                 if a.get("status") == "ok"]
+    for what, r in runs:
+        why = _compare_changed(what, out_dir / r["folder"] / "compare.yaml", r["compare_sha256"])
+        if why:
+            return why
     return None
 
 
